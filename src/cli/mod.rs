@@ -1,0 +1,124 @@
+//! The command line: argument definitions and one module per subcommand. Binary-only; all the
+//! work is done by the library.
+
+pub mod info;
+pub mod parse;
+pub mod render;
+
+use clap::{Args, Parser, Subcommand};
+use glam::Vec3;
+use prtracer::{AccelKind, Aov, Color, IntersectorKind};
+use std::path::PathBuf;
+
+/// A BVH-accelerated Whitted ray tracer for OBJ/MTL and glTF 2.0 models.
+#[derive(Parser, Debug)]
+#[command(name = "prtracer", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do (default: render the built-in scene to output.png).
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// The subcommands.
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Render a scene file (or the built-in scene) to PNG, EXR or PFM.
+    Render(RenderArgs),
+    /// Print what a scene file holds.
+    Info(InfoArgs),
+}
+
+/// Options shared by every command that loads a scene.
+#[derive(Args, Debug, Clone, Default)]
+pub struct SceneArgs {
+    /// The scene file (.obj, .gltf, .glb); omitted: the built-in scene.
+    pub scene: Option<PathBuf>,
+    /// glTF: which scene of the file to load (default: its default scene).
+    #[arg(long, value_name = "N")]
+    pub scene_index: Option<usize>,
+}
+
+/// Camera and light overrides.
+#[derive(Args, Debug, Clone, Default)]
+pub struct ViewArgs {
+    /// Camera position (default: the scene's camera, else framed from the bounding box).
+    #[arg(long, value_parser = parse::vec3, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    pub eye: Option<Vec3>,
+    /// Point the camera looks at.
+    #[arg(long, value_parser = parse::vec3, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    pub target: Option<Vec3>,
+    /// Camera up vector.
+    #[arg(long, value_parser = parse::vec3, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    pub up: Option<Vec3>,
+    /// Vertical field of view in degrees.
+    #[arg(long, value_parser = parse::fov, value_name = "DEG")]
+    pub fov: Option<f32>,
+    /// glTF: which of the file's cameras to use (default: the first).
+    #[arg(long, value_name = "N")]
+    pub camera_index: Option<usize>,
+    /// Add a point light of intensity R,G,B in W/sr (default 100,100,100); repeatable.
+    #[arg(long = "light", value_parser = parse::light, value_name = "X,Y,Z[:R,G,B]", allow_hyphen_values = true)]
+    pub lights: Vec<(Vec3, Color)>,
+}
+
+/// `render` options.
+#[derive(Args, Debug, Clone)]
+pub struct RenderArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    #[command(flatten)]
+    pub view: ViewArgs,
+    /// Output image: .png (sRGB), .exr or .pfm (linear).
+    #[arg(short, long, default_value = "output.png", value_name = "FILE")]
+    pub output: PathBuf,
+    /// Image size.
+    #[arg(long, value_parser = parse::size, default_value = "512x512", value_name = "WxH")]
+    pub size: (u32, u32),
+    /// N for N×N stratified samples per pixel.
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=64), value_name = "N")]
+    pub samples: u32,
+    /// Put each sample at its stratum's centre instead of jittering it.
+    #[arg(long)]
+    pub no_jitter: bool,
+    /// Maximum recursion depth of reflection and refraction.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(0..=64), value_name = "D")]
+    pub max_depth: u32,
+    /// Seed of the per-pixel sample streams.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024), value_name = "N")]
+    pub threads: Option<u32>,
+    /// What to write: the shaded colour, or the primary hit's depth, primitive index or normal.
+    #[arg(long, default_value = "color", value_parser = |s: &str| s.parse::<Aov>())]
+    pub aov: Aov,
+    /// Accelerator.
+    #[arg(long, default_value = "auto", value_parser = |s: &str| s.parse::<AccelKind>())]
+    pub accel: AccelKind,
+    /// Ray–triangle intersector.
+    #[arg(long, default_value = "watertight", value_parser = |s: &str| s.parse::<IntersectorKind>())]
+    pub intersector: IntersectorKind,
+    /// Write the render summary as JSON.
+    #[arg(long, value_name = "FILE.json")]
+    pub stats: Option<PathBuf>,
+    /// No progress bar and no summary.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+impl Default for RenderArgs {
+    fn default() -> Self {
+        let cli = Cli::parse_from(["prtracer", "render"]);
+        match cli.command {
+            Some(Command::Render(r)) => r,
+            _ => unreachable!("'render' parses as the render command"),
+        }
+    }
+}
+
+/// `info` options.
+#[derive(Args, Debug, Clone)]
+pub struct InfoArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+}

@@ -1,0 +1,183 @@
+//! The shading record of a closest hit, and the rays spawned from it.
+
+use crate::light::{Light, LightSample};
+use crate::material::{refract, Material, ShadingFrame};
+use crate::numerics::{offset_ray_origin, orthonormal_basis};
+use crate::ray::Ray;
+use glam::{Vec2, Vec3A};
+
+/// A shadow ray stops this fraction short of the light, so that geometry exactly at the light's
+/// position does not shadow it (pbrt-v4's `ShadowEpsilon`, `util/math.h`).
+pub const SHADOW_EPSILON: f32 = 1e-4;
+
+/// Everything the tracer needs to shade a hit, derived once from the accelerator's
+/// [`Hit`](crate::Hit).
+///
+/// Surfaces are two-sided: both normals face the incoming ray (`view` side); `front_face` says
+/// whether the ray hit the side the surface's own normal points to (the outside, for a closed
+/// mesh or a sphere), which decides entering or leaving at dielectrics.
+#[derive(Clone, Copy, Debug)]
+pub struct Intersection<'a> {
+    /// Hit point (from barycentrics for triangles, re-projected onto spheres).
+    pub position: Vec3A,
+    /// Unit geometric normal, facing the incoming ray.
+    pub geometric_normal: Vec3A,
+    /// Unit shading normal (interpolated when the mesh has normals), on the same side as
+    /// `geometric_normal`.
+    pub shading_normal: Vec3A,
+    /// Unit direction back along the incoming ray (towards the viewer).
+    pub view: Vec3A,
+    /// Texture coordinates (origin bottom left).
+    pub uv: Vec2,
+    /// Unit tangent perpendicular to `shading_normal` (from the mesh's tangents or uv
+    /// derivatives when it has them), for anisotropic BRDFs.
+    pub tangent: Option<Vec3A>,
+    /// Distance along the incoming ray.
+    pub t: f32,
+    /// Scene-wide primitive index.
+    pub prim: u32,
+    /// The surface's material.
+    pub material: &'a Material,
+    /// True when the ray hit the side the surface normal points to.
+    pub front_face: bool,
+}
+
+impl<'a> Intersection<'a> {
+    /// The orthonormal shading frame: the shading normal, with the tangent when there is one
+    /// (Gram–Schmidt against the normal) or else Duff et al. 2017's branchless basis.
+    #[inline]
+    pub fn shading_frame(&self) -> ShadingFrame {
+        let n = self.shading_normal;
+        let t = self.tangent.map(|t| (t - n * n.dot(t)).normalize_or_zero()).filter(|t| *t != Vec3A::ZERO);
+        match t {
+            Some(t) => ShadingFrame { t, b: n.cross(t), n },
+            None => {
+                let (t, b) = orthonormal_basis(n);
+                ShadingFrame { t, b, n }
+            }
+        }
+    }
+
+    /// The origin for a ray leaving towards `dir`: the hit point moved off the surface along the
+    /// geometric normal on `dir`'s side ([`offset_ray_origin`], Wächter & Binder 2019).
+    #[inline]
+    pub fn spawn_origin(&self, dir: Vec3A) -> Vec3A {
+        let n = if dir.dot(self.geometric_normal) >= 0.0 { self.geometric_normal } else { -self.geometric_normal };
+        offset_ray_origin(self.position, n)
+    }
+
+    /// The shadow ray towards a light sample: from the offset origin along `s.wi`, stopping
+    /// [`SHADOW_EPSILON`] short of the light.
+    #[inline]
+    pub fn shadow_ray_towards(&self, s: &LightSample) -> Ray {
+        Ray::with_range(self.spawn_origin(s.wi), s.wi, 0.0, s.distance * (1.0 - SHADOW_EPSILON))
+    }
+
+    /// The shadow ray towards `light`, or `None` when the light delivers nothing here.
+    pub fn shadow_ray(&self, light: &Light) -> Option<Ray> {
+        light.illuminate(self.position).map(|s| self.shadow_ray_towards(&s))
+    }
+
+    /// Mirror direction of the view about the shading normal: `r = 2(n·v)n − v`.
+    #[inline]
+    pub fn reflected_dir(&self) -> Vec3A {
+        let n = self.shading_normal;
+        n * (2.0 * n.dot(self.view)) - self.view
+    }
+
+    /// The perfect mirror reflection ray.
+    #[inline]
+    pub fn reflected_ray(&self) -> Ray {
+        let r = self.reflected_dir();
+        Ray::new(self.spawn_origin(r), r)
+    }
+
+    /// The ratio `η_incident / η_transmitted` at this hit: entering (front face) `1/ior`,
+    /// leaving `ior`.
+    #[inline]
+    pub fn eta(&self) -> f32 {
+        if self.front_face {
+            1.0 / self.material.ior
+        } else {
+            self.material.ior
+        }
+    }
+
+    /// The refraction direction by Snell's law (see [`refract`]), `None` on total internal
+    /// reflection.
+    #[inline]
+    pub fn refracted_dir(&self) -> Option<Vec3A> {
+        refract(-self.view, self.shading_normal, self.eta()).map(|t| t.normalize())
+    }
+
+    /// The refracted ray; on total internal reflection, the reflected ray instead.
+    #[inline]
+    pub fn refracted_ray(&self) -> Ray {
+        match self.refracted_dir() {
+            Some(t) => Ray::new(self.spawn_origin(t), t),
+            None => self.reflected_ray(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn at<'a>(m: &'a Material, n: Vec3A, view: Vec3A, front: bool) -> Intersection<'a> {
+        Intersection {
+            position: Vec3A::ZERO,
+            geometric_normal: n,
+            shading_normal: n,
+            view,
+            uv: Vec2::ZERO,
+            tangent: None,
+            t: 1.0,
+            prim: 0,
+            material: m,
+            front_face: front,
+        }
+    }
+
+    #[test]
+    fn reflection_cases() {
+        let m = Material::default();
+        let s = std::f32::consts::FRAC_1_SQRT_2;
+        // Normal incidence reflects back.
+        assert_eq!(at(&m, Vec3A::Y, Vec3A::Y, true).reflected_dir(), Vec3A::Y);
+        // 45°: v = (−s, s, 0) → r = (s, s, 0).
+        let r = at(&m, Vec3A::Y, Vec3A::new(-s, s, 0.0), true).reflected_dir();
+        assert!((r - Vec3A::new(s, s, 0.0)).length() < 1e-6, "{r}");
+        let ray = at(&m, Vec3A::Y, Vec3A::new(-s, s, 0.0), true).reflected_ray();
+        assert!(ray.origin.y > 0.0, "origin leaves on the reflected side");
+    }
+
+    #[test]
+    fn refraction_enters_and_leaves() {
+        let glass = Material::glass("g", 1.5);
+        let s = std::f32::consts::FRAC_1_SQRT_2;
+        // Entering at 45°: bends towards the normal.
+        let is = at(&glass, Vec3A::Y, Vec3A::new(-s, s, 0.0), true);
+        let t = is.refracted_dir().unwrap();
+        assert!((t - Vec3A::new(0.4714045, -0.8819171, 0.0)).length() < 1e-6, "{t}");
+        assert!(is.refracted_ray().origin.y < 0.0, "origin on the transmitted side");
+        // Leaving at 45° (beyond the 41.8° critical angle): TIR gives the reflected ray.
+        let out = at(&glass, Vec3A::Y, Vec3A::new(-s, s, 0.0), false);
+        assert!(out.refracted_dir().is_none());
+        let r = out.refracted_ray();
+        assert!((r.dir - Vec3A::new(s, s, 0.0)).length() < 1e-6);
+        // Leaving at normal incidence goes straight on.
+        let t = at(&glass, Vec3A::Y, Vec3A::Y, false).refracted_dir().unwrap();
+        assert!((t + Vec3A::Y).length() < 1e-6);
+    }
+
+    #[test]
+    fn shadow_ray_stops_short_of_the_light() {
+        let m = Material::default();
+        let is = at(&m, Vec3A::Y, Vec3A::Y, true);
+        let l = Light::point(glam::Vec3::new(0.0, 10.0, 0.0), crate::Color::WHITE);
+        let r = is.shadow_ray(&l).unwrap();
+        assert_eq!(r.dir, Vec3A::Y);
+        assert!(r.origin.y > 0.0 && r.t_max < 10.0 && r.t_max > 9.99);
+    }
+}

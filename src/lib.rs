@@ -1,0 +1,50 @@
+//! # prtracer
+//!
+//! A BVH-accelerated Whitted ray tracer for OBJ (+MTL) and glTF 2.0 models.
+//!
+//! The data path runs one way: a [`Scene`] is loaded ([`load::load_scene`]) or built
+//! ([`builtin_scene`]); [`Scene::prepare`] takes it to world space and builds its
+//! [`Accelerator`]; a [`WhittedTracer`] renders a [`Film`] from the [`PreparedScene`]; [`output`]
+//! writes it as PNG, EXR or PFM.
+//!
+//! ```
+//! use prtracer::{builtin_scene, AccelConfig, RenderSettings, WhittedTracer};
+//! let scene = builtin_scene().prepare(&AccelConfig::default()).unwrap();
+//! let camera = scene.scene.cameras[0];
+//! let settings = RenderSettings { width: 32, height: 32, ..Default::default() };
+//! let (film, rays) = WhittedTracer::new(&scene, camera, settings).compute_image(None);
+//! assert_eq!(film.pixels.len(), 32 * 32);
+//! assert_eq!(rays.camera, 32 * 32);
+//! ```
+#![warn(missing_docs)]
+
+pub mod accel;
+pub mod builtin;
+pub mod camera;
+pub mod color;
+pub mod error;
+pub mod geometry;
+pub mod intersect;
+pub mod intersection;
+pub mod light;
+pub mod load;
+pub mod material;
+pub mod numerics;
+pub mod output;
+pub mod ray;
+pub mod scene;
+pub mod tracer;
+
+pub use accel::{AccelConfig, AccelKind, Accelerator, ListAccelerator, RayAccelerator};
+pub use builtin::builtin_scene;
+pub use camera::{Camera, Projection};
+pub use color::Color;
+pub use error::{Error, Result};
+pub use geometry::{Bounds, Geometry, Mesh, Sphere};
+pub use intersect::{IntersectorKind, MollerTrumbore, PlaneBarycentric, TriangleIntersector, Watertight};
+pub use intersection::Intersection;
+pub use light::{DirectionalLight, Light, LightSample, PointLight, SpotLight};
+pub use material::{Brdf, Bxdf, Material, Texture};
+pub use ray::{Hit, Ray};
+pub use scene::{PreparedScene, Scene, SceneCounts, SceneFeatures};
+pub use tracer::{render_aov, Aov, AovImage, Film, RayCounts, RenderSettings, RenderStats, WhittedTracer};

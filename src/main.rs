@@ -1,0 +1,19 @@
+//! The `prtracer` command line: a thin layer over the library.
+
+mod cli;
+
+use clap::Parser;
+use cli::{Cli, Command};
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        None => cli::render::run(&cli::RenderArgs::default()),
+        Some(Command::Render(args)) => cli::render::run(args),
+        Some(Command::Info(args)) => cli::info::run(args),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}

@@ -1,0 +1,108 @@
+//! Rays and the accelerators' small hit record.
+
+use glam::Vec3A;
+use std::fmt;
+
+/// A ray `origin + t·dir` for `t` in `[t_min, t_max]` (both ends inclusive).
+///
+/// Directions are normalized everywhere in the renderer, so `t` is a distance; the accelerators do
+/// not require it, but depth AOVs and light distances rely on it.
+#[derive(Clone, Copy, PartialEq)]
+pub struct Ray {
+    /// Where the ray starts.
+    pub origin: Vec3A,
+    /// Where it goes (unit length in the renderer).
+    pub dir: Vec3A,
+    /// Smallest accepted hit distance.
+    pub t_min: f32,
+    /// Largest accepted hit distance.
+    pub t_max: f32,
+}
+
+impl Ray {
+    /// A ray over `[0, +inf]`.
+    pub fn new(origin: Vec3A, dir: Vec3A) -> Self {
+        Ray { origin, dir, t_min: 0.0, t_max: f32::INFINITY }
+    }
+
+    /// A ray over `[t_min, t_max]`.
+    pub fn with_range(origin: Vec3A, dir: Vec3A, t_min: f32, t_max: f32) -> Self {
+        Ray { origin, dir, t_min, t_max }
+    }
+
+    /// The point at distance parameter `t`.
+    pub fn at(&self, t: f32) -> Vec3A {
+        self.origin + self.dir * t
+    }
+
+    /// True when origin, direction and range hold no NaN (infinite `t_max` is fine).
+    pub fn is_valid(&self) -> bool {
+        self.origin.is_finite() && self.dir.is_finite() && !self.t_min.is_nan() && !self.t_max.is_nan()
+    }
+}
+
+impl fmt::Debug for Ray {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "Ray {{ o: {}, d: {}, t: [{}, {}] }}", self.origin, self.dir, self.t_min, self.t_max)
+    }
+}
+impl fmt::Display for Ray {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        fmt::Debug::fmt(self, f)
+    }
+}
+
+/// What an accelerator returns for a closest hit: which primitive, where along the ray, and the
+/// barycentrics. Shading data (an [`Intersection`](crate::Intersection)) is derived from it once.
+///
+/// `u`, `v` are the barycentric weights of a triangle's second and third vertex (the first has
+/// `1 − u − v`); spheres report `u = v = 0`.
+#[derive(Clone, Copy, PartialEq, Debug)]
+pub struct Hit {
+    /// Distance along the ray.
+    pub t: f32,
+    /// Weight of vertex 1.
+    pub u: f32,
+    /// Weight of vertex 2.
+    pub v: f32,
+    /// The scene-wide primitive index (triangles first, then spheres).
+    pub prim: u32,
+}
+
+impl Hit {
+    /// The one ordering rule every accelerator uses, so that they can be compared bit for bit:
+    /// the smaller `t` wins; on equal `t` the smaller primitive index wins.
+    #[inline(always)]
+    pub fn is_closer_than(&self, other: &Hit) -> bool {
+        self.t < other.t || (self.t == other.t && self.prim < other.prim)
+    }
+}
+
+impl fmt::Display for Hit {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "hit prim {} at t={} (u={}, v={})", self.prim, self.t, self.u, self.v)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ties_go_to_the_smaller_primitive() {
+        let a = Hit { t: 1.0, u: 0.0, v: 0.0, prim: 3 };
+        let b = Hit { t: 1.0, u: 0.0, v: 0.0, prim: 7 };
+        assert!(a.is_closer_than(&b));
+        assert!(!b.is_closer_than(&a));
+        let c = Hit { t: 0.5, prim: 9, ..a };
+        assert!(c.is_closer_than(&a));
+    }
+
+    #[test]
+    fn at_walks_along_the_direction() {
+        let r = Ray::new(Vec3A::new(1.0, 2.0, 3.0), Vec3A::X);
+        assert_eq!(r.at(2.0), Vec3A::new(3.0, 2.0, 3.0));
+        assert!(r.is_valid());
+        assert!(!Ray::new(Vec3A::NAN, Vec3A::X).is_valid());
+    }
+}

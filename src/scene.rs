@@ -1,0 +1,342 @@
+//! The scene description, and the prepared (world-space, accelerated) scene the tracer queries.
+
+use crate::accel::{AccelConfig, Accelerator, RayAccelerator};
+use crate::camera::Camera;
+use crate::color::Color;
+use crate::error::{Error, Result};
+use crate::geometry::{Bounds, Geometry, Mesh, Sphere};
+use crate::intersection::Intersection;
+use crate::light::Light;
+use crate::material::Material;
+use crate::ray::{Hit, Ray};
+use glam::{Vec2, Vec3A};
+use std::time::{Duration, Instant};
+
+/// A scene as loaded or built: meshes (each with its object-to-world transform), spheres,
+/// materials, lights and cameras. [`Scene::prepare`] turns it into a [`PreparedScene`].
+#[derive(Clone, Debug, Default)]
+pub struct Scene {
+    /// Where the scene came from (file name or "built-in").
+    pub name: String,
+    /// Triangle meshes.
+    pub meshes: Vec<Mesh>,
+    /// Spheres.
+    pub spheres: Vec<Sphere>,
+    /// Materials; meshes and spheres refer to them by index.
+    pub materials: Vec<Material>,
+    /// Lights.
+    pub lights: Vec<Light>,
+    /// Cameras (the first is the default).
+    pub cameras: Vec<Camera>,
+    /// Radiance of rays that leave the scene.
+    pub background: Color,
+}
+
+/// What a prepared scene needs of the tracer: work that no surface needs is skipped.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct SceneFeatures {
+    /// Some material has a mirror part: reflection rays may be needed.
+    pub reflection: bool,
+    /// Some material has a dielectric part: refraction rays may be needed.
+    pub refraction: bool,
+    /// Some material has a texture.
+    pub textures: bool,
+    /// Some light exists: shadow rays may be needed.
+    pub lights: bool,
+}
+
+/// Counts for the one-line summary.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct SceneCounts {
+    /// Triangles, including those left out.
+    pub triangles: usize,
+    /// Triangles with NaN/Inf vertices, left out of the accelerator.
+    pub non_finite_triangles: usize,
+    /// Zero-area triangles, left out of the accelerator.
+    pub zero_area_triangles: usize,
+    /// Spheres.
+    pub spheres: usize,
+    /// Meshes.
+    pub meshes: usize,
+    /// Materials.
+    pub materials: usize,
+    /// Distinct textures.
+    pub textures: usize,
+    /// Lights.
+    pub lights: usize,
+    /// Cameras.
+    pub cameras: usize,
+}
+
+impl Scene {
+    /// An empty scene named `name`.
+    pub fn new(name: impl Into<String>) -> Self {
+        Scene { name: name.into(), ..Default::default() }
+    }
+
+    /// Adds a material and returns its index.
+    pub fn add_material(&mut self, m: Material) -> u32 {
+        self.materials.push(m);
+        (self.materials.len() - 1) as u32
+    }
+
+    /// World-space bounds of all geometry.
+    pub fn bounds(&self) -> Bounds {
+        let mut b = Bounds::EMPTY;
+        for m in &self.meshes {
+            b = b.union(&m.world_bounds());
+        }
+        for s in &self.spheres {
+            if s.is_valid() {
+                b = b.union(&s.bounds());
+            }
+        }
+        b
+    }
+
+    /// Counts of what the scene holds.
+    pub fn counts(&self) -> SceneCounts {
+        let mut c = SceneCounts {
+            spheres: self.spheres.len(),
+            meshes: self.meshes.len(),
+            materials: self.materials.len(),
+            lights: self.lights.len(),
+            cameras: self.cameras.len(),
+            ..Default::default()
+        };
+        for m in &self.meshes {
+            c.triangles += m.triangle_count();
+            let s = m.defect_stats();
+            c.non_finite_triangles += s.non_finite;
+            c.zero_area_triangles += s.zero_area;
+        }
+        let mut seen: Vec<*const crate::material::Texture> = Vec::new();
+        for m in &self.materials {
+            if let Some(t) = &m.base_color_texture {
+                let p = std::sync::Arc::as_ptr(t);
+                if !seen.contains(&p) {
+                    seen.push(p);
+                }
+            }
+        }
+        c.textures = seen.len();
+        c
+    }
+
+    /// Checks references and values: mesh indices and attribute lengths, material indices,
+    /// material parameters, sphere radii, light values.
+    pub fn validate(&self) -> Result<()> {
+        let nm = self.materials.len();
+        for m in &self.meshes {
+            m.validate().map_err(Error::Scene)?;
+            if m.material as usize >= nm {
+                return Err(Error::Scene(format!("mesh '{}' uses material {} of {nm}", m.name, m.material)));
+            }
+        }
+        for (i, s) in self.spheres.iter().enumerate() {
+            if !s.is_valid() {
+                return Err(Error::Scene(format!("sphere {i}: centre {} radius {} is not valid", s.center, s.radius)));
+            }
+            if s.material as usize >= nm {
+                return Err(Error::Scene(format!("sphere {i} uses material {} of {nm}", s.material)));
+            }
+        }
+        for m in &self.materials {
+            m.validate().map_err(Error::Scene)?;
+        }
+        for (i, l) in self.lights.iter().enumerate() {
+            if !l.is_valid() {
+                return Err(Error::Scene(format!("light {i} has non-finite values: {l}")));
+            }
+        }
+        Ok(())
+    }
+
+    /// What the tracer will need for this scene.
+    pub fn features(&self) -> SceneFeatures {
+        let used = |i: usize| {
+            self.meshes.iter().any(|m| m.material as usize == i)
+                || self.spheres.iter().any(|s| s.material as usize == i)
+        };
+        let mut f = SceneFeatures { lights: !self.lights.is_empty(), ..Default::default() };
+        for (i, m) in self.materials.iter().enumerate().filter(|(i, _)| used(*i)) {
+            f.reflection |= m.reflects();
+            f.refraction |= m.transmits();
+            f.textures |= m.base_color_texture.is_some();
+            let _ = i;
+        }
+        f
+    }
+
+    /// The camera used when the scene has none: it looks at the centre of the bounding box from
+    /// `centre + (0.6, 0.4, 1.0)·‖diagonal‖·1.2` (above, right and in front, +Z towards the
+    /// viewer), up +Y, vertical field of view 45° — the same rule as the Embree reference's
+    /// `--auto-camera`, so both frame a model identically. `None` for an empty scene.
+    pub fn framing_camera(&self) -> Option<Camera> {
+        let b = self.bounds();
+        if b.is_empty() {
+            return None;
+        }
+        let c = glam::Vec3::from(b.center());
+        let d = b.diagonal().max(1e-6);
+        Camera::look_at(c + glam::Vec3::new(0.6, 0.4, 1.0) * (d * 1.2), c, glam::Vec3::Y, 45.0)
+    }
+
+    /// The light added when the scene has none (and none is given on the command line): a white
+    /// point light at `centre + (−0.5, 1.5, 0.5)·‖diagonal‖` (above and to the left of the
+    /// framing camera), whose intensity gives an irradiance of 2.5 W/m² at the centre of the
+    /// bounding box, so a white Lambertian surface facing it has radiance ≈ 0.64.
+    pub fn default_light(&self) -> Option<Light> {
+        let b = self.bounds();
+        if b.is_empty() {
+            return None;
+        }
+        let c = glam::Vec3::from(b.center());
+        let offset = glam::Vec3::new(-0.5, 1.5, 0.5) * b.diagonal().max(1e-6);
+        Some(Light::point(c + offset, Color::splat(2.5 * offset.length_squared())))
+    }
+
+    /// Validates the scene, takes every mesh to world space and builds the accelerator.
+    pub fn prepare(mut self, config: &AccelConfig) -> Result<PreparedScene> {
+        self.validate()?;
+        let features = self.features();
+        let counts = self.counts();
+        let mut geometry = Geometry::default();
+        let mut mesh_first_triangle = Vec::with_capacity(self.meshes.len());
+        for m in &mut self.meshes {
+            m.bake_transform();
+            mesh_first_triangle.push(geometry.triangles.len() as u32);
+            geometry.triangles.extend((0..m.triangle_count()).map(|i| m.world_triangle(i)));
+        }
+        geometry.spheres = self.spheres.clone();
+        let start = Instant::now();
+        let accel = Accelerator::build(&geometry, config);
+        let build_time = start.elapsed();
+        Ok(PreparedScene { scene: self, geometry, mesh_first_triangle, accel, features, counts, build_time })
+    }
+}
+
+/// A scene in world space with its accelerator built: the two queries the tracer needs.
+pub struct PreparedScene {
+    /// The scene, with every mesh baked to world space.
+    pub scene: Scene,
+    /// The world-space primitives, in primitive order.
+    pub geometry: Geometry,
+    /// Primitive index of each mesh's first triangle.
+    mesh_first_triangle: Vec<u32>,
+    /// The accelerator.
+    pub accel: Accelerator,
+    /// What the tracer needs.
+    pub features: SceneFeatures,
+    /// What the scene holds.
+    pub counts: SceneCounts,
+    /// How long building the accelerator took.
+    pub build_time: Duration,
+}
+
+impl PreparedScene {
+    /// Any-hit query (shadow rays): true when something lies within the ray's range.
+    #[inline]
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        self.accel.occluded(ray)
+    }
+
+    /// Closest-hit query without shading data.
+    #[inline]
+    pub fn closest_hit(&self, ray: &Ray) -> Option<Hit> {
+        self.accel.closest_hit(ray)
+    }
+
+    /// Closest-hit query: the shading record of the nearest hit.
+    #[inline]
+    pub fn intersect(&self, ray: &Ray) -> Option<Intersection<'_>> {
+        self.closest_hit(ray).map(|h| self.intersection(ray, &h))
+    }
+
+    /// The mesh and local triangle index of triangle primitive `prim`.
+    #[inline]
+    pub fn triangle_source(&self, prim: u32) -> (usize, usize) {
+        let m = self.mesh_first_triangle.partition_point(|&first| first <= prim) - 1;
+        (m, (prim - self.mesh_first_triangle[m]) as usize)
+    }
+
+    /// Builds the shading record of `hit` on `ray`.
+    pub fn intersection(&self, ray: &Ray, hit: &Hit) -> Intersection<'_> {
+        let view = -ray.dir;
+        let n_tri = self.geometry.triangles.len() as u32;
+        if hit.prim >= n_tri {
+            let s = &self.geometry.spheres[(hit.prim - n_tri) as usize];
+            let p = ray.at(hit.t);
+            // Re-project onto the surface (pbrt-v4 `Sphere::Intersect`): removes the error of o + t·d.
+            let outward = (p - s.center).normalize();
+            let position = s.center + outward * s.radius;
+            let front_face = outward.dot(ray.dir) < 0.0;
+            let n = if front_face { outward } else { -outward };
+            let uv = Vec2::new(
+                0.5 + outward.z.atan2(outward.x) * (0.5 * std::f32::consts::FRAC_1_PI),
+                0.5 + outward.y.clamp(-1.0, 1.0).asin() * std::f32::consts::FRAC_1_PI,
+            );
+            let tangent = Some(Vec3A::new(-outward.z, 0.0, outward.x)).filter(|t| t.length_squared() > 1e-12);
+            return Intersection {
+                position,
+                geometric_normal: n,
+                shading_normal: n,
+                view,
+                uv,
+                tangent,
+                t: hit.t,
+                prim: hit.prim,
+                material: &self.scene.materials[s.material as usize],
+                front_face,
+            };
+        }
+        let (mi, ti) = self.triangle_source(hit.prim);
+        let mesh = &self.scene.meshes[mi];
+        let idx = mesh.indices[ti];
+        let [p0, p1, p2] = self.geometry.triangles[hit.prim as usize];
+        let (u, v) = (hit.u, hit.v);
+        let w = 1.0 - u - v;
+        let position = p0 * w + p1 * u + p2 * v;
+        let ng_out = (p1 - p0).cross(p2 - p0).normalize();
+        let front_face = ng_out.dot(ray.dir) < 0.0;
+        let ng = if front_face { ng_out } else { -ng_out };
+        let mut ns = ng;
+        if !mesh.normals.is_empty() {
+            let [a, b, c] = idx.map(|k| Vec3A::from(mesh.normals[k as usize]));
+            let n = (a * w + b * u + c * v).normalize_or_zero();
+            if n != Vec3A::ZERO && n.is_finite() {
+                ns = if n.dot(ng) < 0.0 { -n } else { n };
+            }
+        }
+        let mut uv = Vec2::ZERO;
+        let mut tangent = None;
+        if !mesh.uvs.is_empty() {
+            let [ta, tb, tc] = idx.map(|k| mesh.uvs[k as usize]);
+            uv = ta * w + tb * u + tc * v;
+            // dp/du from the uv parametrisation (pbrt-v4 `Triangle::InteractionFromIntersection`).
+            let (duv02, duv12) = (ta - tc, tb - tc);
+            let det = duv02.x * duv12.y - duv02.y * duv12.x;
+            if det.abs() > 1e-12 {
+                let (dp02, dp12) = (p0 - p2, p1 - p2);
+                let dpdu = (dp02 * duv12.y - dp12 * duv02.y) / det;
+                tangent = Some(dpdu).filter(|t| t.is_finite() && t.length_squared() > 0.0);
+            }
+        }
+        if !mesh.tangents.is_empty() {
+            let [a, b, c] = idx.map(|k| Vec3A::from(mesh.tangents[k as usize].truncate()));
+            tangent = Some(a * w + b * u + c * v).filter(|t| t.is_finite() && t.length_squared() > 0.0);
+        }
+        Intersection {
+            position,
+            geometric_normal: ng,
+            shading_normal: ns,
+            view,
+            uv,
+            tangent,
+            t: hit.t,
+            prim: hit.prim,
+            material: &self.scene.materials[mesh.material as usize],
+            front_face,
+        }
+    }
+}

@@ -1,0 +1,175 @@
+//! Whitted-style recursive ray tracing (Whitted 1980, "An Improved Illumination Model for Shaded
+//! Display"): direct light from point lights with shadow rays, perfect mirror reflection and
+//! refraction, recursively up to a maximum depth.
+
+use super::film::Film;
+use super::sampler::{PixelRng, StratifiedSampler};
+use super::stats::RayCounts;
+use crate::camera::Camera;
+use crate::color::Color;
+use crate::intersection::Intersection;
+use crate::material::fresnel_schlick;
+use crate::ray::Ray;
+use crate::scene::PreparedScene;
+use rayon::prelude::*;
+
+/// What to render and how finely.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderSettings {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// `N` for N×N stratified samples per pixel.
+    pub samples: u32,
+    /// Jitter samples within their strata (false: stratum centres).
+    pub jitter: bool,
+    /// Maximum recursion depth for reflection/refraction (0: direct light only).
+    pub max_depth: u32,
+    /// Seed of the per-pixel random streams.
+    pub seed: u64,
+    /// Secondary rays whose path weight falls below this are not traced (their contribution
+    /// is at most this fraction of the pixel).
+    pub min_throughput: f32,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        RenderSettings {
+            width: 512,
+            height: 512,
+            samples: 1,
+            jitter: true,
+            max_depth: 5,
+            seed: 0,
+            min_throughput: 1e-3,
+        }
+    }
+}
+
+/// The Whitted tracer over a prepared scene: `compute_image → trace_pixel → trace`.
+pub struct WhittedTracer<'s> {
+    scene: &'s PreparedScene,
+    camera: Camera,
+    settings: RenderSettings,
+}
+
+impl<'s> WhittedTracer<'s> {
+    /// A tracer for `scene` seen through `camera`.
+    pub fn new(scene: &'s PreparedScene, camera: Camera, settings: RenderSettings) -> Self {
+        WhittedTracer { scene, camera, settings }
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &RenderSettings {
+        &self.settings
+    }
+
+    /// Renders the whole image on the current rayon pool, rows in parallel. `on_row` is called
+    /// once per finished row (for progress bars). The result does not depend on the thread count:
+    /// each pixel's samples come from its own random stream.
+    pub fn compute_image(&self, on_row: Option<&(dyn Fn() + Sync)>) -> (Film, RayCounts) {
+        let (w, h) = (self.settings.width, self.settings.height);
+        let rows: Vec<(Vec<Color>, RayCounts)> = (0..h)
+            .into_par_iter()
+            .map(|y| {
+                let mut counts = RayCounts::default();
+                let row = (0..w).map(|x| self.trace_pixel(x, y, &mut counts)).collect();
+                if let Some(f) = on_row {
+                    f();
+                }
+                (row, counts)
+            })
+            .collect();
+        let mut film = Film { width: w, height: h, pixels: Vec::with_capacity((w * h) as usize) };
+        let mut counts = RayCounts::default();
+        for (row, c) in rows {
+            film.pixels.extend(row);
+            counts += c;
+        }
+        (film, counts)
+    }
+
+    /// The box-filtered average of the pixel's N×N stratified samples.
+    pub fn trace_pixel(&self, x: u32, y: u32, counts: &mut RayCounts) -> Color {
+        let s = &self.settings;
+        let sampler = StratifiedSampler { n: s.samples.max(1), jitter: s.jitter };
+        let mut rng = PixelRng::new(s.seed, x, y);
+        let mut sum = Color::BLACK;
+        sampler.for_each_sample(&mut rng, |sx, sy| {
+            let ray = self.camera.generate_ray(x, y, sx, sy, s.width, s.height);
+            counts.camera += 1;
+            sum += self.trace(&ray, 0, 1.0, counts);
+        });
+        sum / (sampler.n * sampler.n) as f32
+    }
+
+    /// Radiance arriving along `ray` at recursion `depth`, for a path of weight `throughput`.
+    pub fn trace(&self, ray: &Ray, depth: u32, throughput: f32, counts: &mut RayCounts) -> Color {
+        let Some(is) = self.scene.intersect(ray) else {
+            return self.scene.scene.background;
+        };
+        let m = is.material;
+        let mut radiance = m.emission;
+        let w_direct = m.diffuse_weight();
+        if w_direct > 0.0 {
+            radiance += self.direct_light(&is, counts) * w_direct;
+        }
+        if depth >= self.settings.max_depth {
+            return radiance;
+        }
+        let features = &self.scene.features;
+        let opaque = 1.0 - m.transparency;
+        let w_mirror = opaque * m.reflectivity;
+        let mut w_reflect = w_mirror;
+        let mut w_refract = 0.0;
+        if features.refraction && m.transparency > 0.0 {
+            let cos_i = is.view.dot(is.shading_normal);
+            let f = fresnel_schlick(cos_i, is.eta());
+            w_reflect += m.transparency * f;
+            w_refract = m.transparency * (1.0 - f);
+        }
+        let min = self.settings.min_throughput;
+        if w_refract > 0.0 && throughput * w_refract >= min {
+            match is.refracted_dir() {
+                Some(dir) => {
+                    counts.refraction += 1;
+                    let r = Ray::new(is.spawn_origin(dir), dir);
+                    radiance += self.trace(&r, depth + 1, throughput * w_refract, counts) * w_refract;
+                }
+                // Schlick's F and Snell's law agree on the critical angle; should rounding ever
+                // differ, total internal reflection sends the weight to the reflected ray.
+                None => w_reflect += w_refract,
+            }
+        }
+        if w_reflect > 0.0 && throughput * w_reflect >= min {
+            counts.reflection += 1;
+            let r = is.reflected_ray();
+            radiance += self.trace(&r, depth + 1, throughput * w_reflect, counts) * w_reflect;
+        }
+        radiance
+    }
+
+    /// `Σ_lights E · f_r · cosθ · visibility`. No shadow ray where the light is below the shading
+    /// or geometric surface, or where the BRDF is black.
+    fn direct_light(&self, is: &Intersection<'_>, counts: &mut RayCounts) -> Color {
+        let mut sum = Color::BLACK;
+        for light in &self.scene.scene.lights {
+            let Some(s) = light.illuminate(is.position) else { continue };
+            let cos = is.shading_normal.dot(s.wi);
+            if cos <= 0.0 || is.geometric_normal.dot(s.wi) <= 0.0 {
+                continue;
+            }
+            let f = is.material.eval_brdf(is, s.wi);
+            if f.is_black() {
+                continue;
+            }
+            counts.shadow += 1;
+            if self.scene.occluded(&is.shadow_ray_towards(&s)) {
+                continue;
+            }
+            sum += s.irradiance * f * cos;
+        }
+        sum
+    }
+}
