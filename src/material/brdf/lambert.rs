@@ -1,22 +1,36 @@
 //! The Lambertian (perfectly diffuse) BRDF.
 
-use super::Bxdf;
+use super::spec::{Key, Params};
+use super::{above, Bxdf};
 use crate::color::Color;
 use glam::Vec3A;
 use std::f32::consts::FRAC_1_PI;
+use std::fmt;
 
-/// Lambert 1760: a constant BRDF `f_r = albedo / π`, which reflects the fraction `albedo` of the
-/// incident irradiance (∫ f_r cosθ dω = albedo). The albedo is the material's base colour.
+/// Lambert 1760, *Photometria*: a constant BRDF `f_r = albedo / π`, which reflects the fraction
+/// `albedo` of the incident irradiance (`∫ f_r cosθ dω = albedo`). The albedo is the material's
+/// base colour. Reciprocal; energy-conserving for albedo ≤ 1. `--brdf lambert` (no keys).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Lambert;
 
 impl Bxdf for Lambert {
     #[inline]
     fn eval(&self, wo: Vec3A, wi: Vec3A, base_color: Color) -> Color {
-        if wo.z <= 0.0 || wi.z <= 0.0 {
+        if !above(wo, wi) {
             return Color::BLACK;
         }
         base_color * FRAC_1_PI
+    }
+}
+
+impl Params for Lambert {
+    const NAME: &'static str = "lambert";
+    const KEYS: &'static [Key] = &[];
+    fn set(&mut self, _key: &str, _value: &str) -> Result<bool, String> {
+        Ok(false)
+    }
+    fn write_params(&self, _f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        Ok(())
     }
 }
 
@@ -30,5 +44,7 @@ mod tests {
         let f = Lambert.eval(Vec3A::Z, Vec3A::new(0.6, 0.0, 0.8), a);
         assert_eq!(f, a * FRAC_1_PI);
         assert_eq!(Lambert.eval(Vec3A::Z, Vec3A::new(0.6, 0.0, -0.8), a), Color::BLACK);
+        // Exactly at the horizon (n·l = 0): black, not a division by zero somewhere.
+        assert_eq!(Lambert.eval(Vec3A::Z, Vec3A::X, a), Color::BLACK);
     }
 }

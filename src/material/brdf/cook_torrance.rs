@@ -1,0 +1,309 @@
+//! The Cook-Torrance microfacet BRDF with Beckmann or GGX facets, Schlick's Fresnel and the
+//! V-cavity or Smith masking-shadowing term, parametrised like glTF 2.0's metallic-roughness PBR.
+
+use super::spec::{choice, number, Key, Params};
+use super::{above, half_vector, schlick_fresnel, write_keys, Bxdf, MIN_COS};
+use crate::color::Color;
+use glam::Vec3A;
+use std::f32::consts::{FRAC_1_PI, PI};
+use std::fmt;
+
+/// The microfacet normal distribution `D(h)`, normalized so that `∫ D(h)·(n·h) dω_h = 1`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MicrofacetDistribution {
+    /// Beckmann 1963 (Cook & Torrance 1982's choice):
+    /// `D = exp(−tan²θ_h/α²) / (π α² cos⁴θ_h)` (Walter et al. 2007, eq. 25).
+    Beckmann,
+    /// Trowbridge & Reitz 1975, "GGX" in Walter et al. 2007 (eq. 33):
+    /// `D = α² / (π (1 + (α² − 1) cos²θ_h)²)`. Longer tails; glTF's choice.
+    Ggx,
+}
+
+/// The masking-shadowing (geometric attenuation) term `G(wo, wi)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Masking {
+    /// The course slides' / Cook & Torrance 1982's (after Torrance & Sparrow 1967 and Blinn
+    /// 1977) V-cavity term `G = min(1, 2(n·h)(n·wo)/(wo·h), 2(n·h)(n·wi)/(wo·h))`. It does not
+    /// depend on the roughness; Heitz 2014, "Understanding the Masking-Shadowing Function in
+    /// Microfacet-Based BRDFs" (JCGT 3(2)), shows it is a valid masking function (of a V-groove
+    /// microsurface).
+    VCavity,
+    /// Smith's height-correlated masking-shadowing (Heitz 2014):
+    /// `G = 1/(1 + Λ(wo) + Λ(wi))`, with GGX's exact `Λ = (√(1 + α² tan²θ) − 1)/2` (Heitz 2014)
+    /// and, for Beckmann, `Λ = 1/G₁ − 1` from Walter et al. 2007's rational fit of `G₁`
+    /// (eq. 27). glTF's choice (with GGX).
+    Smith,
+}
+
+/// Cook & Torrance 1982, "A Reflectance Model for Computer Graphics" (ACM TOG 1(1)), in the
+/// normalization of Walter, Marschner, Li, Torrance 2007 ("Microfacet Models for Refraction
+/// through Rough Surfaces", eq. 20):
+///
+/// `f_r = (1 − F)·(1 − metallic)·base/π + F·D(h)·G(wo, wi) / (4 (n·wo)(n·wi))`,
+/// `F = F₀ + (1 − F₀)(1 − wo·h)⁵` (Schlick 1994), `F₀ = mix(f0, base, metallic)`.
+///
+/// (Cook & Torrance wrote `π` where a normalized `D` needs 4; with their unnormalized Beckmann
+/// `D` the two agree up to that constant.) The parameters are glTF 2.0's metallic-roughness
+/// material (glTF 2.0 specification, Appendix B): `α = roughness²`, dielectric `F₀ = 0.04`
+/// (η = 1.5), metals take `F₀` from the base colour and have no diffuse part, and the diffuse part
+/// is weighted by `1 − F` — so a glTF material maps onto this model one to one (with `ggx` and
+/// `smith`). `α` is kept ≥ 10⁻³: a perfect mirror is the material's `reflectivity`, not a BRDF.
+///
+/// Reciprocal (`wo·h = wi·h`; `D`, `G` symmetric). Energy: the specular part alone conserves
+/// energy — single scattering loses some at high roughness (no multiple-scattering compensation)
+/// and never gains any — so metals do (tested with base colour 1). The dielectric combination does
+/// not quite: `1 − F` is taken at each pair's half vector, not from the energy the specular lobe
+/// actually reflects, so with a bright base colour the directional albedo exceeds 1 at grazing
+/// view angles (measured 1.15 at 89° for GGX-Smith, roughness ½, white; up to 1.65 for Beckmann
+/// V-cavity, roughness 0.3). That is glTF's own approximation, kept so glTF assets look as their
+/// authors saw them; at normal incidence it is ≤ 1.
+///
+/// Keys (`--brdf cook-torrance:roughness=0.4,metallic=0,d=ggx,g=v-cavity`): `roughness`
+/// (perceptual, 0..=1, α = roughness², default 0.4), `metallic` (0..=1, default 0), `f0`
+/// dielectric reflectance at normal incidence (0..=1, default 0.04), `d` = `ggx` | `beckmann`
+/// (default ggx), `g` = `v-cavity` | `smith` (default v-cavity, the slides' term).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CookTorrance {
+    /// Perceptual roughness; `α = roughness²`.
+    pub roughness: f32,
+    /// Metalness: 0 dielectric, 1 metal (blends F₀ and the diffuse part).
+    pub metallic: f32,
+    /// Dielectric reflectance at normal incidence.
+    pub f0: f32,
+    /// Facet distribution.
+    pub distribution: MicrofacetDistribution,
+    /// Masking-shadowing term.
+    pub masking: Masking,
+}
+
+impl Default for CookTorrance {
+    fn default() -> Self {
+        CookTorrance {
+            roughness: 0.4,
+            metallic: 0.0,
+            f0: 0.04,
+            distribution: MicrofacetDistribution::Ggx,
+            masking: Masking::VCavity,
+        }
+    }
+}
+
+/// Smallest `α` (a mirror is not a BRDF).
+const MIN_ALPHA: f32 = 1e-3;
+
+impl CookTorrance {
+    /// `α = roughness²`, at least 10⁻³.
+    #[inline]
+    pub fn alpha(&self) -> f32 {
+        (self.roughness * self.roughness).max(MIN_ALPHA)
+    }
+
+    /// The facet distribution `D(h)` for a unit half vector with `h_z > 0`.
+    ///
+    /// `sin²θ_h` is taken as `h_x² + h_y²`, not `1 − cos²θ_h`: near the peak of a sharp lobe the
+    /// latter cancels catastrophically in `f32` (a 1 % error in GGX's `1 + (α² − 1)cos²θ_h` at
+    /// `α = 0.0025`).
+    #[inline]
+    pub fn d(&self, h: Vec3A) -> f32 {
+        let a2 = self.alpha() * self.alpha();
+        let (c2, s2) = (h.z * h.z, h.x * h.x + h.y * h.y);
+        match self.distribution {
+            MicrofacetDistribution::Beckmann => {
+                let e = (-s2 / (c2 * a2)).exp();
+                // e underflows to 0 long before c2² does (no 0/0 at grazing h).
+                if e == 0.0 {
+                    0.0
+                } else {
+                    e / (PI * a2 * c2 * c2)
+                }
+            }
+            MicrofacetDistribution::Ggx => {
+                let q = s2 + a2 * c2;
+                a2 / (PI * q * q)
+            }
+        }
+    }
+
+    /// Smith's `Λ` for the unit direction `w` (`w_z` clamped to [`MIN_COS`]).
+    #[inline]
+    fn lambda(&self, w: Vec3A) -> f32 {
+        let a = self.alpha();
+        let c = w.z.max(MIN_COS);
+        let tan2 = (w.x * w.x + w.y * w.y) / (c * c);
+        match self.distribution {
+            MicrofacetDistribution::Ggx => 0.5 * ((1.0 + a * a * tan2).sqrt() - 1.0),
+            MicrofacetDistribution::Beckmann => {
+                // Walter et al. 2007, eq. 27: with x = 1/(α tanθ), G₁ ≈ (3.535x + 2.181x²) /
+                // (1 + 2.276x + 2.577x²) for x < 1.6, else 1.
+                let x = 1.0 / (a * tan2.sqrt());
+                if x >= 1.6 {
+                    0.0
+                } else {
+                    let g1 = (3.535 * x + 2.181 * x * x) / (1.0 + 2.276 * x + 2.577 * x * x);
+                    1.0 / g1 - 1.0
+                }
+            }
+        }
+    }
+
+    /// The masking-shadowing term for the unit half vector `h`, the two directions and
+    /// `wo·h = wi·h`.
+    #[inline]
+    pub fn g(&self, h: Vec3A, wo: Vec3A, wi: Vec3A, vh: f32) -> f32 {
+        match self.masking {
+            Masking::VCavity => {
+                let (nv, nl) = (wo.z.max(MIN_COS), wi.z.max(MIN_COS));
+                (2.0 * h.z * nv / vh).min(2.0 * h.z * nl / vh).min(1.0)
+            }
+            Masking::Smith => 1.0 / (1.0 + self.lambda(wo) + self.lambda(wi)),
+        }
+    }
+}
+
+impl Bxdf for CookTorrance {
+    #[inline]
+    fn eval(&self, wo: Vec3A, wi: Vec3A, base_color: Color) -> Color {
+        if !above(wo, wi) {
+            return Color::BLACK;
+        }
+        let Some((h, vh)) = half_vector(wo, wi) else { return Color::BLACK };
+        let (nv, nl) = (wo.z.max(MIN_COS), wi.z.max(MIN_COS));
+        let f0 = Color::splat(self.f0).lerp(base_color, self.metallic);
+        let f = schlick_fresnel(f0, vh);
+        let diffuse = (Color::WHITE - f) * base_color * ((1.0 - self.metallic) * FRAC_1_PI);
+        if h.z <= 0.0 {
+            return diffuse;
+        }
+        let specular = self.d(h) * self.g(h, wo, wi, vh) / (4.0 * nv * nl);
+        diffuse + f * specular
+    }
+}
+
+impl Params for CookTorrance {
+    const NAME: &'static str = "cook-torrance";
+    const KEYS: &'static [Key] = &[
+        Key { key: "roughness", doc: "perceptual roughness (glTF), α = roughness², 0..=1, default 0.4" },
+        Key { key: "metallic", doc: "metalness (glTF): F₀ = mix(f0, base, metallic), diffuse × (1 − metallic), 0..=1, default 0" },
+        Key { key: "f0", doc: "dielectric reflectance at normal incidence, 0..=1, default 0.04 (η = 1.5)" },
+        Key { key: "d", doc: "facet distribution: ggx or beckmann, default ggx" },
+        Key { key: "g", doc: "masking-shadowing: v-cavity (min(1, G_in, G_out), the slides') or smith (height-correlated), default v-cavity" },
+    ];
+    fn set(&mut self, key: &str, value: &str) -> Result<bool, String> {
+        match key {
+            "roughness" => self.roughness = number(value, 0.0, 1.0)?,
+            "metallic" => self.metallic = number(value, 0.0, 1.0)?,
+            "f0" => self.f0 = number(value, 0.0, 1.0)?,
+            "d" => {
+                self.distribution = [MicrofacetDistribution::Ggx, MicrofacetDistribution::Beckmann]
+                    [choice(value, &["ggx", "beckmann"])?]
+            }
+            "g" => self.masking = [Masking::VCavity, Masking::Smith][choice(value, &["v-cavity", "smith"])?],
+            _ => return Ok(false),
+        }
+        Ok(true)
+    }
+    fn write_params(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let d = match self.distribution {
+            MicrofacetDistribution::Ggx => "ggx",
+            MicrofacetDistribution::Beckmann => "beckmann",
+        };
+        let g = match self.masking {
+            Masking::VCavity => "v-cavity",
+            Masking::Smith => "smith",
+        };
+        write_keys(
+            f,
+            &[("roughness", &self.roughness), ("metallic", &self.metallic), ("f0", &self.f0), ("d", &d), ("g", &g)],
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: f32, b: f32, rel: f32) -> bool {
+        (a - b).abs() <= rel * b.abs().max(1e-6)
+    }
+
+    #[test]
+    fn normal_incidence_metal() {
+        // wi = wo = n: h = n, n·h = v·h = 1. D(1) = α²/(π(1 + α² − 1)²) = 1/(π α²) for GGX and
+        // exp(0)/(π α² · 1) = 1/(π α²) for Beckmann. G = min(1, 2, 2) = 1. F = F₀ = base
+        // (metallic = 1, (1 − 1)⁵ = 0). roughness ½ → α = ¼ → f = base/(4π·(1/16)) = 4·base/π.
+        let base = Color::new(1.0, 0.5, 0.25);
+        for d in [MicrofacetDistribution::Ggx, MicrofacetDistribution::Beckmann] {
+            let ct = CookTorrance { roughness: 0.5, metallic: 1.0, distribution: d, ..Default::default() };
+            let f = ct.eval(Vec3A::Z, Vec3A::Z, base);
+            for c in 0..3 {
+                assert!(close(f[c], 4.0 * base[c] / PI, 1e-5), "{d:?}: {f}");
+            }
+        }
+    }
+
+    #[test]
+    fn beckmann_off_peak_dielectric() {
+        // wo = n, h at 30° in the x-z plane → wi = 2(n·h)h − n = (2·cos30·sin30, 0, 2cos²30 − 1)
+        // = (0.8660254, 0, 0.5). n·h = v·h = cos 30°, n·wi = ½.
+        // V-cavity: 2·cos30·1/cos30 = 2, 2·cos30·½/cos30 = 1 → G = 1.
+        // Beckmann, α = ½: tan²30° = ⅓, cos⁴30° = 9/16: D = e^(−4/3)/(π·¼·9/16).
+        // F = 0.04 + 0.96(1 − cos30°)⁵; base black → no diffuse; f = F·D/(4·1·½).
+        let ct = CookTorrance {
+            roughness: 0.5f32.sqrt(),
+            distribution: MicrofacetDistribution::Beckmann,
+            ..Default::default()
+        };
+        let cos30 = 3f64.sqrt() / 2.0;
+        let d = (-4.0f64 / 3.0).exp() / (std::f64::consts::PI * 0.25 * 9.0 / 16.0);
+        let fr = 0.04 + 0.96 * (1.0 - cos30).powi(5);
+        let expected = (fr * d / 2.0) as f32;
+        let f = ct.eval(Vec3A::Z, Vec3A::new(0.8660254, 0.0, 0.5), Color::BLACK);
+        assert!(close(f.r, expected, 1e-4), "{f} vs {expected}");
+        // The dielectric diffuse part: (1 − F)·base/π at the same point, base = 1.
+        let fd = ct.eval(Vec3A::Z, Vec3A::new(0.8660254, 0.0, 0.5), Color::WHITE);
+        let expected = expected + ((1.0 - fr) / std::f64::consts::PI) as f32;
+        assert!(close(fd.r, expected, 1e-4), "{fd} vs {expected}");
+    }
+
+    #[test]
+    fn ggx_smith_against_hand_values() {
+        // wo = wi at 60° from n on opposite azimuths: h = n, D = 1/(π α²).
+        // GGX Λ(60°) = (√(1 + α² tan²60°) − 1)/2 = (√(1 + 3α²) − 1)/2; α = ½ → (√1.75 − 1)/2.
+        // G = 1/(1 + 2Λ) = 1/√1.75. F: v·h = ½ → 0.04 + 0.96/32 = 0.07.
+        // f = 0.07·(1/(π/4))·(1/√1.75)/(4·½·½).
+        let ct = CookTorrance { roughness: 0.5f32.sqrt(), masking: Masking::Smith, ..Default::default() };
+        let s = 0.75f32.sqrt();
+        let f = ct.eval(Vec3A::new(s, 0.0, 0.5), Vec3A::new(-s, 0.0, 0.5), Color::BLACK);
+        let expected = 0.07 * (4.0 / PI) / 1.75f32.sqrt();
+        assert!(close(f.g, expected, 1e-4), "{f} vs {expected}");
+        // The V-cavity at the same point: 2·1·½/½ = 2 → G = 1.
+        let vc = CookTorrance { masking: Masking::VCavity, ..ct };
+        let f = vc.eval(Vec3A::new(s, 0.0, 0.5), Vec3A::new(-s, 0.0, 0.5), Color::BLACK);
+        assert!(close(f.g, 0.07 * 4.0 / PI, 1e-4), "{f}");
+    }
+
+    #[test]
+    fn smaller_roughness_sharpens_the_lobe() {
+        // Peak (h = n) grows and the half-maximum angle of h shrinks as roughness → 0, for both
+        // distributions. The lobe is the reflected radiance f·cosθ_i for wo = n; its half-width
+        // is found by scanning θ_h (wi = wo mirrored about h).
+        for d in [MicrofacetDistribution::Ggx, MicrofacetDistribution::Beckmann] {
+            let mut last_peak = 0.0;
+            let mut last_width = f32::INFINITY;
+            for roughness in [0.8f32, 0.5, 0.3, 0.15, 0.05] {
+                let ct = CookTorrance { roughness, distribution: d, ..Default::default() };
+                let f_at = |th: f32| {
+                    let h = Vec3A::new(th.sin(), 0.0, th.cos());
+                    let wi = h * (2.0 * h.z) - Vec3A::Z;
+                    ct.eval(Vec3A::Z, wi, Color::BLACK).r * wi.z.max(0.0)
+                };
+                let peak = f_at(0.0);
+                let width = (1..10_000).map(|i| i as f32 * 0.785e-4).find(|&th| f_at(th) < 0.5 * peak).unwrap();
+                assert!(peak > last_peak * 1.5, "{d:?} r {roughness}: peak {peak} after {last_peak}");
+                assert!(width < last_width * 0.8, "{d:?} r {roughness}: width {width} after {last_width}");
+                last_peak = peak;
+                last_width = width;
+            }
+        }
+    }
+}
