@@ -23,6 +23,7 @@ pub mod builtin;
 pub mod camera;
 pub mod color;
 pub mod error;
+pub mod gallery;
 pub mod geometry;
 pub mod intersect;
 pub mod intersection;

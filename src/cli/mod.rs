@@ -1,13 +1,14 @@
 //! The command line: argument definitions and one module per subcommand. Binary-only; all the
 //! work is done by the library.
 
+pub mod gallery;
 pub mod info;
 pub mod parse;
 pub mod render;
 
 use clap::{Args, Parser, Subcommand};
 use glam::Vec3;
-use prtracer::{AccelKind, Aov, Color, IntersectorKind};
+use prtracer::{AccelKind, Aov, Brdf, Color, IntersectorKind};
 use std::path::PathBuf;
 
 /// A BVH-accelerated Whitted ray tracer for OBJ/MTL and glTF 2.0 models.
@@ -26,6 +27,8 @@ pub enum Command {
     Render(RenderArgs),
     /// Print what a scene file holds.
     Info(InfoArgs),
+    /// Render the BRDF gallery: one row of spheres per model, a parameter swept along each row.
+    Gallery(GalleryArgs),
 }
 
 /// Options shared by every command that loads a scene.
@@ -98,6 +101,11 @@ pub struct RenderArgs {
     /// Ray–triangle intersector.
     #[arg(long, default_value = "watertight", value_parser = |s: &str| s.parse::<IntersectorKind>())]
     pub intersector: IntersectorKind,
+    /// Replace every material's BRDF, keeping its base colour and texture: NAME[:KEY=VALUE,...],
+    /// NAME one of lambert, blinn-phong, schlick, oren-nayar, cook-torrance, ward,
+    /// ashikhmin-shirley, lafortune (keys and defaults: README, "BRDFs").
+    #[arg(long, value_parser = |s: &str| s.parse::<Brdf>(), value_name = "NAME[:KEY=VALUE,...]")]
+    pub brdf: Option<Brdf>,
     /// Write the render summary as JSON.
     #[arg(long, value_name = "FILE.json")]
     pub stats: Option<PathBuf>,
@@ -121,4 +129,21 @@ impl Default for RenderArgs {
 pub struct InfoArgs {
     #[command(flatten)]
     pub scene: SceneArgs,
+}
+
+/// `gallery` options.
+#[derive(Args, Debug, Clone)]
+pub struct GalleryArgs {
+    /// Output image (.png).
+    #[arg(short, long, default_value = "gallery.png", value_name = "FILE")]
+    pub output: PathBuf,
+    /// Width of one cell in pixels.
+    #[arg(long, default_value_t = 112, value_parser = clap::value_parser!(u32).range(48..=1024), value_name = "PX")]
+    pub cell: u32,
+    /// N for N×N stratified samples per pixel.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=16), value_name = "N")]
+    pub samples: u32,
+    /// No summary line.
+    #[arg(short, long)]
+    pub quiet: bool,
 }

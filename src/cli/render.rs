@@ -78,6 +78,12 @@ pub fn run(args: &RenderArgs) -> Result<()> {
 
 fn render(args: &RenderArgs, threads: usize) -> Result<()> {
     let mut scene = load(&args.scene)?;
+    if let Some(brdf) = &args.brdf {
+        // One model on every material; base colours and textures stay.
+        for m in &mut scene.materials {
+            m.brdf = brdf.clone();
+        }
+    }
     apply_lights(&mut scene, &args.view);
     let camera = camera(&scene, &args.view)?;
     let config = AccelConfig { kind: args.accel, intersector: args.intersector };

@@ -9,7 +9,7 @@ use std::fmt;
 
 /// The largest directional albedo of the normalized lobe with `k_s = 1` over all exponents and
 /// directions (1.0753 ± 0.0002 at `n = 8`, normal incidence), rounded up.
-pub const MAX_LOBE_ALBEDO: f32 = 1.076;
+pub const BLINN_PHONG_MAX_LOBE_ALBEDO: f32 = 1.076;
 
 /// Blinn 1977, "Models of Light Reflection for Computer Synthesized Pictures" (SIGGRAPH 77),
 /// the course slides' form: `f_r = k_d/π + k_s · N(n) · (h·n)^n` with `h = normalize(wi + wo)`.
@@ -22,7 +22,7 @@ pub const MAX_LOBE_ALBEDO: f32 = 1.076;
 /// `k_d` is the material's base colour. Reciprocal (h is symmetric in wi, wo).
 ///
 /// `(n+8)/(8π)` is an approximation: the directional albedo of the normalized lobe with
-/// `k_s = 1` is 1 at `n = 0`, 1 again as `n → ∞`, and peaks at [`MAX_LOBE_ALBEDO`] = 1.076 at
+/// `k_s = 1` is 1 at `n = 0`, 1 again as `n → ∞`, and peaks at [`BLINN_PHONG_MAX_LOBE_ALBEDO`] = 1.076 at
 /// normal incidence near `n = 8` (measured by the energy test in `brdf/tests.rs`), so
 /// `k_d + 1.076·k_s ≤ 1` keeps the whole BRDF energy-conserving.
 ///

@@ -41,12 +41,12 @@ mod spec;
 mod ward;
 
 pub use ashikhmin_shirley::AshikhminShirley;
-pub use blinn_phong::BlinnPhong;
+pub use blinn_phong::{BlinnPhong, BLINN_PHONG_MAX_LOBE_ALBEDO};
 pub use cook_torrance::{CookTorrance, Masking, MicrofacetDistribution};
-pub use lafortune::{Lafortune, LafortuneLobe};
+pub use lafortune::{Lafortune, LafortuneLobe, MAX_LOBES};
 pub use lambert::Lambert;
 pub use oren_nayar::OrenNayar;
-pub use schlick::{Schlick, SchlickLayer};
+pub use schlick::{Schlick, SchlickLayer, SCHLICK_TWO_LAYER_MAX_ALBEDO};
 pub use spec::{BrdfSpecError, Key};
 pub use ward::{Ward, WardNormalization};
 

@@ -75,10 +75,10 @@ fn conserving_cases() -> Vec<Case> {
     vec![
         case("lambert", Brdf::Lambert(Lambert), 1.0, (0.5, 0.5)),
         // Blinn-Phong: the normalized lobe's albedo exceeds k_s by up to 7.6 % (blinn_phong.rs), so
-        // its documented condition is k_d + MAX_LOBE_ALBEDO·k_s ≤ 1.
+        // its documented condition is k_d + BLINN_PHONG_MAX_LOBE_ALBEDO·k_s ≤ 1.
         case("blinn-phong n=1", Brdf::BlinnPhong(bp(1.0, BP_KS)), 0.0, (phong_width(1.0), phong_width(1.0))),
         case("blinn-phong n=8", Brdf::BlinnPhong(bp(8.0, BP_KS)), 0.0, (phong_width(8.0), phong_width(8.0))),
-        case("blinn-phong n=64 + diffuse", Brdf::BlinnPhong(bp(64.0, 0.5)), 1.0 - 0.5 * MAX_LOBE_ALBEDO, (phong_width(64.0), phong_width(64.0))),
+        case("blinn-phong n=64 + diffuse", Brdf::BlinnPhong(bp(64.0, 0.5)), 1.0 - 0.5 * BLINN_PHONG_MAX_LOBE_ALBEDO, (phong_width(64.0), phong_width(64.0))),
         case("blinn-phong n=1000", Brdf::BlinnPhong(bp(1000.0, BP_KS)), 0.0, (phong_width(1000.0), phong_width(1000.0))),
         case("schlick r=1", Brdf::Schlick(sch(1.0, 1.0)), 1.0, (0.5, 0.5)),
         case("schlick r=.75", Brdf::Schlick(sch(0.75, 1.0)), 1.0, (0.87, 0.87)),
@@ -141,8 +141,8 @@ fn conserving_cases() -> Vec<Case> {
 }
 
 /// `k_s` that makes the normalized Blinn-Phong lobe's worst albedo 1.
-const BP_KS: f32 = 1.0 / MAX_LOBE_ALBEDO;
-use super::blinn_phong::MAX_LOBE_ALBEDO;
+const BP_KS: f32 = 1.0 / BLINN_PHONG_MAX_LOBE_ALBEDO;
+
 
 fn two_layer_rough_bottom() -> Schlick {
     let mut s = Schlick::layered(0.2, 1.0);
@@ -445,7 +445,7 @@ fn blinn_phong_normalized_lobe_overshoots_by_at_most_its_documented_bound() {
         let c = case("bp", Brdf::BlinnPhong(b), 0.0, (phong_width(n), phong_width(n)));
         for wo in [Vec3A::Z, dir(0.3, 0.0), dir(1.0, 0.0)] {
             let e = albedo(&c, wo, 48, 6, 12);
-            assert!(e.mean <= MAX_LOBE_ALBEDO as f64 + 4.0 * e.stderr, "n = {n}: {} ± {}", e.mean, e.stderr);
+            assert!(e.mean <= BLINN_PHONG_MAX_LOBE_ALBEDO as f64 + 4.0 * e.stderr, "n = {n}: {} ± {}", e.mean, e.stderr);
             max = max.max(e.mean);
         }
     }
@@ -485,7 +485,7 @@ fn schlick_two_layers_overshoot_slightly_at_grazing_angles() {
     println!("schlick two layers: max albedo {max:.4}");
     assert!(max > 1.0, "the documented overshoot is gone: {max}");
 }
-use super::schlick::SCHLICK_TWO_LAYER_MAX_ALBEDO;
+
 
 #[test]
 fn gltf_dielectric_combination_gains_energy_at_grazing_angles() {
