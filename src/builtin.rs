@@ -41,8 +41,8 @@ pub fn builtin_scene() -> Scene {
         Sphere::new(Vec3::new(9.5, 1.0, -1.5), 1.0, yellow),
     ];
     scene.lights = vec![
-        Light::point(Vec3::new(12.0, 30.0, 14.0), Color::new(1100.0, 1000.0, 900.0)),
-        Light::point(Vec3::new(-20.0, 18.0, 8.0), Color::new(160.0, 180.0, 240.0)),
+        Light::point(Vec3::new(-10.0, 30.0, -4.0), Color::new(1000.0, 900.0, 800.0)),
+        Light::point(Vec3::new(24.0, 18.0, 14.0), Color::new(300.0, 330.0, 420.0)),
     ];
     scene.cameras.push(Camera::look_at(BUILTIN_EYE, BUILTIN_TARGET, Vec3::Y, BUILTIN_FOV).expect("valid camera"));
     scene.background = Color::new(0.02, 0.025, 0.04);

@@ -1,0 +1,112 @@
+//! The command line as a user drives it: outputs, the stats file, AOVs and error handling.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn prtracer(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_prtracer")).args(args).current_dir(dir).output().expect("run prtracer")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("prtracer-cli-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn renders_the_builtin_scene_with_stats() {
+    let d = scratch("stats");
+    let o = prtracer(&["render", "--size", "32x24", "--samples", "2", "-o", "img.png", "--stats", "s.json"], &d);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = image::open(d.join("img.png")).expect("a PNG was written");
+    assert_eq!((img.width(), img.height()), (32, 24));
+    let stats: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("s.json")).unwrap()).unwrap();
+    assert_eq!(stats["width"], 32);
+    assert_eq!(stats["height"], 24);
+    assert_eq!(stats["samples"], 4);
+    assert!(stats["seconds"].as_f64().unwrap() > 0.0);
+    assert_eq!(stats["rays"]["camera"], 32 * 24 * 4);
+    for kind in ["shadow", "reflection", "refraction"] {
+        assert!(stats["rays"][kind].as_u64().unwrap() > 0, "the built-in scene needs {kind} rays");
+    }
+}
+
+#[test]
+fn no_subcommand_renders_output_png() {
+    let d = scratch("default");
+    let o = prtracer(&[], &d);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = image::open(d.join("output.png")).unwrap();
+    assert_eq!((img.width(), img.height()), (512, 512));
+}
+
+#[test]
+fn depth_aov_is_a_pfm_of_primary_distances() {
+    let d = scratch("aov");
+    let o = prtracer(&["render", "--aov", "depth", "--size", "16x12", "-o", "d.pfm", "--quiet"], &d);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(d.join("d.pfm")).unwrap();
+    let header = b"Pf\n16 12\n-1.0\n";
+    assert_eq!(&bytes[..header.len()], header);
+    assert_eq!(bytes.len(), header.len() + 16 * 12 * 4);
+    let (w, h, c, data) = prtracer::output::read_pfm(&d.join("d.pfm")).unwrap();
+    assert_eq!((w, h, c), (16, 12, 1));
+    // The top-left corner looks over the floor into the background: a miss (+inf). The bottom
+    // row's centre sees the floor in front of the spheres: t = −eye.y / dir.y on the plane y = 0.
+    assert_eq!(data[0], f32::INFINITY);
+    let cam = prtracer::builtin_scene().cameras[0];
+    let ray = cam.generate_ray(8, 11, 0.5, 0.5, 16, 12);
+    let t_floor = -ray.origin.y / ray.dir.y;
+    let got = data[11 * 16 + 8];
+    assert!((got - t_floor).abs() < 1e-4 * t_floor, "{got} vs {t_floor}");
+    // prim: −1 on a miss, a floor triangle index (< 512) at the bottom.
+    let o = prtracer(&["render", "--aov", "prim", "--size", "16x12", "-o", "p.pfm", "--quiet"], &d);
+    assert!(o.status.success());
+    let (_, _, _, prim) = prtracer::output::read_pfm(&d.join("p.pfm")).unwrap();
+    assert_eq!(prim[0], -1.0);
+    assert!((0.0..512.0).contains(&prim[11 * 16 + 8]));
+}
+
+#[test]
+fn bad_input_fails_with_a_clear_message() {
+    let d = scratch("errors");
+    let cases: &[(&[&str], &str)] = &[
+        (&["render", "--size", "0x5"], "out of range"),
+        (&["render", "--size", "big"], "WIDTHxHEIGHT"),
+        (&["render", "--samples", "0"], "samples"),
+        (&["render", "--eye", "1,2"], "X,Y,Z"),
+        (&["render", "--fov", "200"], "field of view"),
+        (&["render", "--light", "0,1,0:1,1"], "R,G,B"),
+        (&["render", "--accel", "octree"], "unknown accelerator"),
+        (&["render", "--intersector", "fast"], "unknown intersector"),
+        (&["render", "--aov", "albedo"], "unknown AOV"),
+        (&["render", "-o", "image.bmp"], "unknown image format"),
+        (&["render", "does-not-exist.obj"], "does-not-exist.obj"),
+        (&["render", "scene.xyz"], "unsupported scene format"),
+        (&["render", "--eye", "0,2,0", "--target", "0,2,0"], "degenerate camera"),
+        (&["render", "--bogus"], "--bogus"),
+    ];
+    for (args, needle) in cases {
+        let o = prtracer(args, &d);
+        assert!(!o.status.success(), "{args:?} should fail");
+        let err = stderr(&o);
+        assert!(err.contains(needle), "{args:?}: expected '{needle}' in: {err}");
+        assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+    }
+    assert!(!d.join("output.png").exists(), "nothing is written on error");
+}
+
+#[test]
+fn one_centred_sample_equals_the_pixel_centre_ray() {
+    // --samples 1 --no-jitter: every pixel is traced once through its centre, so the seed of the
+    // sample streams has nothing left to change.
+    let d = scratch("centre");
+    let a = prtracer(&["render", "--samples", "1", "--no-jitter", "--size", "8x8", "-o", "a.pfm", "--quiet"], &d);
+    let b = prtracer(&["render", "--samples", "1", "--no-jitter", "--size", "8x8", "-o", "b.pfm", "--quiet", "--seed", "9"], &d);
+    assert!(a.status.success() && b.status.success());
+    assert_eq!(std::fs::read(d.join("a.pfm")).unwrap(), std::fs::read(d.join("b.pfm")).unwrap(), "no randomness left");
+}

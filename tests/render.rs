@@ -1,0 +1,165 @@
+//! Shading tests with expected values from the formulas on paper: Lambert under a point light,
+//! hard shadows, supersampled edges, determinism across thread counts, and one pixel of the
+//! built-in scene recomputed independently.
+
+use glam::{Vec3, Vec3A};
+use prtracer::{
+    builtin_scene, AccelConfig, Camera, Color, DirectionalLight, Light, Material, Mesh, PreparedScene, RenderSettings,
+    Scene, Sphere, WhittedTracer,
+};
+
+/// A square of side `2·half` in the plane z = `z`, facing +z.
+fn quad(x0: f32, x1: f32, y0: f32, y1: f32, z: f32, material: u32) -> Mesh {
+    let mut m = Mesh::new("quad", material);
+    m.positions = vec![Vec3::new(x0, y0, z), Vec3::new(x1, y0, z), Vec3::new(x1, y1, z), Vec3::new(x0, y1, z)];
+    m.indices = vec![[0, 1, 2], [0, 2, 3]];
+    m
+}
+
+fn settings(w: u32, h: u32, samples: u32, jitter: bool) -> RenderSettings {
+    RenderSettings { width: w, height: h, samples, jitter, ..Default::default() }
+}
+
+fn prepare(scene: Scene) -> PreparedScene {
+    scene.prepare(&AccelConfig::default()).expect("valid scene")
+}
+
+#[test]
+fn lambert_plane_lit_head_on() {
+    // Camera and a point light at the origin, a plane at distance d: the centre pixel sees
+    // L = albedo/π · I/d² (cosθ = 1).
+    let (albedo, intensity, d) = (0.6f32, 50.0f32, 4.0f32);
+    let mut scene = Scene::new("lambert");
+    let m = scene.add_material(Material::diffuse("grey", Color::splat(albedo)));
+    scene.meshes.push(quad(-10.0, 10.0, -10.0, 10.0, -d, m));
+    scene.lights.push(Light::point(Vec3::ZERO, Color::splat(intensity)));
+    let scene = prepare(scene);
+    let cam = Camera::look_at(Vec3::ZERO, -Vec3::Z, Vec3::Y, 30.0).unwrap();
+    let (film, rays) = WhittedTracer::new(&scene, cam, settings(3, 3, 1, false)).compute_image(None);
+    let expected = albedo / std::f32::consts::PI * intensity / (d * d);
+    let got = film.get(1, 1);
+    assert!((got.r - expected).abs() < 1e-5 * expected, "{got} vs {expected}");
+    assert_eq!(got.r, got.g);
+    assert_eq!(rays.camera, 9);
+    assert_eq!(rays.shadow, 9, "one shadow ray per lit hit");
+    assert_eq!(rays.reflection + rays.refraction, 0, "nothing reflects or refracts");
+}
+
+#[test]
+fn a_point_behind_an_occluder_is_black() {
+    // Light at (0, 0, 0) shining on a plane at z = −4; a sphere at (0, 0, −2) radius 0.5 shadows
+    // the plane around (0, 0, −4). The camera looks from the side so it sees the shadowed point.
+    let mut scene = Scene::new("shadow");
+    let m = scene.add_material(Material::diffuse("grey", Color::splat(0.8)));
+    scene.meshes.push(quad(-10.0, 10.0, -10.0, 10.0, -4.0, m));
+    scene.spheres.push(Sphere::new(Vec3A::new(0.0, 0.0, -2.0), 0.5, m));
+    scene.lights.push(Light::point(Vec3::ZERO, Color::splat(50.0)));
+    let scene = prepare(scene);
+    let eye = Vec3::new(3.0, 0.0, 0.0);
+    let cam = Camera::look_at(eye, Vec3::new(0.0, 0.0, -4.0), Vec3::Y, 20.0).unwrap();
+    let (film, _) = WhittedTracer::new(&scene, cam, settings(5, 5, 1, false)).compute_image(None);
+    assert_eq!(film.get(2, 2), Color::BLACK, "the centre pixel looks at (0,0,−4), in the sphere's shadow");
+    // Looking at (3, 0, −4) instead: the light reaches it.
+    let cam = Camera::look_at(Vec3::new(3.0, 0.0, 0.0), Vec3::new(3.0, 0.0, -4.0), Vec3::Y, 20.0).unwrap();
+    let (film, _) = WhittedTracer::new(&scene, cam, settings(5, 5, 1, false)).compute_image(None);
+    assert!(film.get(2, 2).r > 0.0);
+}
+
+#[test]
+fn supersampled_edge_pixels_become_fractional() {
+    // A plane covering x ≥ 0 at z = −1 under a directional light along −z: every hit has the same
+    // radiance L = albedo/π · E. In a 3×3 image with a 90° field of view the plane's edge x = 0
+    // splits the middle column in half, so with 4×4 strata at their centres exactly 8 of the 16
+    // samples hit: the edge pixel is L/2.
+    let (albedo, e) = (0.5f32, 2.0f32);
+    let mut scene = Scene::new("edge");
+    let m = scene.add_material(Material::diffuse("grey", Color::splat(albedo)));
+    scene.meshes.push(quad(0.0, 10.0, -10.0, 10.0, -1.0, m));
+    scene.lights.push(Light::Directional(DirectionalLight { direction: -Vec3A::Z, irradiance: Color::splat(e) }));
+    let scene = prepare(scene);
+    let cam = Camera::look_at(Vec3::ZERO, -Vec3::Z, Vec3::Y, 90.0).unwrap();
+    let (film, _) = WhittedTracer::new(&scene, cam, settings(3, 3, 4, false)).compute_image(None);
+    let full = albedo / std::f32::consts::PI * e;
+    assert_eq!(film.get(0, 1), Color::BLACK);
+    assert!((film.get(2, 1).r - full).abs() < 1e-6);
+    assert!((film.get(1, 1).r - full / 2.0).abs() < 1e-6, "edge pixel {}", film.get(1, 1));
+    // With one sample at the centre the edge pixel is all or nothing.
+    let (film, _) = WhittedTracer::new(&scene, cam, settings(3, 3, 1, false)).compute_image(None);
+    let c = film.get(1, 1).r;
+    assert!(c == 0.0 || (c - full).abs() < 1e-6);
+}
+
+#[test]
+fn image_does_not_depend_on_the_thread_count() {
+    let scene = prepare(builtin_scene());
+    let cam = scene.scene.cameras[0];
+    let render = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| WhittedTracer::new(&scene, cam, settings(40, 30, 2, true)).compute_image(None))
+    };
+    let (one, rays_one) = render(1);
+    for threads in [2, 3] {
+        let (many, rays) = render(threads);
+        assert!(one.pixels == many.pixels, "{threads} threads changed the image");
+        assert_eq!(rays_one, rays);
+    }
+    assert_eq!(one.non_finite_count(), 0);
+}
+
+/// Independent recomputation of one built-in-scene pixel that sees the floor: ray–plane
+/// intersection, the checkerboard colour and both lights' I/r²·albedo/π·cosθ with visibility
+/// tested against the five spheres, all in f64 here — none of it through the renderer.
+#[test]
+fn builtin_floor_pixel_matches_an_independent_computation() {
+    let scene_desc = builtin_scene();
+    let cam = scene_desc.cameras[0];
+    let (w, h) = (64u32, 64u32);
+    let scene = prepare(scene_desc.clone());
+    let (film, _) = WhittedTracer::new(&scene, cam, settings(w, h, 1, false)).compute_image(None);
+    let mut checked = 0;
+    for (px, py) in [(32u32, 60u32), (10, 40), (50, 45), (30, 50)] {
+        let ray = cam.generate_ray(px, py, 0.5, 0.5, w, h);
+        let (o, d) = (ray.origin.as_dvec3(), ray.dir.as_dvec3());
+        // Floor: y = 0, |x|, |z| ≤ 16, tiles of side 2; tile (i, j) is light when i + j is even.
+        let t = -o.y / d.y;
+        let p = o + d * t;
+        let blocks = |o: glam::DVec3, d: glam::DVec3, t_max: f64| {
+            scene_desc.spheres.iter().any(|s| {
+                let f = o - s.center.as_dvec3();
+                let b = f.dot(d);
+                let c = f.dot(f) - (s.radius as f64).powi(2);
+                let disc = b * b - c;
+                disc >= 0.0 && {
+                    let t0 = -b - disc.sqrt();
+                    let t1 = -b + disc.sqrt();
+                    (t0 > 1e-6 && t0 < t_max) || (t1 > 1e-6 && t1 < t_max)
+                }
+            })
+        };
+        if !(t > 0.0) || p.x.abs() >= 16.0 || p.z.abs() >= 16.0 || blocks(o, d, t) {
+            continue; // this pixel does not see the floor directly
+        }
+        let (i, j) = (((p.x + 16.0) / 2.0).floor() as i32, ((p.z + 16.0) / 2.0).floor() as i32);
+        let albedo = if (i + j) % 2 == 0 { [0.75, 0.75, 0.72] } else { [0.18, 0.18, 0.2] };
+        let mut l = [0.0f64; 3];
+        for light in &scene_desc.lights {
+            let Light::Point(pl) = light else { unreachable!("the built-in scene has point lights") };
+            let to = pl.position.as_dvec3() - p;
+            let dist = to.length();
+            let wi = to / dist;
+            if blocks(p, wi, dist) {
+                continue;
+            }
+            let e = [pl.intensity.r as f64, pl.intensity.g as f64, pl.intensity.b as f64];
+            for k in 0..3 {
+                l[k] += e[k] / (dist * dist) * albedo[k] / std::f64::consts::PI * wi.y;
+            }
+        }
+        let got = film.get(px, py);
+        for (k, g) in [got.r, got.g, got.b].into_iter().enumerate() {
+            assert!((g as f64 - l[k]).abs() < 1e-4 * l[k].max(1e-3), "pixel ({px},{py}) channel {k}: {g} vs {}", l[k]);
+        }
+        checked += 1;
+    }
+    assert!(checked >= 3, "expected most probe pixels to see the floor, checked {checked}");
+}
