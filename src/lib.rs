@@ -17,6 +17,9 @@
 //! assert_eq!(rays.camera, 32 * 32);
 //! ```
 #![warn(missing_docs)]
+// `!(x >= 0.0)` is how NaN is rejected on purpose throughout the numerical code: NaN fails every
+// comparison, so the negated form sends it down the "miss" branch.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod accel;
 pub mod builtin;

@@ -81,7 +81,7 @@ fn aov_preview(aov: &AovImage) -> Film {
             })
             .collect(),
         Aov::Normal => {
-            (0..n).map(|i| px(i)).map(|v| Color::new(v[0] * 0.5 + 0.5, v[1] * 0.5 + 0.5, v[2] * 0.5 + 0.5)).collect()
+            (0..n).map(px).map(|v| Color::new(v[0] * 0.5 + 0.5, v[1] * 0.5 + 0.5, v[2] * 0.5 + 0.5)).collect()
         }
     };
     Film { width: aov.width, height: aov.height, pixels }

@@ -136,7 +136,7 @@ fn builtin_floor_pixel_matches_an_independent_computation() {
                 }
             })
         };
-        if !(t > 0.0) || p.x.abs() >= 16.0 || p.z.abs() >= 16.0 || blocks(o, d, t) {
+        if t.is_nan() || t <= 0.0 || p.x.abs() >= 16.0 || p.z.abs() >= 16.0 || blocks(o, d, t) {
             continue; // this pixel does not see the floor directly
         }
         let (i, j) = (((p.x + 16.0) / 2.0).floor() as i32, ((p.z + 16.0) / 2.0).floor() as i32);

@@ -44,7 +44,7 @@ impl TriangleIntersector for MollerTrumbore {
         let inv_det = 1.0 / det;
         let s = ray.origin - tri.v0;
         let v = s.dot(p) * inv_det;
-        if !(v >= 0.0 && v <= 1.0) {
+        if !(0.0..=1.0).contains(&v) {
             return None;
         }
         let q = s.cross(tri.e1);
