@@ -113,3 +113,25 @@ fn one_centred_sample_equals_the_pixel_centre_ray() {
     assert!(a.status.success() && b.status.success());
     assert_eq!(std::fs::read(d.join("a.pfm")).unwrap(), std::fs::read(d.join("b.pfm")).unwrap(), "no randomness left");
 }
+
+#[test]
+fn exr_and_pfm_hold_the_same_linear_values_and_threads_do_not_matter() {
+    let d = scratch("formats");
+    let base = ["render", "--size", "20x10", "--samples", "2", "--quiet"];
+    let run = |extra: &[&str]| {
+        let args: Vec<&str> = base.iter().chain(extra).copied().collect();
+        let o = prtracer(&args, &d);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+    };
+    run(&["-o", "one.pfm", "--threads", "1"]);
+    run(&["-o", "two.pfm", "--threads", "2"]);
+    run(&["-o", "img.exr", "--threads", "2"]);
+    let one = std::fs::read(d.join("one.pfm")).unwrap();
+    assert_eq!(one, std::fs::read(d.join("two.pfm")).unwrap(), "1 and 2 threads give the same bytes");
+    let (w, h, c, pfm) = prtracer::output::read_pfm(&d.join("one.pfm")).unwrap();
+    assert_eq!((w, h, c), (20, 10, 3));
+    let exr = image::open(d.join("img.exr")).expect("a readable EXR").into_rgb32f();
+    assert_eq!(exr.dimensions(), (20, 10));
+    assert_eq!(exr.into_raw(), pfm, "EXR and PFM store the same linear floats");
+    assert!(pfm.iter().any(|&v| v > 0.0) && pfm.iter().all(|v| v.is_finite()));
+}

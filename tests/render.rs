@@ -163,3 +163,28 @@ fn builtin_floor_pixel_matches_an_independent_computation() {
     }
     assert!(checked >= 3, "expected most probe pixels to see the floor, checked {checked}");
 }
+
+/// A regression guard for everything the analytic tests above do not pin down (reflection,
+/// refraction, Blinn-Phong, anti-aliasing): the built-in scene at 48×48, 2×2 jittered samples,
+/// against `assets/golden/builtin-48.pfm`. The golden image was checked by eye (it is the README
+/// picture at a small size) and its floor pixels by `builtin_floor_pixel_matches_an_independent_computation`.
+/// Regenerate with `PRTRACER_BLESS=1 cargo test --release --test render golden` after a deliberate
+/// change to shading, and look at the new image before committing it.
+#[test]
+fn golden_builtin_image() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/golden/builtin-48.pfm");
+    let scene = prepare(builtin_scene());
+    let cam = scene.scene.cameras[0];
+    let (film, _) = WhittedTracer::new(&scene, cam, settings(48, 48, 2, true)).compute_image(None);
+    if std::env::var_os("PRTRACER_BLESS").is_some() {
+        prtracer::output::write_film(&film, &path).unwrap();
+        return;
+    }
+    let (w, h, c, golden) = prtracer::output::read_pfm(&path).expect("the golden image is in assets/golden");
+    assert_eq!((w, h, c), (48, 48, 3));
+    let got: Vec<f32> = film.pixels.iter().flat_map(|p| p.to_array()).collect();
+    let max_diff = got.iter().zip(&golden).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+    let rmse = (got.iter().zip(&golden).map(|(a, b)| (a - b).powi(2)).sum::<f32>() / got.len() as f32).sqrt();
+    // Tolerances allow last-bit differences from libm or compiler changes, not a shading change.
+    assert!(max_diff < 1e-3 && rmse < 1e-4, "differs from the golden image: max {max_diff}, rmse {rmse}");
+}
