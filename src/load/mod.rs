@@ -1,6 +1,8 @@
 //! Loading scene files: OBJ (+MTL) and glTF 2.0, chosen by extension.
 
+pub mod limits;
 mod obj;
+pub mod resolve;
 
 use crate::error::{Error, Result};
 use crate::scene::Scene;
