@@ -16,7 +16,13 @@ pub fn run(args: &GalleryArgs) -> Result<()> {
     let img = render_gallery(&gallery_rows(), &opts)?;
     img.save(&args.output).with_context(|| format!("{}: cannot write the gallery", args.output.display()))?;
     if !args.quiet {
-        println!("{}: {}x{} in {:.2} s", args.output.display(), img.width(), img.height(), start.elapsed().as_secs_f64());
+        println!(
+            "{}: {}x{} in {:.2} s",
+            args.output.display(),
+            img.width(),
+            img.height(),
+            start.elapsed().as_secs_f64()
+        );
     }
     Ok(())
 }

@@ -104,8 +104,8 @@ pub struct RenderArgs {
     /// Replace every material's BRDF, keeping its base colour and texture: NAME[:KEY=VALUE,...],
     /// NAME one of lambert, blinn-phong, schlick, oren-nayar, cook-torrance, ward,
     /// ashikhmin-shirley, lafortune (keys and defaults: README, "BRDFs").
-    #[arg(long, value_parser = |s: &str| s.parse::<Brdf>(), value_name = "NAME[:KEY=VALUE,...]")]
-    pub brdf: Option<Brdf>,
+    #[arg(long, value_parser = |s: &str| s.parse::<Brdf>().map(Box::new), value_name = "NAME[:KEY=VALUE,...]")]
+    pub brdf: Option<Box<Brdf>>,
     /// Write the render summary as JSON.
     #[arg(long, value_name = "FILE.json")]
     pub stats: Option<PathBuf>,

@@ -81,7 +81,7 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
     if let Some(brdf) = &args.brdf {
         // One model on every material; base colours and textures stay.
         for m in &mut scene.materials {
-            m.brdf = brdf.clone();
+            m.brdf = (**brdf).clone();
         }
     }
     apply_lights(&mut scene, &args.view);

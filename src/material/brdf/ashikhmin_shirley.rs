@@ -49,10 +49,8 @@ impl Bxdf for AshikhminShirley {
             return Color::BLACK;
         }
         let rs = self.specular;
-        let diffuse_scale = 28.0 / (23.0 * PI)
-            * (1.0 - rs)
-            * (1.0 - schlick_weight_half(wi.z))
-            * (1.0 - schlick_weight_half(wo.z));
+        let diffuse_scale =
+            28.0 / (23.0 * PI) * (1.0 - rs) * (1.0 - schlick_weight_half(wi.z)) * (1.0 - schlick_weight_half(wo.z));
         let diffuse = base_color * diffuse_scale;
         let Some((h, hk)) = half_vector(wo, wi) else { return diffuse };
         let hxy2 = h.x * h.x + h.y * h.y;
@@ -81,7 +79,10 @@ fn schlick_weight_half(c: f32) -> f32 {
 impl Params for AshikhminShirley {
     const NAME: &'static str = "ashikhmin-shirley";
     const KEYS: &'static [Key] = &[
-        Key { key: "rs", doc: "specular reflectance at normal incidence R_s (grey), 0..=1, default 0.05 (R_d is the base colour)" },
+        Key {
+            key: "rs",
+            doc: "specular reflectance at normal incidence R_s (grey), 0..=1, default 0.05 (R_d is the base colour)",
+        },
         Key { key: "n", doc: "sets nu and nv (isotropic)" },
         Key { key: "nu", doc: "exponent along the tangent, 0..=100000, default 100" },
         Key { key: "nv", doc: "exponent along the bitangent, 0..=100000, default 100" },

@@ -63,7 +63,10 @@ impl Params for BlinnPhong {
     const KEYS: &'static [Key] = &[
         Key { key: "ks", doc: "specular colour k_s (grey), 0..=1, default 0.04" },
         Key { key: "n", doc: "exponent n, 0..=100000, default 64" },
-        Key { key: "normalized", doc: "normalized lobe (n+8)/(8π) (true) or the slides' unnormalized one, default true" },
+        Key {
+            key: "normalized",
+            doc: "normalized lobe (n+8)/(8π) (true) or the slides' unnormalized one, default true",
+        },
     ];
     fn set(&mut self, key: &str, value: &str) -> Result<bool, String> {
         match key {

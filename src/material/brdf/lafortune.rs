@@ -112,7 +112,10 @@ impl Params for Lafortune {
         Key { key: "cy", doc: "C_y of the lobe (bitangent), -1..=1, default -1" },
         Key { key: "cz", doc: "C_z of the lobe (normal), -1..=1, default 1" },
         Key { key: "n", doc: "exponent of the lobe, 0..=100000, default 30" },
-        Key { key: "rs", doc: "albedo ρ_s of the lobe at normal incidence, 0..=1, default 0.2 (ρ_d is the base colour)" },
+        Key {
+            key: "rs",
+            doc: "albedo ρ_s of the lobe at normal incidence, 0..=1, default 0.2 (ρ_d is the base colour)",
+        },
     ];
     fn set(&mut self, key: &str, value: &str) -> Result<bool, String> {
         if self.count == 0 {

@@ -2,7 +2,7 @@
 //! masking, with a continuous diffuse ↔ glossy ↔ specular roughness, anisotropy, and one or two
 //! layers.
 
-use super::spec::{boolean, number, Key, Params};
+use super::spec::{boolean, choice, number, Key, Params};
 use super::{above, half_vector, schlick_fresnel, write_keys, Bxdf};
 use crate::color::Color;
 use glam::Vec3A;
@@ -135,7 +135,10 @@ impl Default for Schlick {
 impl Schlick {
     /// One layer of the base colour with Fresnel, roughness `r` and isotropy `p`.
     pub fn single(r: f32, p: f32) -> Self {
-        Schlick { top: SchlickLayer { reflectance: None, roughness: r, isotropy: p, fresnel: true, reemit: false }, bottom: None }
+        Schlick {
+            top: SchlickLayer { reflectance: None, roughness: r, isotropy: p, fresnel: true, reemit: false },
+            bottom: None,
+        }
     }
 
     /// Two layers: a grey varnish (`C₁ = 0.04`, Fresnel) of roughness `r`, isotropy `p` over a
@@ -143,7 +146,13 @@ impl Schlick {
     pub fn layered(r: f32, p: f32) -> Self {
         Schlick {
             top: SchlickLayer { reflectance: Some(0.04), roughness: r, isotropy: p, fresnel: true, reemit: false },
-            bottom: Some(SchlickLayer { reflectance: None, roughness: 1.0, isotropy: 1.0, fresnel: false, reemit: false }),
+            bottom: Some(SchlickLayer {
+                reflectance: None,
+                roughness: 1.0,
+                isotropy: 1.0,
+                fresnel: false,
+                reemit: false,
+            }),
         }
     }
 }
@@ -167,6 +176,7 @@ impl Bxdf for Schlick {
 
 impl Params for Schlick {
     const NAME: &'static str = "schlick";
+    const FIRST: &'static [&'static str] = &["layers"];
     const KEYS: &'static [Key] = &[
         Key { key: "layers", doc: "1 (S·D) or 2 (S₁D₁ + (1−S₁)S₂D₂: varnish over the base colour), default 1" },
         Key { key: "r", doc: "roughness of the (top) layer, 0 mirror ..= 1 Lambertian, default 0.25" },
@@ -180,17 +190,16 @@ impl Params for Schlick {
     fn set(&mut self, key: &str, value: &str) -> Result<bool, String> {
         match key {
             "layers" => {
-                let n = number(value, 1.0, 2.0)?;
                 let top = self.top;
-                *self = match n {
-                    n if n == 1.0 => Schlick { top: SchlickLayer { reflectance: None, ..top }, bottom: None },
-                    n if n == 2.0 => {
+                *self = match choice(value, &["1", "2"])? {
+                    0 => Schlick { top: SchlickLayer { reflectance: None, ..top }, bottom: None },
+                    _ => {
                         let mut s = Schlick::layered(top.roughness, top.isotropy);
                         s.top.fresnel = top.fresnel;
+                        s.top.reemit = top.reemit;
                         s.bottom = self.bottom.or(s.bottom);
                         s
                     }
-                    _ => return Err("expected 1 or 2".to_string()),
                 };
             }
             "r" => self.top.roughness = number(value, 0.0, 1.0)?,
@@ -200,7 +209,7 @@ impl Params for Schlick {
             "reemit" => self.top.reemit = boolean(value)?,
             "r2" | "p2" => {
                 let Some(bottom) = &mut self.bottom else {
-                    return Err("the bottom layer needs layers=2 (given before it)".to_string());
+                    return Err("the bottom layer needs layers=2".to_string());
                 };
                 if key == "r2" {
                     bottom.roughness = number(value, 0.0, 1.0)?;
@@ -217,7 +226,13 @@ impl Params for Schlick {
         let layers = if self.bottom.is_some() { 2 } else { 1 };
         write_keys(
             f,
-            &[("layers", &layers), ("r", &t.roughness), ("p", &t.isotropy), ("fresnel", &t.fresnel), ("reemit", &t.reemit)],
+            &[
+                ("layers", &layers),
+                ("r", &t.roughness),
+                ("p", &t.isotropy),
+                ("fresnel", &t.fresnel),
+                ("reemit", &t.reemit),
+            ],
         )?;
         if let Some(c) = t.reflectance {
             write!(f, ",c={c}")?;
@@ -258,7 +273,8 @@ mod tests {
         // r = ¾: b = 4·¾·¼ = ¾, a = 1 − b = ¼. Z(1) = 1/r = 4/3; G(½) = ½/(¾ − ⅜ + ½) = 4/7.
         // B = (16/49)(4/3)/(4π·¼) = (64/147)/π; with re-emission + (1 − 16/49)/π, giving
         // (64/147 + 33/49)/π = (163/147)/π. D = ¼/π + ¾·B. C = 1 without Fresnel → f = D.
-        let top = SchlickLayer { reflectance: Some(1.0), roughness: 0.75, isotropy: 1.0, fresnel: false, reemit: false };
+        let top =
+            SchlickLayer { reflectance: Some(1.0), roughness: 0.75, isotropy: 1.0, fresnel: false, reemit: false };
         let s = Schlick { top, bottom: None };
         let f = s.eval(at_deg(60.0, 0.0), at_deg(60.0, 180.0), Color::BLACK);
         let expected = (0.25 + 0.75 * (64.0 / 147.0)) / PI;

@@ -79,6 +79,9 @@ pub(crate) trait Params: Sized {
     const NAME: &'static str;
     /// The keys with their documentation.
     const KEYS: &'static [Key];
+    /// Keys applied before all others whatever their place in the list (keys that reset
+    /// others, like Schlick's `layers`), so that the order of the list does not matter.
+    const FIRST: &'static [&'static str] = &[];
     /// Sets `key` to `value`; `Err(reason)` for a bad value, `Ok(false)` for an unknown key.
     fn set(&mut self, key: &str, value: &str) -> Result<bool, String>;
     /// Checks relations between parameters once all keys are set.
@@ -90,7 +93,10 @@ pub(crate) trait Params: Sized {
 
     /// Applies a `key=value,...` list to `self`.
     fn apply(mut self, list: &str) -> Result<Self, BrdfSpecError> {
-        for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let items: Vec<&str> = list.split(',').map(str::trim).filter(|s| !s.is_empty()).collect();
+        let first = |item: &&str| Self::FIRST.iter().any(|k| item.split('=').next().map(str::trim) == Some(*k));
+        let ordered = items.iter().filter(|i| first(i)).chain(items.iter().filter(|i| !first(i)));
+        for &item in ordered {
             let Some((key, value)) = item.split_once('=') else {
                 return Err(BrdfSpecError::NotKeyValue { model: Self::NAME, item: item.to_string() });
             };
@@ -139,5 +145,8 @@ pub(crate) fn boolean(value: &str) -> Result<bool, String> {
 
 /// One of `choices` (returned as its index).
 pub(crate) fn choice(value: &str, choices: &[&str]) -> Result<usize, String> {
-    choices.iter().position(|c| c.eq_ignore_ascii_case(value)).ok_or_else(|| format!("expected one of {}", choices.join(", ")))
+    choices
+        .iter()
+        .position(|c| c.eq_ignore_ascii_case(value))
+        .ok_or_else(|| format!("expected one of {}", choices.join(", ")))
 }
