@@ -337,6 +337,23 @@ mod tests {
     }
 
     #[test]
+    fn sphere_tangents_run_along_the_latitude_circles() {
+        // What makes the anisotropic rows show anisotropy: at the front of each sphere (facing the
+        // camera, +z) the shading frame's tangent is horizontal (±x) and the bitangent vertical.
+        let rows = gallery_rows();
+        let (scene, _) = gallery_scene(&rows).unwrap();
+        let centre = scene.spheres[40].center;
+        let prepared = scene.prepare(&AccelConfig::default()).unwrap();
+        let ray = crate::Ray::new(centre + glam::Vec3A::new(0.05, 0.1, 5.0), -glam::Vec3A::Z);
+        let is = prepared.intersect(&ray).expect("the ray hits the sphere");
+        let f = is.shading_frame();
+        // Outward normal ≈ (0.125, 0.25, 0.96): tangent ∝ (−n_z, 0, n_x), exactly horizontal.
+        assert!(f.t.y.abs() < 1e-6 && f.t.x.abs() > 0.99, "t {}", f.t);
+        assert!(f.b.y.abs() > 0.96, "b {}", f.b);
+        assert!((f.t.cross(f.b) - f.n).length() < 1e-5);
+    }
+
+    #[test]
     fn glyphs_land_where_the_font_says() {
         // 'L' in font8x8: rows 0x0F, 0x06 ×3, 0x46, 0x66, 0x7F, 0x00 — bit 0 leftmost.
         let mut img = RgbImage::new(10, 10);

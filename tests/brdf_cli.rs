@@ -79,7 +79,8 @@ fn gallery_writes_a_labelled_png() {
     // 208 px of row labels + 7 cells; a 44 px title bar + 8 rows of round(48·1.18) = 57 px.
     assert_eq!((img.width(), img.height()), (208 + 7 * 48, 44 + 8 * 57));
     // The title is drawn in the label colour at the top left.
-    let title = (0..30).flat_map(|y| (0..200).map(move |x| (x, y))).filter(|&(x, y)| img.get_pixel(x, y).0 == [235, 235, 235]);
+    let title =
+        (0..30).flat_map(|y| (0..200).map(move |x| (x, y))).filter(|&(x, y)| img.get_pixel(x, y).0 == [235, 235, 235]);
     assert!(title.count() > 200);
     let o = prtracer(&["gallery", "-o", "g.jpg"], &d);
     assert!(!o.status.success() && stderr(&o).contains(".png"), "{}", stderr(&o));

@@ -2,6 +2,7 @@
 
 use super::GalleryArgs;
 use anyhow::{bail, Context, Result};
+use image::codecs::png::{CompressionType, FilterType, PngEncoder};
 use prtracer::gallery::{gallery_rows, render_gallery, GalleryOptions};
 use std::time::Instant;
 
@@ -14,7 +15,12 @@ pub fn run(args: &GalleryArgs) -> Result<()> {
     let start = Instant::now();
     let opts = GalleryOptions { cell: args.cell, samples: args.samples, seed: 0 };
     let img = render_gallery(&gallery_rows(), &opts)?;
-    img.save(&args.output).with_context(|| format!("{}: cannot write the gallery", args.output.display()))?;
+    // Best compression: the picture is meant to be committed to documentation.
+    let file = std::fs::File::create(&args.output)
+        .with_context(|| format!("{}: cannot create the gallery file", args.output.display()))?;
+    let encoder =
+        PngEncoder::new_with_quality(std::io::BufWriter::new(file), CompressionType::Best, FilterType::Adaptive);
+    img.write_with_encoder(encoder).with_context(|| format!("{}: cannot write the gallery", args.output.display()))?;
     if !args.quiet {
         println!(
             "{}: {}x{} in {:.2} s",

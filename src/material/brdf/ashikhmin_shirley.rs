@@ -18,9 +18,9 @@ use std::fmt;
 /// `n_u > n_v` makes the highlight narrower along the tangent, i.e. stretched across it, as on
 /// brushed metal. `R_d` is the base colour. The diffuse term is the paper's energy coupling: what
 /// the (Fresnel-weighted) specular layer does not reflect is what reaches the diffuse substrate.
-/// Reciprocal (every factor is symmetric in the directions). Energy-conserving by design;
-/// the lobe normalization is approximate (exact for `n·h`-peaked lobes at normal incidence), and
-/// the energy test in `brdf/tests.rs` bounds the directional albedo. At `h = n`,
+/// Reciprocal (every factor is symmetric in the directions). Energy-conserving by design (the
+/// lobe's normalization is approximate; the tests in `brdf/tests.rs` measure a directional albedo
+/// of at most 0.97 with `R_d = 1`, over exponents 1 to 1000, isotropic and not). At `h = n`,
 /// `(n·h)^e = 1` whatever `e`.
 ///
 /// Keys (`--brdf ashikhmin-shirley:rs=0.05,nu=100,nv=100`): `rs` specular reflectance at normal

@@ -23,7 +23,9 @@ use std::fmt;
 /// scattering) and flattens the shading of the lit side, like the Moon.
 ///
 /// Energy: the qualitative model drops the paper's interreflection term and is not exactly
-/// normalized; the energy test in `brdf/tests.rs` bounds its directional albedo for ρ = 1.
+/// normalized. With ρ = 1 its directional albedo rises slightly above 1 at grazing view angles for
+/// small σ (measured up to 1.015 at σ = 0.2; the test in `brdf/tests.rs` bounds it by 1.02) and
+/// falls below 1 for large σ (0.56 at normal incidence for σ = π/2).
 ///
 /// Keys (`--brdf oren-nayar:sigma=0.3`): `sigma` facet slope deviation σ in radians (0..=π/2,
 /// default 0.3 ≈ 17°).

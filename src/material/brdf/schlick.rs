@@ -109,15 +109,24 @@ pub const SCHLICK_TWO_LAYER_MAX_ALBEDO: f32 = 1.025;
 ///   over a bottom one (`C₂` the base colour, `S₂ = C₂`); the top reflects `S₁` and lets
 ///   `1 − S₁` through, which depends on the angle of incidence.
 ///
-/// See [`SchlickLayer`] for the factors. Reciprocal (every factor is symmetric in wi, wo);
-/// energy-conserving (the energy test bounds the directional albedo; the Dirac parts are not
-/// in `eval`).
+/// See [`SchlickLayer`] for the factors. Reciprocal (every factor is symmetric in wi, wo).
+///
+/// Energy (measured by the tests in `brdf/tests.rs`, `C = 1`): one layer conserves it, and
+/// loses much — its directional albedo is at most about 0.5 for `0.1 ≤ r ≤ 0.75`, because the
+/// Dirac part `c` is not in `eval`, there is no re-emission, and `G(v) = v/(r − rv + v)` masks
+/// more than Smith's function of the GGX distribution `Z` stands for; `r = 1` is exactly
+/// Lambertian (albedo `C`). Two layers over a white bottom layer slightly exceed 1 at grazing view
+/// angles (up to 1.02, [`SCHLICK_TWO_LAYER_MAX_ALBEDO`]): `1 − S₁` is taken at the pair's
+/// half-vector angle, not from what the top layer actually reflects. In the anisotropic case the
+/// lobe has a bow-tie structure at its peak: `A` depends on h's azimuth only, so right at
+/// `h = n` the BRDF jumps between `Z·√p` (along the tangent) and `Z/√p` (across it).
 ///
 /// Keys (`--brdf schlick:layers=1,r=0.25,p=1`): `layers` 1 or 2 (default 1); the (top) layer's
 /// `r` roughness (0..=1, default 0.25), `p` isotropy (0.001..=1, default 1), `c` reflection factor
 /// (grey 0..=1; default: the base colour for one layer, 0.04 for the top of two), `fresnel`
-/// (default true), `reemit` (default false); with two layers the bottom's `r2` (default 1: Lambertian) and `p2` (default 1);
-/// its `C₂` is the base colour, without Fresnel.
+/// (default true), `reemit` (default false); with two layers the bottom's `r2` (default 1:
+/// Lambertian) and `p2` (default 1); its `C₂` is the base colour, without Fresnel. `layers` is
+/// applied first wherever it appears in the list.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Schlick {
     /// The only layer, or the top one.

@@ -98,6 +98,8 @@ fn conserving_cases() -> Vec<Case> {
         case("schlick r=1", Brdf::Schlick(sch(1.0, 1.0)), 1.0, (0.5, 0.5)),
         case("schlick r=.75", Brdf::Schlick(sch(0.75, 1.0)), 1.0, (0.87, 0.87)),
         case("schlick r=.5", Brdf::Schlick(sch(0.5, 1.0)), 1.0, (0.7, 0.7)),
+        case("schlick r=.3", Brdf::Schlick(sch(0.3, 1.0)), 1.0, (0.55, 0.55)),
+        case("schlick r=.2", Brdf::Schlick(sch(0.2, 1.0)), 1.0, (0.45, 0.45)),
         case("schlick r=.1", Brdf::Schlick(sch(0.1, 1.0)), 1.0, (0.32, 0.32)),
         case("schlick r=.01", Brdf::Schlick(sch(0.01, 1.0)), 1.0, (0.1, 0.1)),
         case("schlick r=.1 p=.05", Brdf::Schlick(sch(0.1, 0.05)), 1.0, (0.32, 0.32)),

@@ -1,0 +1,64 @@
+//! BRDF evaluation cost: `Brdf::eval` (enum dispatch, as the tracer calls it) over 4096 fixed
+//! random direction pairs in the upper hemisphere, per model with its defaults and, for the
+//! anisotropic ones, an anisotropic setting. `cargo bench --bench brdf`.
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use glam::Vec3A;
+use prtracer::material::brdf::BRDF_NAMES;
+use prtracer::{Brdf, Bxdf, Color};
+use std::hint::black_box;
+use std::time::Duration;
+
+fn pairs(n: usize) -> Vec<(Vec3A, Vec3A)> {
+    // SplitMix64, seeded: the same pairs for every model and run.
+    let mut s = 0x1234_5678u64;
+    let mut next = move || {
+        s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = s;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
+    };
+    let mut dir = move || {
+        let z = next().max(1e-3);
+        let phi = std::f32::consts::TAU * next();
+        let s = (1.0 - z * z).sqrt();
+        Vec3A::new(s * phi.cos(), s * phi.sin(), z)
+    };
+    (0..n).map(|_| (dir(), dir())).collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let pairs = pairs(4096);
+    let mut specs: Vec<String> = BRDF_NAMES.iter().map(|s| s.to_string()).collect();
+    specs.extend(
+        [
+            "schlick:p=0.1",
+            "schlick:layers=2",
+            "cook-torrance:d=beckmann,g=smith",
+            "ward:ax=0.4,ay=0.05",
+            "ashikhmin-shirley:nu=10,nv=1000",
+        ]
+        .map(String::from),
+    );
+    let mut group = c.benchmark_group("brdf_eval");
+    group.throughput(Throughput::Elements(pairs.len() as u64));
+    group.warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(2)).sample_size(30);
+    for spec in &specs {
+        let brdf: Brdf = spec.parse().expect("a valid spec");
+        let base = Color::new(0.6, 0.4, 0.2);
+        group.bench_function(spec.as_str(), |b| {
+            b.iter(|| {
+                let mut sum = Color::BLACK;
+                for &(wo, wi) in &pairs {
+                    sum += black_box(&brdf).eval(wo, wi, base);
+                }
+                sum
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
