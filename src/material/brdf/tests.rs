@@ -775,3 +775,35 @@ fn bad_specifications_are_clear_errors() {
     assert!(err("schlick:r2=0.5").to_string().contains("layers=2"));
     assert!(err("cook-torrance:d=phong").to_string().contains("ggx, beckmann"));
 }
+
+#[test]
+fn material_eval_takes_local_x_from_the_intersection_tangent() {
+    use crate::{Intersection, Material};
+    let ward = Ward { specular: 1.0, alpha_x: 0.4, alpha_y: 0.05, ..Default::default() };
+    let m = Material { brdf: Brdf::Ward(ward), ..Material::diffuse("w", Color::BLACK) };
+    // World normal +Y; view and light tilted towards world +X so that h leans towards +X.
+    let view = Vec3A::new(0.2, 1.0, 0.0).normalize();
+    let light = Vec3A::new(0.5, 1.0, 0.0).normalize();
+    let at = |tangent: Option<Vec3A>| Intersection {
+        position: Vec3A::ZERO,
+        geometric_normal: Vec3A::Y,
+        shading_normal: Vec3A::Y,
+        view,
+        uv: glam::Vec2::ZERO,
+        tangent,
+        t: 1.0,
+        prim: 0,
+        material: &m,
+        front_face: true,
+    };
+    // Tangent +X: local x = X, y = n × t = −Z, z = Y: the tilt is along αx = 0.4.
+    let along = m.eval_brdf(&at(Some(Vec3A::X)), light).r;
+    let local = |w: Vec3A| Vec3A::new(w.x, -w.z, w.y);
+    assert!((along - ward.eval(local(view), local(light), Color::BLACK).r).abs() <= 1e-6 * along);
+    // Tangent +Z: the same tilt is now along the bitangent, αy = 0.05 — far dimmer.
+    let across = m.eval_brdf(&at(Some(Vec3A::Z)), light).r;
+    assert!(across < 0.01 * along, "{across} vs {along}");
+    // A tangent given off the tangent plane is made orthogonal to the normal first.
+    let tilted = m.eval_brdf(&at(Some(Vec3A::new(1.0, 0.7, 0.0))), light).r;
+    assert!((tilted - along).abs() <= 1e-5 * along, "{tilted} vs {along}");
+}
