@@ -55,13 +55,16 @@ pub enum Masking {
 /// not quite: `1 − F` is taken at each pair's half vector, not from the energy the specular lobe
 /// actually reflects, so with a bright base colour the directional albedo exceeds 1 at grazing
 /// view angles (measured 1.15 at 89° for GGX-Smith, roughness ½, white; up to 1.65 for Beckmann
-/// V-cavity, roughness 0.3). That is glTF's own approximation, kept so glTF assets look as their
-/// authors saw them; at normal incidence it is ≤ 1.
+/// V-cavity, roughness 0.3). That is glTF's own approximation, kept as the default so glTF assets
+/// look as their authors saw them; at normal incidence it is ≤ 1. [`DiffuseMix::Coupled`]
+/// (`diffuse=coupled`) uses Ashikhmin & Shirley's coupled diffuse term instead, which conserves
+/// energy (measured ≤ 0.971 with a white base colour, both distributions, both masking terms).
 ///
 /// Keys (`--brdf cook-torrance:roughness=0.4,metallic=0,d=ggx,g=v-cavity`): `roughness`
 /// (perceptual, 0..=1, α = roughness², default 0.4), `metallic` (0..=1, default 0), `f0`
 /// dielectric reflectance at normal incidence (0..=1, default 0.04), `d` = `ggx` | `beckmann`
-/// (default ggx), `g` = `v-cavity` | `smith` (default v-cavity, the slides' term).
+/// (default ggx), `g` = `v-cavity` | `smith` (default v-cavity, the slides' term), `diffuse` =
+/// `gltf` | `coupled` (default gltf).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CookTorrance {
     /// Perceptual roughness; `α = roughness²`.
@@ -74,6 +77,20 @@ pub struct CookTorrance {
     pub distribution: MicrofacetDistribution,
     /// Masking-shadowing term.
     pub masking: Masking,
+    /// How the diffuse part shares the light with the specular one.
+    pub diffuse: DiffuseMix,
+}
+
+/// How [`CookTorrance`]'s diffuse part is weighted against the specular part.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DiffuseMix {
+    /// glTF 2.0 (Appendix B): `(1 − F(wo·h))·(1 − metallic)·base/π`.
+    Gltf,
+    /// Ashikhmin & Shirley 2000's coupling (eq. 5, after Shirley et al. 1997):
+    /// `28/(23π)·(1 − F₀)(1 − (1 − n·wi/2)⁵)(1 − (1 − n·wo/2)⁵)·(1 − metallic)·base` — the diffuse
+    /// substrate receives what the specular interface does not reflect, as a function of the
+    /// two directions' own angles.
+    Coupled,
 }
 
 impl Default for CookTorrance {
@@ -84,6 +101,7 @@ impl Default for CookTorrance {
             f0: 0.04,
             distribution: MicrofacetDistribution::Ggx,
             masking: Masking::VCavity,
+            diffuse: DiffuseMix::Gltf,
         }
     }
 }
@@ -170,7 +188,16 @@ impl Bxdf for CookTorrance {
         let (nv, nl) = (wo.z.max(MIN_COS), wi.z.max(MIN_COS));
         let f0 = Color::splat(self.f0).lerp(base_color, self.metallic);
         let f = schlick_fresnel(f0, vh);
-        let diffuse = (Color::WHITE - f) * base_color * ((1.0 - self.metallic) * FRAC_1_PI);
+        let diffuse = match self.diffuse {
+            DiffuseMix::Gltf => (Color::WHITE - f) * base_color * ((1.0 - self.metallic) * FRAC_1_PI),
+            DiffuseMix::Coupled => {
+                let k = |c: f32| {
+                    let m = 1.0 - 0.5 * c;
+                    1.0 - m * m * m * m * m
+                };
+                (Color::WHITE - f0) * base_color * (28.0 / (23.0 * PI) * (1.0 - self.metallic) * k(nl) * k(nv))
+            }
+        };
         if h.z <= 0.0 {
             return diffuse;
         }
@@ -187,6 +214,7 @@ impl Params for CookTorrance {
         Key { key: "f0", doc: "dielectric reflectance at normal incidence, 0..=1, default 0.04 (η = 1.5)" },
         Key { key: "d", doc: "facet distribution: ggx or beckmann, default ggx" },
         Key { key: "g", doc: "masking-shadowing: v-cavity (min(1, G_in, G_out), the slides') or smith (height-correlated), default v-cavity" },
+        Key { key: "diffuse", doc: "diffuse weighting: gltf ((1 − F)·base/π) or coupled (Ashikhmin-Shirley's, energy-conserving), default gltf" },
     ];
     fn set(&mut self, key: &str, value: &str) -> Result<bool, String> {
         match key {
@@ -198,6 +226,7 @@ impl Params for CookTorrance {
                     [choice(value, &["ggx", "beckmann"])?]
             }
             "g" => self.masking = [Masking::VCavity, Masking::Smith][choice(value, &["v-cavity", "smith"])?],
+            "diffuse" => self.diffuse = [DiffuseMix::Gltf, DiffuseMix::Coupled][choice(value, &["gltf", "coupled"])?],
             _ => return Ok(false),
         }
         Ok(true)
@@ -213,7 +242,14 @@ impl Params for CookTorrance {
         };
         write_keys(
             f,
-            &[("roughness", &self.roughness), ("metallic", &self.metallic), ("f0", &self.f0), ("d", &d), ("g", &g)],
+            &[
+                ("roughness", &self.roughness),
+                ("metallic", &self.metallic),
+                ("f0", &self.f0),
+                ("d", &d),
+                ("g", &g),
+                ("diffuse", &if self.diffuse == DiffuseMix::Gltf { "gltf" } else { "coupled" }),
+            ],
         )
     }
 }
@@ -239,6 +275,20 @@ mod tests {
                 assert!(close(f[c], 4.0 * base[c] / PI, 1e-5), "{d:?}: {f}");
             }
         }
+    }
+
+    #[test]
+    fn coupled_diffuse_at_normal_incidence() {
+        // wi = wo = n, metallic 0, base 1: diffuse = 28/(23π)·(1 − 0.04)·(1 − (1 − ½)⁵)²
+        // = 28/(23π)·0.96·(31/32)²; specular = F₀·D·G/(4·1·1) = 0.04·(1/(π α²))/4, α = ¼.
+        let ct = CookTorrance { roughness: 0.5, diffuse: DiffuseMix::Coupled, ..Default::default() };
+        let expected = 28.0 / (23.0 * PI) * 0.96 * (31.0f32 / 32.0).powi(2) + 0.04 * 16.0 / PI / 4.0;
+        let f = ct.eval(Vec3A::Z, Vec3A::Z, Color::WHITE);
+        assert!(close(f.r, expected, 1e-5), "{f} vs {expected}");
+        // Metals have no diffuse part in either mix.
+        let metal = CookTorrance { metallic: 1.0, ..ct };
+        let gltf = CookTorrance { diffuse: DiffuseMix::Gltf, ..metal };
+        assert_eq!(metal.eval(Vec3A::Z, Vec3A::Z, Color::WHITE), gltf.eval(Vec3A::Z, Vec3A::Z, Color::WHITE));
     }
 
     #[test]

@@ -42,7 +42,7 @@ mod ward;
 
 pub use ashikhmin_shirley::AshikhminShirley;
 pub use blinn_phong::{BlinnPhong, BLINN_PHONG_MAX_LOBE_ALBEDO};
-pub use cook_torrance::{CookTorrance, Masking, MicrofacetDistribution};
+pub use cook_torrance::{CookTorrance, DiffuseMix, Masking, MicrofacetDistribution};
 pub use lafortune::{Lafortune, LafortuneLobe, MAX_LOBES};
 pub use lambert::Lambert;
 pub use oren_nayar::OrenNayar;

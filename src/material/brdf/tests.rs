@@ -62,7 +62,9 @@ fn conserving_cases() -> Vec<Case> {
         f0: 0.04,
         distribution: d,
         masking: g,
+        diffuse: DiffuseMix::Gltf,
     };
+    let coupled = |roughness: f32, d, g| CookTorrance { diffuse: DiffuseMix::Coupled, ..ct(roughness, 0.0, d, g) };
     use Masking::*;
     use MicrofacetDistribution::*;
     let gmd = |ax: f32, ay: f32| Ward {
@@ -127,6 +129,20 @@ fn conserving_cases() -> Vec<Case> {
             (0.49, 0.49),
         ),
         case("cook-torrance dielectric dark base", Brdf::CookTorrance(ct(0.4, 0.0, Ggx, Smith)), 0.0, (0.16, 0.16)),
+        case("cook-torrance coupled ggx smith r=.5", Brdf::CookTorrance(coupled(0.5, Ggx, Smith)), 1.0, (0.25, 0.25)),
+        case("cook-torrance coupled ggx r=.1", Brdf::CookTorrance(coupled(0.1, Ggx, VCavity)), 1.0, (0.01, 0.01)),
+        case(
+            "cook-torrance coupled beckmann r=.3",
+            Brdf::CookTorrance(coupled(0.3, Beckmann, VCavity)),
+            1.0,
+            (0.09, 0.09),
+        ),
+        case(
+            "cook-torrance coupled beckmann smith r=.8",
+            Brdf::CookTorrance(coupled(0.8, Beckmann, Smith)),
+            1.0,
+            (0.64, 0.64),
+        ),
         case("ward gmd a=.05", Brdf::Ward(gmd(0.05, 0.05)), 0.0, (0.05, 0.05)),
         case("ward gmd a=.3", Brdf::Ward(gmd(0.3, 0.3)), 0.0, (0.3, 0.3)),
         case("ward gmd a=1", Brdf::Ward(gmd(1.0, 1.0)), 0.0, (1.0, 1.0)),
@@ -711,7 +727,8 @@ fn overrides_set_the_named_parameters() {
             metallic: 1.0,
             f0: 0.08,
             distribution: MicrofacetDistribution::Beckmann,
-            masking: Masking::Smith
+            masking: Masking::Smith,
+            diffuse: DiffuseMix::Gltf,
         })
     );
     let b: Brdf = "ward:alpha=0.3,ay=0.1,norm=ward,rs=0.5".parse().unwrap();
