@@ -9,10 +9,10 @@ use std::fmt;
 
 /// Ashikhmin & Shirley 2000, "An Anisotropic Phong BRDF Model" (Journal of Graphics Tools 5(2)):
 ///
-/// specular (eq. 4): `ρ_s = √((n_u + 1)(n_v + 1)) / (8π) · (n·h)^e / ((h·k)·max(n·k₁, n·k₂)) · F(h·k)`,
+/// specular: `ρ_s = √((n_u + 1)(n_v + 1)) / (8π) · (n·h)^e / ((h·k)·max(n·k₁, n·k₂)) · F(h·k)`,
 /// `e = (n_u (h·u)² + n_v (h·v)²) / (1 − (n·h)²)`, `F = R_s + (1 − R_s)(1 − h·k)⁵`;
 ///
-/// diffuse (eq. 5): `ρ_d = 28 R_d/(23π) · (1 − R_s) · (1 − (1 − n·k₁/2)⁵) · (1 − (1 − n·k₂/2)⁵)`,
+/// diffuse: `ρ_d = 28 R_d/(23π) · (1 − R_s) · (1 − (1 − n·k₁/2)⁵) · (1 − (1 − n·k₂/2)⁵)`,
 ///
 /// with `u` the tangent (local x), `v` the bitangent, `k₁ = wi`, `k₂ = wo`, `h·k = h·wi = h·wo`;
 /// `n_u > n_v` makes the highlight narrower along the tangent, i.e. stretched across it, as on

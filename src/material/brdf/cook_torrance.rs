@@ -86,7 +86,7 @@ pub struct CookTorrance {
 pub enum DiffuseMix {
     /// glTF 2.0 (Appendix B): `(1 − F(wo·h))·(1 − metallic)·base/π`.
     Gltf,
-    /// Ashikhmin & Shirley 2000's coupling (eq. 5, after Shirley et al. 1997):
+    /// Ashikhmin & Shirley 2000's coupled diffuse term (after Shirley et al. 1997):
     /// `28/(23π)·(1 − F₀)(1 − (1 − n·wi/2)⁵)(1 − (1 − n·wo/2)⁵)·(1 − metallic)·base` — the diffuse
     /// substrate receives what the specular interface does not reflect, as a function of the
     /// two directions' own angles.

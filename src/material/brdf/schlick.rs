@@ -35,6 +35,10 @@ use std::fmt;
 ///   `a = 1 − b, c = 0` for `r ≥ ½` and `a = 0, c = 1 − b` for `r < ½`: `r = 1` is exactly
 ///   Lambertian, `r = 0` a perfect mirror.
 ///
+/// `S`, `Z` and `A` are the course slides' formulas; `G`, the `a/b/c` continuum and the re-emission
+/// term follow the paper's directional factor as it is commonly implemented (the paper itself was
+/// not at hand to check its equation numbers, so none are cited here).
+///
 /// The mirror (Dirac) part `c·δ` has zero measure, so point lights never see it and [`eval`]
 /// leaves it out: a layer with `r < ½` reflects only `b` of its light through `eval`. (The
 /// tracer's perfect mirror is the material's `reflectivity`, a separate weight.)
