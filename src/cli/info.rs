@@ -2,15 +2,22 @@
 
 use super::InfoArgs;
 use anyhow::Result;
+use prtracer::Light;
 
-/// Prints the scene's contents.
+/// Prints the scene's contents: counts, meshes, materials (with where they came from and how
+/// they were mapped), textures, lights (with the irradiance they give at the centre of the
+/// bounds), cameras, what `render` would add, and the loader's warnings.
 pub fn run(args: &InfoArgs) -> Result<()> {
-    let scene = super::render::load(&args.scene)?;
+    let (scene, report) = super::render::load_with_report(&args.scene)?;
     let c = scene.counts();
-    println!("scene: {}", scene.name);
-    println!("bounds: {}", scene.bounds());
+    let bounds = scene.bounds();
+    println!("{}", super::render::summary_line(&scene.name, &c, &bounds));
+    if let Some(f) = report.format {
+        println!("format: {f}");
+    }
+    println!("bounds: {bounds} (diagonal {})", bounds.diagonal());
     println!(
-        "triangles: {} ({} non-finite, {} zero-area, left out)",
+        "triangles: {} ({} with NaN/Inf vertices and {} of zero area are left out of the accelerator)",
         c.triangles, c.non_finite_triangles, c.zero_area_triangles
     );
     println!("spheres: {}", c.spheres);
@@ -18,34 +25,81 @@ pub fn run(args: &InfoArgs) -> Result<()> {
     for m in &scene.meshes {
         let mat = scene.materials.get(m.material as usize).map_or("?", |m| m.name.as_str());
         println!(
-            "  {:<24} {:>9} triangles, normals: {}, uvs: {}, material: {mat}",
+            "  {:<28} {:>9} triangles {:>9} vertices, normals: {}, uvs: {}, tangents: {}, material: {mat}",
             m.name,
             m.triangle_count(),
-            if m.normals.is_empty() { "no" } else { "yes" },
-            if m.uvs.is_empty() { "no" } else { "yes" }
+            m.positions.len(),
+            if m.normals.is_empty() { "no (flat)" } else { "yes" },
+            if m.uvs.is_empty() { "no" } else { "yes" },
+            if m.tangents.is_empty() { "no" } else { "yes" },
         );
     }
     println!("materials: {}", c.materials);
-    for m in &scene.materials {
+    for (i, m) in scene.materials.iter().enumerate() {
+        let brdf = match &m.brdf {
+            prtracer::Brdf::BlinnPhong(b) => format!("blinn-phong (specular {}, exponent {})", b.specular, b.shininess),
+            other => other.name().to_string(),
+        };
         println!(
-            "  {:<24} {} base {} reflect {} transmit {} ior {}{}",
+            "  {:<28} {brdf}, base {}{}, reflect {}, transmit {} (ior {}), emission {}",
             m.name,
-            m.brdf.name(),
             m.base_color,
+            m.base_color_texture.as_ref().map(|t| format!(" × texture {}", t.name)).unwrap_or_default(),
             m.reflectivity,
             m.transparency,
             m.ior,
-            m.base_color_texture.as_ref().map(|t| format!(", texture {}", t.name)).unwrap_or_default()
+            m.emission
         );
+        if let Some(src) = report.material_sources.get(i) {
+            println!("  {:<28} from {src}", "");
+        }
     }
     println!("textures: {}", c.textures);
+    let mut seen = Vec::new();
+    for m in &scene.materials {
+        if let Some(t) = &m.base_color_texture {
+            if !seen.contains(&std::sync::Arc::as_ptr(t)) {
+                seen.push(std::sync::Arc::as_ptr(t));
+                println!("  {:<28} {}×{}, wrap {:?}/{:?}", t.name, t.width, t.height, t.wrap_u, t.wrap_v);
+            }
+        }
+    }
     println!("lights: {}", c.lights);
-    for l in &scene.lights {
-        println!("  {l}");
+    for (i, l) in scene.lights.iter().enumerate() {
+        let at_centre = l.illuminate(bounds.center()).map(|s| s.irradiance);
+        println!(
+            "  {l}{}",
+            at_centre.map(|e| format!("; irradiance at the centre of the bounds {e} W/m²")).unwrap_or_default()
+        );
+        if let Some(src) = report.light_sources.get(i) {
+            println!("    from {src}");
+        }
+    }
+    if scene.lights.is_empty() {
+        match scene.default_light() {
+            Some(Light::Point(l)) => {
+                println!("  (none: render adds a point light at {} of {} W/sr unless --light is given)", l.position, l.intensity)
+            }
+            _ => println!("  (none)"),
+        }
     }
     println!("cameras: {}", c.cameras);
-    for cam in &scene.cameras {
-        println!("  {cam}");
+    for (i, cam) in scene.cameras.iter().enumerate() {
+        println!("  [{i}] {cam}");
+        if let Some(src) = report.camera_sources.get(i) {
+            println!("      from {src}");
+        }
+    }
+    if scene.cameras.is_empty() {
+        if let Some(cam) = scene.framing_camera() {
+            println!("  (none: render frames the bounds with a {cam})");
+        }
+    }
+    if !report.warnings.is_empty() {
+        println!("warnings: {}", report.warnings.len());
+        for w in &report.warnings {
+            println!("  {w}");
+        }
     }
     Ok(())
 }

@@ -3,21 +3,34 @@
 use super::{RenderArgs, SceneArgs, ViewArgs};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use prtracer::load::{load_scene, LoadOptions};
+use prtracer::load::{LoadOptions, LoadReport};
 use prtracer::output::{write_aov, write_film, ImageFormat};
 use prtracer::{builtin_scene, AccelConfig, Aov, Camera, Light, RenderSettings, RenderStats, Scene, WhittedTracer};
 use std::io::IsTerminal;
 use std::time::Instant;
 
-/// Loads the scene the arguments name (or the built-in one).
-pub fn load(args: &SceneArgs) -> Result<Scene> {
+/// Loads the scene the arguments name (or the built-in one), with the loader's report.
+pub fn load_with_report(args: &SceneArgs) -> Result<(Scene, LoadReport)> {
     match &args.scene {
-        None => Ok(builtin_scene()),
+        None => Ok((builtin_scene(), LoadReport::default())),
         Some(path) => {
             let opts = LoadOptions { scene_index: args.scene_index };
-            Ok(load_scene(path, &opts)?)
+            let loaded = prtracer::load::load(path, &opts)?;
+            Ok((loaded.scene, loaded.report))
         }
     }
+}
+
+/// Loads the scene the arguments name (or the built-in one), printing the loader's warnings
+/// unless `quiet`.
+pub fn load(args: &SceneArgs, quiet: bool) -> Result<Scene> {
+    let (scene, report) = load_with_report(args)?;
+    if !quiet {
+        for w in &report.warnings {
+            eprintln!("warning: {}: {w}", scene.name);
+        }
+    }
+    Ok(scene)
 }
 
 /// Adds the command line's lights; adds the default light when the scene has none at all.
@@ -77,23 +90,14 @@ pub fn run(args: &RenderArgs) -> Result<()> {
 }
 
 fn render(args: &RenderArgs, threads: usize) -> Result<()> {
-    let mut scene = load(&args.scene)?;
+    let mut scene = load(&args.scene, args.quiet)?;
     apply_lights(&mut scene, &args.view);
     let camera = camera(&scene, &args.view)?;
     let config = AccelConfig { kind: args.accel, intersector: args.intersector };
     let prepared = scene.prepare(&config)?;
     let c = prepared.counts;
     if !args.quiet {
-        eprintln!(
-            "{}: {} triangles, {} spheres, {} meshes, {} materials, {} lights; bounds {}",
-            prepared.scene.name,
-            c.triangles,
-            c.spheres,
-            c.meshes,
-            c.materials,
-            c.lights,
-            prepared.geometry.bounds()
-        );
+        eprintln!("{}", summary_line(&prepared.scene.name, &c, &prepared.geometry.bounds()));
     }
     let (width, height) = args.size;
     let start = Instant::now();
@@ -141,6 +145,22 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
         std::fs::write(path, json + "\n").with_context(|| format!("{}: cannot write the stats", path.display()))?;
     }
     Ok(())
+}
+
+/// The one-line scene summary printed before rendering.
+pub fn summary_line(name: &str, c: &prtracer::SceneCounts, bounds: &prtracer::Bounds) -> String {
+    let mut left_out = Vec::new();
+    if c.zero_area_triangles > 0 {
+        left_out.push(format!("{} zero-area", c.zero_area_triangles));
+    }
+    if c.non_finite_triangles > 0 {
+        left_out.push(format!("{} NaN/Inf", c.non_finite_triangles));
+    }
+    let left_out = if left_out.is_empty() { String::new() } else { format!(" ({} left out)", left_out.join(", ")) };
+    format!(
+        "{name}: {} triangles{left_out}, {} spheres, {} meshes, {} materials, {} textures, {} lights, {} cameras; bounds {bounds}",
+        c.triangles, c.spheres, c.meshes, c.materials, c.textures, c.lights, c.cameras
+    )
 }
 
 fn progress_bar(rows: u64, quiet: bool) -> ProgressBar {

@@ -1,9 +1,33 @@
-//! Loading scene files: OBJ (+MTL) and glTF 2.0, chosen by extension.
+//! Loading scene files: Wavefront OBJ (+MTL) and glTF 2.0 (`.gltf` with external or data-URI
+//! buffers, and binary `.glb`).
+//!
+//! The format is chosen by the file's extension and then checked against its content, so a file
+//! that is not what its name says fails with a message that says what it looks like instead.
+//! Every problem found in a file is either an [`Error`] naming the file and what is wrong, or — when
+//! the scene can still be rendered sensibly (a missing `.mtl`, a skipped line primitive, a
+//! concave polygon) — a warning in [`LoadReport::warnings`]. No input makes a loader panic: the
+//! property tests in `tests/loader_fuzz.rs` feed them corrupted files.
+//!
+//! Policies (documented in README.md, "Loading models"):
+//! - Triangles with a NaN or infinite vertex are kept in their mesh, so primitive indices follow
+//!   the file, but never enter the accelerator or the bounds; they are counted in the summary and
+//!   in a warning. Non-finite normals and uvs are replaced by zero (flat shading / uv 0).
+//! - Zero-area triangles likewise stay out of the accelerator and are counted.
+//! - A file with no triangle at all is an error.
 
+mod accessor;
+mod gltf;
+mod material_map;
 mod obj;
+mod texture;
+mod triangulate;
+
+pub use material_map::{GltfMaterial, MaterialParams, MaterialSource, MtlMaterial, Surface, SurfaceLobe};
+pub use triangulate::{triangulate_polygon, PolygonKind};
 
 use crate::error::{Error, Result};
 use crate::scene::Scene;
+use std::fmt;
 use std::path::Path;
 
 /// Options that change how a file becomes a scene.
@@ -13,12 +37,243 @@ pub struct LoadOptions {
     pub scene_index: Option<usize>,
 }
 
-/// Loads `path` as a scene, by extension (`.obj`, `.gltf`, `.glb`).
+/// The file formats the loaders read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// Wavefront OBJ text.
+    Obj,
+    /// glTF 2.0 JSON.
+    Gltf,
+    /// glTF 2.0 binary container.
+    Glb,
+}
+
+impl fmt::Display for Format {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Format::Obj => "Wavefront OBJ",
+            Format::Gltf => "glTF 2.0 (JSON)",
+            Format::Glb => "glTF 2.0 binary (GLB)",
+        })
+    }
+}
+
+/// What a loader learnt besides the scene itself: warnings and descriptions for `prtracer info`.
+#[derive(Clone, Debug, Default)]
+pub struct LoadReport {
+    /// The format the file was read as.
+    pub format: Option<Format>,
+    /// Problems that did not stop the load (each names what it is about).
+    pub warnings: Vec<String>,
+    /// One line per scene material: where it came from in the file and how it was mapped.
+    pub material_sources: Vec<String>,
+    /// One line per scene camera: the glTF camera and node it came from.
+    pub camera_sources: Vec<String>,
+    /// One line per scene light: the glTF light and node it came from, with its file units.
+    pub light_sources: Vec<String>,
+}
+
+/// A loaded scene with its report.
+#[derive(Clone, Debug)]
+pub struct Loaded {
+    /// The scene.
+    pub scene: Scene,
+    /// Warnings and descriptions.
+    pub report: LoadReport,
+}
+
+/// Loads `path` as a scene, by extension (`.obj`, `.gltf`, `.glb`), discarding the warnings.
+/// Use [`load`] to get them.
 pub fn load_scene(path: &Path, options: &LoadOptions) -> Result<Scene> {
-    let _ = options;
+    load(path, options).map(|l| l.scene)
+}
+
+/// Loads `path` as a scene, by extension (`.obj`, `.gltf`, `.glb`), after checking that the
+/// content is of that format.
+pub fn load(path: &Path, options: &LoadOptions) -> Result<Loaded> {
     let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
-    match ext.as_deref() {
-        Some("obj") => obj::load_obj(path),
-        _ => Err(Error::load(path, "unsupported scene format (expected .obj, .gltf or .glb)")),
+    let format = match ext.as_deref() {
+        Some("obj") => Format::Obj,
+        Some("gltf") => Format::Gltf,
+        Some("glb") => Format::Glb,
+        _ => {
+            return Err(Error::load(
+                path,
+                format!(
+                    "unsupported scene format {} (expected .obj, .gltf or .glb)",
+                    ext.map_or("(no extension)".to_string(), |e| format!("'.{e}'"))
+                ),
+            ))
+        }
+    };
+    if path.is_dir() {
+        return Err(Error::load(path, "is a directory, not a scene file"));
+    }
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    check_content(path, format, &bytes)?;
+    let mut loaded = match format {
+        Format::Obj => obj::load_obj(path, &bytes)?,
+        Format::Gltf | Format::Glb => gltf::load_gltf(path, &bytes, options)?,
+    };
+    loaded.report.format = Some(format);
+    let counts = loaded.scene.counts();
+    if counts.triangles == 0 && counts.spheres == 0 {
+        return Err(Error::load(path, "the file holds no triangles: nothing to render"));
+    }
+    let defective = counts.non_finite_triangles + counts.zero_area_triangles;
+    if defective == counts.triangles && counts.spheres == 0 {
+        return Err(Error::load(
+            path,
+            format!(
+                "none of its {} triangles can be rendered ({} have NaN/Inf vertices, {} have zero area)",
+                counts.triangles, counts.non_finite_triangles, counts.zero_area_triangles
+            ),
+        ));
+    }
+    if counts.non_finite_triangles > 0 {
+        loaded.report.warnings.push(format!(
+            "{} triangle(s) with NaN/Inf vertices are left out of the render",
+            counts.non_finite_triangles
+        ));
+    }
+    loaded.scene.validate().map_err(|e| Error::load(path, e.to_string()))?;
+    Ok(loaded)
+}
+
+/// What the first bytes of a file look like.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Content {
+    /// Starts with the GLB magic `glTF`.
+    Glb,
+    /// Starts (after whitespace and a byte-order mark) with `{`: JSON.
+    Json,
+    /// A known binary format that is not a scene (PNG, JPEG, ZIP, gzip, ...).
+    OtherBinary(&'static str),
+    /// Contains NUL bytes: binary of unknown kind.
+    UnknownBinary,
+    /// Text that is not JSON: OBJ, as far as the loaders can tell.
+    Text,
+}
+
+/// Classifies a file's content by its first bytes (magic numbers, JSON's `{`, NUL bytes).
+pub fn sniff(bytes: &[u8]) -> Content {
+    const MAGIC: &[(&[u8], &str)] = &[
+        (b"\x89PNG", "a PNG image"),
+        (b"\xff\xd8\xff", "a JPEG image"),
+        (b"PK\x03\x04", "a ZIP archive"),
+        (b"\x1f\x8b", "a gzip archive"),
+        (b"GIF8", "a GIF image"),
+        (b"%PDF", "a PDF document"),
+        (b"v/1\x01", "an OpenEXR image"),
+        (b"\x7fELF", "an executable"),
+    ];
+    if bytes.starts_with(b"glTF") {
+        return Content::Glb;
+    }
+    for (magic, what) in MAGIC {
+        if bytes.starts_with(magic) {
+            return Content::OtherBinary(what);
+        }
+    }
+    let head = &bytes[..bytes.len().min(4096)];
+    if head.contains(&0) {
+        return Content::UnknownBinary;
+    }
+    let text = head.strip_prefix(b"\xef\xbb\xbf").unwrap_or(head);
+    match text.iter().find(|b| !b.is_ascii_whitespace()) {
+        Some(b'{') => Content::Json,
+        _ => Content::Text,
+    }
+}
+
+fn check_content(path: &Path, format: Format, bytes: &[u8]) -> Result<()> {
+    if bytes.is_empty() {
+        return Err(Error::load(path, "the file is empty"));
+    }
+    let content = sniff(bytes);
+    let looks_like = match content {
+        Content::Glb => "a binary glTF (GLB) file",
+        Content::Json => "JSON (a .gltf file?)",
+        Content::OtherBinary(what) => what,
+        Content::UnknownBinary => "a binary file",
+        Content::Text => "text (an OBJ file?)",
+    };
+    let ok = matches!(
+        (format, content),
+        (Format::Obj, Content::Text) | (Format::Gltf, Content::Json) | (Format::Glb, Content::Glb)
+    );
+    if ok {
+        return Ok(());
+    }
+    let hint = match (format, content) {
+        (Format::Gltf, Content::Glb) => ": rename it to .glb",
+        (Format::Glb, Content::Json) => ": rename it to .gltf",
+        (Format::Obj, Content::Json) => ": rename it to .gltf if it is glTF",
+        (Format::Obj, Content::Glb) => ": rename it to .glb",
+        _ => "",
+    };
+    Err(Error::load(path, format!("the name says {format} but the content is {looks_like}{hint}")))
+}
+
+/// Collects warnings that repeat (one line per kind with a count, not one per occurrence).
+#[derive(Debug, Default)]
+pub(crate) struct WarningCounter {
+    kinds: Vec<(String, usize, Option<String>)>,
+}
+
+impl WarningCounter {
+    /// Counts one occurrence of `kind`; `example` describes the first one.
+    pub(crate) fn add(&mut self, kind: &str, example: impl FnOnce() -> String) {
+        match self.kinds.iter_mut().find(|(k, _, _)| k == kind) {
+            Some(e) => e.1 += 1,
+            None => self.kinds.push((kind.to_string(), 1, Some(example()))),
+        }
+    }
+
+    /// Appends one line per kind to `out`.
+    pub(crate) fn flush_into(self, out: &mut Vec<String>) {
+        for (kind, n, example) in self.kinds {
+            match example {
+                Some(e) if n == 1 => out.push(format!("{kind}: {e}")),
+                Some(e) => out.push(format!("{n} × {kind} (first: {e})")),
+                None => out.push(format!("{n} × {kind}")),
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sniffing() {
+        assert_eq!(sniff(b"glTF\x02\0\0\0"), Content::Glb);
+        assert_eq!(sniff(b"\xef\xbb\xbf  \n{\"asset\":{}}"), Content::Json);
+        assert_eq!(sniff(b"\x89PNG\r\n\x1a\n"), Content::OtherBinary("a PNG image"));
+        assert_eq!(sniff(b"# comment\nv 0 0 0\n"), Content::Text);
+        assert_eq!(sniff(b"v 0 0\0 0"), Content::UnknownBinary);
+    }
+
+    #[test]
+    fn content_must_match_the_extension() {
+        let p = Path::new("x.gltf");
+        let e = check_content(p, Format::Gltf, b"glTF\x02\0\0\0").unwrap_err().to_string();
+        assert!(e.contains("x.gltf") && e.contains("GLB") && e.contains("rename it to .glb"), "{e}");
+        let e = check_content(Path::new("m.obj"), Format::Obj, b"\x89PNG\r\n").unwrap_err().to_string();
+        assert!(e.contains("PNG image"), "{e}");
+        assert!(check_content(Path::new("m.obj"), Format::Obj, b"").is_err());
+        assert!(check_content(Path::new("m.obj"), Format::Obj, b"v 1 2 3\n").is_ok());
+    }
+
+    #[test]
+    fn warning_counter_aggregates() {
+        let mut w = WarningCounter::default();
+        w.add("concave polygon", || "line 3".into());
+        w.add("concave polygon", || "line 9".into());
+        w.add("line primitive skipped", || "mesh 0".into());
+        let mut out = Vec::new();
+        w.flush_into(&mut out);
+        assert_eq!(out, vec!["2 × concave polygon (first: line 3)", "line primitive skipped: mesh 0"]);
     }
 }

@@ -1,36 +1,655 @@
-//! Wavefront OBJ loading with tobj.
+//! Wavefront OBJ (+MTL) loading with tobj.
+//!
+//! tobj parses; this module makes that safe and complete:
+//! - A first pass over the text checks every statement tobj would trust (face indices in range,
+//!   numbers where numbers belong) and reports the first problem with its line number — tobj's
+//!   own errors carry neither, and some inputs would make it panic (an MTL colour with fewer than
+//!   three numbers, or index arithmetic that overflows). It also rewrites what the OBJ/MTL
+//!   specifications allow but tobj does not accept (`vt u` without `v`, `Kd r` meaning grey,
+//!   tabs after `mtllib`/`usemtl`, backslash line continuations) and drops `l` (line) elements,
+//!   which tobj would otherwise turn into triangles.
+//! - Faces are loaded untriangulated and split by [`triangulate_polygon`] (fan for convex, ear
+//!   clipping for concave), one mesh per object/group and material.
+//! - A missing `.mtl` or texture file is a warning: the affected meshes get the default material
+//!   or lose the texture. A texture that exists but does not decode is an error.
 
+use super::material_map::{MaterialParams, MaterialSource, MtlMaterial};
+use super::texture::{decode_image, to_texture, TexelSpace};
+use super::triangulate::{triangulate_polygon, PolygonKind};
+use super::{LoadReport, Loaded, WarningCounter};
+use crate::color::Color;
 use crate::error::{Error, Result};
 use crate::geometry::Mesh;
-use crate::material::Material;
+use crate::material::{Material, Texture, WrapMode};
 use crate::scene::Scene;
 use glam::{Vec2, Vec3};
-use std::path::Path;
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use std::io::Cursor;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
-/// Loads an OBJ file: one mesh per object/group, positions, normals and uvs; faces are
-/// fan-triangulated by tobj.
-pub fn load_obj(path: &Path) -> Result<Scene> {
-    if !path.is_file() {
-        return Err(Error::load(path, "file not found"));
-    }
-    let opts = tobj::LoadOptions { single_index: true, triangulate: true, ignore_points: true, ignore_lines: true };
-    let (models, _materials) =
-        tobj::load_obj(path, &opts).map_err(|e| Error::load(path, format!("malformed OBJ: {e}")))?;
+/// Loads an OBJ file whose bytes are `bytes`.
+pub(super) fn load_obj(path: &Path, bytes: &[u8]) -> Result<Loaded> {
+    let text = String::from_utf8_lossy(bytes);
+    let mut notes = ObjNotes::default();
+    let clean = sanitize_obj(&text, &mut notes).map_err(|e| Error::load(path, e))?;
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let libs = MaterialLibraries { obj_dir: dir, loaded: RefCell::new(Vec::new()), warnings: RefCell::new(Vec::new()) };
+    let opts = tobj::LoadOptions { single_index: true, triangulate: false, ignore_points: true, ignore_lines: true };
+    let (models, materials) = tobj::load_obj_buf(&mut Cursor::new(clean.as_bytes()), &opts, |p| libs.load(p))
+        .map_err(|e| Error::load(path, format!("malformed OBJ: {e}")))?;
+    let mut report = LoadReport::default();
+    report.warnings.extend(libs.warnings.take());
+    let materials = materials.unwrap_or_else(|e| {
+        report.warnings.push(format!("material libraries could not be read ({e}); default material used"));
+        Vec::new()
+    });
+    let material_dirs: Vec<PathBuf> = libs.loaded.take();
+
     let mut scene = Scene::new(path.display().to_string());
-    let mat = scene.add_material(Material::default());
+    let mut builder = MaterialBuilder {
+        materials: &materials,
+        dirs: &material_dirs,
+        scene_index: vec![None; materials.len()],
+        default: None,
+        textures: HashMap::new(),
+    };
+    let known: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
+    for name in &notes.usemtl_names {
+        if !known.contains(&name.as_str()) {
+            report.warnings.push(format!("usemtl '{name}': no such material in the material libraries; default material used"));
+        }
+    }
+    let mut counter = notes.counter;
     for model in models {
-        let m = &model.mesh;
-        let mut mesh = Mesh::new(model.name.clone(), mat);
-        mesh.positions = m.positions.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])).collect();
-        if m.normals.len() == m.positions.len() {
-            mesh.normals = m.normals.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])).collect();
-        }
-        if m.texcoords.len() / 2 == mesh.positions.len() {
-            mesh.uvs = m.texcoords.chunks_exact(2).map(|p| Vec2::new(p[0], p[1])).collect();
-        }
-        mesh.indices = m.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
-        mesh.validate().map_err(|e| Error::load(path, e))?;
+        let Some(mesh) = build_mesh(&model, &mut counter)? else { continue };
+        let mut mesh = mesh;
+        mesh.material = builder.material(model.mesh.material_id, &mut scene, &mut report, path)?;
         scene.meshes.push(mesh);
     }
-    Ok(scene)
+    counter.flush_into(&mut report.warnings);
+    Ok(Loaded { scene, report })
+}
+
+/// Converts one tobj model to a mesh (None when it has no faces).
+fn build_mesh(model: &tobj::Model, w: &mut WarningCounter) -> Result<Option<Mesh>, Error> {
+    let m = &model.mesh;
+    let n = m.positions.len() / 3;
+    if m.indices.is_empty() || n == 0 {
+        return Ok(None);
+    }
+    let mut mesh = Mesh::new(model.name.clone(), 0);
+    mesh.positions = m.positions.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])).collect();
+    if m.normals.len() == 3 * n {
+        mesh.normals = m
+            .normals
+            .chunks_exact(3)
+            .map(|p| Vec3::new(p[0], p[1], p[2]))
+            .map(|v| if v.is_finite() { v } else { Vec3::ZERO })
+            .collect();
+    } else if !m.normals.is_empty() {
+        w.add("normals on only some vertices (mesh shaded flat)", || format!("object '{}'", model.name));
+    }
+    if m.texcoords.len() == 2 * n {
+        mesh.uvs = m
+            .texcoords
+            .chunks_exact(2)
+            .map(|p| Vec2::new(p[0], p[1]))
+            .map(|v| if v.is_finite() { v } else { Vec2::ZERO })
+            .collect();
+    } else if !m.texcoords.is_empty() {
+        w.add("texture coordinates on only some vertices (dropped)", || format!("object '{}'", model.name));
+    }
+    if m.face_arities.is_empty() {
+        mesh.indices = m.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
+    } else {
+        let mut start = 0usize;
+        let mut corners = Vec::new();
+        for &arity in &m.face_arities {
+            let end = start + arity as usize;
+            let Some(face) = m.indices.get(start..end) else {
+                return Err(Error::Scene(format!("object '{}': face list shorter than its arities", model.name)));
+            };
+            start = end;
+            if face.len() == 3 {
+                mesh.indices.push([face[0], face[1], face[2]]);
+                continue;
+            }
+            corners.clear();
+            corners.extend(face.iter().map(|&k| mesh.positions.get(k as usize).copied().unwrap_or(Vec3::NAN)));
+            let (tris, kind) = triangulate_polygon(&corners);
+            match kind {
+                PolygonKind::Concave => {
+                    w.add("concave polygons triangulated by ear clipping", || format!("object '{}'", model.name))
+                }
+                PolygonKind::Invalid => w.add("self-intersecting or huge concave polygons fan-triangulated", || {
+                    format!("object '{}', {} vertices", model.name, face.len())
+                }),
+                PolygonKind::Convex | PolygonKind::Degenerate => {}
+            }
+            mesh.indices.extend(tris.iter().map(|t| t.map(|i| face[i])));
+        }
+    }
+    if mesh.indices.is_empty() {
+        return Ok(None);
+    }
+    mesh.validate().map_err(Error::Scene)?;
+    Ok(Some(mesh))
+}
+
+/// Builds scene materials from MTL materials on first use.
+struct MaterialBuilder<'a> {
+    materials: &'a [tobj::Material],
+    dirs: &'a [PathBuf],
+    scene_index: Vec<Option<u32>>,
+    default: Option<u32>,
+    textures: HashMap<PathBuf, Arc<Texture>>,
+}
+
+impl MaterialBuilder<'_> {
+    fn material(&mut self, id: Option<usize>, scene: &mut Scene, report: &mut LoadReport, obj: &Path) -> Result<u32> {
+        let Some(id) = id.filter(|&i| i < self.materials.len()) else {
+            if let Some(d) = self.default {
+                return Ok(d);
+            }
+            let d = scene.add_material(Material::default());
+            report.material_sources.push("default (no usemtl or no material library): Lambert 0.8 grey".into());
+            self.default = Some(d);
+            return Ok(d);
+        };
+        if let Some(i) = self.scene_index[id] {
+            return Ok(i);
+        }
+        let t = &self.materials[id];
+        let dir = self.dirs.get(id).cloned().unwrap_or_default();
+        let mut params = mtl_params(t);
+        if let Some(spec) = &t.diffuse_texture {
+            params.map_kd = self.texture(spec, &dir, obj, report)?;
+        }
+        let (material, notes) =
+            Mesh::create_material(&MaterialParams { name: t.name.clone(), source: MaterialSource::Mtl(params.clone()) });
+        for n in notes {
+            report.warnings.push(format!("material '{}': {n}", t.name));
+        }
+        report.material_sources.push(describe_mtl(&t.name, &params));
+        let i = scene.add_material(material);
+        self.scene_index[id] = Some(i);
+        Ok(i)
+    }
+
+    fn texture(&mut self, spec: &str, dir: &Path, obj: &Path, report: &mut LoadReport) -> Result<Option<Arc<Texture>>> {
+        let map = parse_map_statement(spec);
+        if map.file.is_empty() {
+            report.warnings.push(format!("map_Kd '{spec}' names no file; texture ignored"));
+            return Ok(None);
+        }
+        let Some(file) = find_texture(dir, &map.file) else {
+            report.warnings.push(format!(
+                "texture '{}' not found (looked in {}); the material keeps its Kd colour",
+                map.file,
+                if dir.as_os_str().is_empty() { "." .to_string() } else { dir.display().to_string() }
+            ));
+            return Ok(None);
+        };
+        if let Some(t) = self.textures.get(&file) {
+            return Ok(Some(t.clone()));
+        }
+        let bytes = std::fs::read(&file).map_err(|e| Error::io(&file, e))?;
+        let img = decode_image(&bytes)
+            .map_err(|e| Error::load(&file, format!("{e} (texture of {})", obj.display())))?;
+        let name = file.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
+        let mut tex = to_texture(&name, &img, TexelSpace::Color);
+        if map.clamp {
+            tex.wrap_u = WrapMode::ClampToEdge;
+            tex.wrap_v = WrapMode::ClampToEdge;
+        }
+        let tex = Arc::new(tex);
+        self.textures.insert(file, tex.clone());
+        Ok(Some(tex))
+    }
+}
+
+/// The fields of a tobj material the mapping reads, including the PBR extension's statements
+/// that tobj leaves in `unknown_param`.
+fn mtl_params(t: &tobj::Material) -> MtlMaterial {
+    let c = |v: Option<[f32; 3]>| v.map(Color::from);
+    let f = |key: &str| -> Option<f32> {
+        t.unknown_param.get(key).and_then(|v| v.split_whitespace().next()).and_then(|v| v.parse().ok())
+    };
+    let tf = t.unknown_param.get("Tf").and_then(|v| {
+        let n: Vec<f32> = v.split_whitespace().filter_map(|x| x.parse().ok()).collect();
+        (n.len() == 3).then(|| Color::new(n[0], n[1], n[2]))
+    });
+    MtlMaterial {
+        kd: c(t.diffuse),
+        ks: c(t.specular),
+        ka: c(t.ambient),
+        ke: c(t.emissive),
+        tf,
+        ns: t.shininess,
+        ni: t.optical_density,
+        d: t.dissolve,
+        tr: f("Tr"),
+        illum: t.illumination_model,
+        map_kd: None,
+        pr: f("Pr"),
+        pm: f("Pm"),
+        ps: f("Ps"),
+        pc: f("Pc"),
+        pcr: f("Pcr"),
+        aniso: f("aniso"),
+        anisor: f("anisor"),
+    }
+}
+
+fn describe_mtl(name: &str, m: &MtlMaterial) -> String {
+    let mut s = format!("MTL '{name}':");
+    let mut field = |k: &str, v: Option<String>| {
+        if let Some(v) = v {
+            let _ = write!(s, " {k} {v}");
+        }
+    };
+    field("illum", m.illum.map(|v| v.to_string()));
+    field("Kd", m.kd.map(|v| v.to_string()));
+    field("Ks", m.ks.map(|v| v.to_string()));
+    field("Ns", m.ns.map(|v| v.to_string()));
+    field("Ke", m.ke.map(|v| v.to_string()));
+    field("Ni", m.ni.map(|v| v.to_string()));
+    field("d", m.d.map(|v| v.to_string()));
+    field("Tr", m.tr.map(|v| v.to_string()));
+    field("Tf", m.tf.map(|v| v.to_string()));
+    field("Pr", m.pr.map(|v| v.to_string()));
+    field("Pm", m.pm.map(|v| v.to_string()));
+    field("Ps", m.ps.map(|v| v.to_string()));
+    field("Pc", m.pc.map(|v| v.to_string()));
+    field("aniso", m.aniso.map(|v| v.to_string()));
+    field("map_Kd", m.map_kd.as_ref().map(|t| format!("{} ({}×{})", t.name, t.width, t.height)));
+    s
+}
+
+/// A parsed `map_Kd` statement: options (`-clamp on`, `-o`, `-s`, `-bm`, …) and the file name.
+#[derive(Debug, PartialEq)]
+struct MapStatement {
+    file: String,
+    clamp: bool,
+}
+
+/// Splits a texture statement into options and file name (MTL spec, "Texture map statements").
+/// Options take a fixed number of arguments, except `-o`, `-s` and `-t`, which take one to
+/// three numbers. The rest is the file name, which may contain spaces.
+fn parse_map_statement(spec: &str) -> MapStatement {
+    let tokens: Vec<&str> = spec.split_whitespace().collect();
+    let mut i = 0;
+    let mut clamp = false;
+    while i < tokens.len() {
+        let args = match tokens[i] {
+            "-blendu" | "-blendv" | "-cc" | "-clamp" | "-imfchan" | "-type" | "-bm" | "-boost" | "-texres" => 1,
+            "-mm" => 2,
+            "-o" | "-s" | "-t" => {
+                let numbers = tokens[i + 1..].iter().take(3).take_while(|t| t.parse::<f32>().is_ok()).count();
+                numbers.max(1)
+            }
+            _ => break,
+        };
+        if tokens[i] == "-clamp" {
+            clamp = tokens.get(i + 1).is_some_and(|v| v.eq_ignore_ascii_case("on"));
+        }
+        i += 1 + args;
+    }
+    let file = tokens.get(i..).map(|t| t.join(" ")).unwrap_or_default();
+    MapStatement { file, clamp }
+}
+
+/// Finds a texture file named in an MTL file: as written, with Windows separators turned
+/// around, then by its bare name next to the MTL file.
+fn find_texture(dir: &Path, name: &str) -> Option<PathBuf> {
+    let forward = name.replace('\\', "/");
+    let mut candidates = vec![dir.join(name), dir.join(&forward)];
+    if let Some(base) = Path::new(&forward).file_name() {
+        candidates.push(dir.join(base));
+    }
+    candidates.into_iter().find(|p| p.is_file())
+}
+
+/// tobj's material-library callback: reads and sanitizes each `.mtl`, records which directory
+/// each material came from (textures are relative to it), and turns a missing file into a
+/// warning.
+struct MaterialLibraries {
+    obj_dir: PathBuf,
+    loaded: RefCell<Vec<PathBuf>>,
+    warnings: RefCell<Vec<String>>,
+}
+
+impl MaterialLibraries {
+    fn load(&self, name: &Path) -> tobj::MTLLoadResult {
+        let whole = self.obj_dir.join(name);
+        let files: Vec<PathBuf> = if whole.is_file() {
+            vec![whole]
+        } else {
+            // `mtllib a.mtl b.mtl` names several libraries.
+            let s = name.to_string_lossy();
+            let parts: Vec<PathBuf> = s.split_whitespace().map(|p| self.obj_dir.join(p)).collect();
+            if parts.len() > 1 {
+                parts
+            } else {
+                vec![whole]
+            }
+        };
+        // An empty library gives the (material list, name → index map) pair in tobj's own types.
+        let mut result = tobj::load_mtl_buf(&mut Cursor::new(b""))?;
+        let (materials, map) = (&mut result.0, &mut result.1);
+        for file in files {
+            let text = match std::fs::read(&file) {
+                Ok(b) => String::from_utf8_lossy(&b).into_owned(),
+                Err(e) => {
+                    self.warnings.borrow_mut().push(format!(
+                        "material library {}: {e}; its materials are replaced by the default",
+                        file.display()
+                    ));
+                    continue;
+                }
+            };
+            let mut notes = Vec::new();
+            let clean = sanitize_mtl(&text, &mut notes);
+            for n in notes {
+                self.warnings.borrow_mut().push(format!("{}: {n}", file.display()));
+            }
+            match tobj::load_mtl_buf(&mut Cursor::new(clean.as_bytes())) {
+                Ok((mats, _)) => {
+                    let dir = file.parent().map(Path::to_path_buf).unwrap_or_default();
+                    for m in mats {
+                        map.insert(m.name.clone(), materials.len());
+                        materials.push(m);
+                        self.loaded.borrow_mut().push(dir.clone());
+                    }
+                }
+                Err(e) => self.warnings.borrow_mut().push(format!(
+                    "material library {}: malformed ({e}); its materials are replaced by the default",
+                    file.display()
+                )),
+            }
+        }
+        Ok(result)
+    }
+}
+
+/// What the OBJ pre-pass collects besides the cleaned text.
+#[derive(Default)]
+struct ObjNotes {
+    counter: WarningCounter,
+    usemtl_names: Vec<String>,
+}
+
+/// Joins backslash-continued lines, yielding (first line number, logical line).
+fn logical_lines(text: &str) -> impl Iterator<Item = (usize, String)> + '_ {
+    let mut lines = text.lines().enumerate();
+    std::iter::from_fn(move || {
+        let (i, first) = lines.next()?;
+        let mut line = first.trim_end_matches('\r').to_string();
+        while line.ends_with('\\') {
+            line.pop();
+            match lines.next() {
+                Some((_, next)) => {
+                    line.push(' ');
+                    line.push_str(next.trim_end_matches('\r'));
+                }
+                None => break,
+            }
+        }
+        Some((i + 1, line))
+    })
+}
+
+fn parse_numbers(tokens: &[&str]) -> Option<Vec<f32>> {
+    tokens.iter().map(|t| t.parse::<f32>().ok()).collect()
+}
+
+/// Checks an OBJ file statement by statement and returns the text tobj should parse.
+fn sanitize_obj(text: &str, notes: &mut ObjNotes) -> Result<String, String> {
+    let mut out = String::with_capacity(text.len() + 64);
+    let (mut nv, mut nvt, mut nvn) = (0usize, 0usize, 0usize);
+    for (line_no, line) in logical_lines(text) {
+        let tokens: Vec<&str> = line.split_whitespace().collect();
+        let Some(&keyword) = tokens.first() else { continue };
+        let args = &tokens[1..];
+        let err = |what: String| Err(format!("line {line_no}: {what}"));
+        match keyword {
+            "v" => {
+                let Some(n) = parse_numbers(args) else {
+                    return err(format!("'v' needs numbers, got '{}'", args.join(" ")));
+                };
+                match n.len() {
+                    3 | 6 => {}
+                    4 if n[3] == 0.0 => return err("vertex weight w = 0".into()),
+                    4 => {}
+                    k => return err(format!("'v' has {k} numbers (expected x y z, x y z w or x y z r g b)")),
+                }
+                nv += 1;
+                out.push_str(&line);
+            }
+            "vt" => {
+                let Some(n) = parse_numbers(args) else {
+                    return err(format!("'vt' needs numbers, got '{}'", args.join(" ")));
+                };
+                match n.len() {
+                    0 => return err("'vt' has no coordinates".into()),
+                    // `vt u` means v = 0 (OBJ spec); tobj wants two numbers.
+                    1 => {
+                        let _ = write!(out, "vt {} 0", args[0]);
+                    }
+                    _ => {
+                        let _ = write!(out, "vt {} {}", args[0], args[1]);
+                    }
+                }
+                nvt += 1;
+            }
+            "vn" => {
+                match parse_numbers(args) {
+                    Some(n) if n.len() >= 3 => {
+                        let _ = write!(out, "vn {} {} {}", args[0], args[1], args[2]);
+                    }
+                    _ => return err(format!("'vn' needs three numbers, got '{}'", args.join(" "))),
+                }
+                nvn += 1;
+            }
+            "f" | "fo" => {
+                if args.len() < 3 {
+                    notes.counter.add("faces with fewer than 3 vertices skipped", || format!("line {line_no}"));
+                    continue;
+                }
+                for corner in args {
+                    check_corner(corner, nv, nvt, nvn).map_err(|e| format!("line {line_no}: {e}"))?;
+                }
+                out.push_str("f ");
+                out.push_str(&args.join(" "));
+            }
+            "l" => {
+                notes.counter.add("line elements (l) skipped", || format!("line {line_no}"));
+                continue;
+            }
+            "p" => {
+                notes.counter.add("point elements (p) skipped", || format!("line {line_no}"));
+                continue;
+            }
+            "curv" | "curv2" | "surf" | "cstype" => {
+                notes.counter.add("free-form curves and surfaces ignored", || format!("line {line_no}"));
+                continue;
+            }
+            "mtllib" | "usemtl" => {
+                if args.is_empty() {
+                    notes.counter.add("mtllib/usemtl without a name ignored", || format!("line {line_no}"));
+                    continue;
+                }
+                let name = args.join(" ");
+                if keyword == "usemtl" && !notes.usemtl_names.contains(&name) {
+                    notes.usemtl_names.push(name.clone());
+                }
+                let _ = write!(out, "{keyword} {name}");
+            }
+            "o" | "g" => {
+                let _ = write!(out, "{keyword} {}", args.join(" "));
+            }
+            // Comments, smoothing groups and anything tobj ignores.
+            _ => continue,
+        }
+        out.push('\n');
+    }
+    Ok(out)
+}
+
+/// Checks one face corner `v`, `v/vt`, `v//vn` or `v/vt/vn` against the counts so far (negative
+/// indices are relative to the end, as in tobj and the OBJ spec).
+fn check_corner(corner: &str, nv: usize, nvt: usize, nvn: usize) -> Result<(), String> {
+    let parts: Vec<&str> = corner.split('/').collect();
+    if parts.len() > 3 || parts[0].is_empty() {
+        return Err(format!("face corner '{corner}' is not v, v/vt, v//vn or v/vt/vn"));
+    }
+    for (k, part) in parts.iter().enumerate() {
+        if part.is_empty() {
+            continue;
+        }
+        let (what, count) = [("vertex", nv), ("texture coordinate", nvt), ("normal", nvn)][k];
+        let i: i64 = part.parse().map_err(|_| format!("face corner '{corner}': '{part}' is not an index"))?;
+        let ok = match i {
+            0 => return Err(format!("face corner '{corner}': index 0 (OBJ indices start at 1)")),
+            i if i > 0 => (i as u64) <= count as u64,
+            i => i.unsigned_abs() <= count as u64,
+        };
+        if !ok {
+            return Err(format!("face corner '{corner}': {what} index {i} out of range ({count} defined so far)"));
+        }
+    }
+    Ok(())
+}
+
+/// Checks an MTL file statement by statement; malformed statements are dropped with a note.
+/// Returns the text tobj should parse.
+fn sanitize_mtl(text: &str, notes: &mut Vec<String>) -> String {
+    let mut out = String::with_capacity(text.len() + 64);
+    for (line_no, line) in logical_lines(text) {
+        let tokens: Vec<&str> = line.split_whitespace().collect();
+        let Some(&keyword) = tokens.first() else { continue };
+        let args = &tokens[1..];
+        let mut drop = |why: &str| notes.push(format!("line {line_no}: '{}' ignored ({why})", line.trim()));
+        match keyword {
+            "Ka" | "Kd" | "Ks" | "Ke" | "Tf" => {
+                if matches!(args.first(), Some(&"spectral") | Some(&"xyz")) {
+                    drop("spectral and CIE XYZ colours are not supported");
+                    continue;
+                }
+                match parse_numbers(args).as_deref() {
+                    // `Kd r` means r = g = b (MTL spec).
+                    Some([r]) => {
+                        let _ = write!(out, "{keyword} {r} {r} {r}");
+                    }
+                    Some([r, g, b, ..]) => {
+                        let _ = write!(out, "{keyword} {r} {g} {b}");
+                    }
+                    _ => {
+                        drop("expected r g b");
+                        continue;
+                    }
+                }
+            }
+            "Ns" | "Ni" | "d" | "Tr" | "Pr" | "Pm" | "Ps" | "Pc" | "Pcr" | "aniso" | "anisor" | "sharpness" => {
+                // `d -halo f` is a dissolve that depends on the view; its factor is used as is.
+                let value = if keyword == "d" && args.first() == Some(&"-halo") { args.get(1) } else { args.first() };
+                match value.and_then(|v| v.parse::<f32>().ok()) {
+                    Some(v) => {
+                        let _ = write!(out, "{keyword} {v}");
+                    }
+                    None => {
+                        drop("expected a number");
+                        continue;
+                    }
+                }
+            }
+            "illum" => match args.first().and_then(|v| v.parse::<f32>().ok()) {
+                Some(v) if v.fract() == 0.0 && (0.0..=255.0).contains(&v) => {
+                    let _ = write!(out, "illum {}", v as u8);
+                }
+                _ => {
+                    drop("expected an illumination model 0–10");
+                    continue;
+                }
+            },
+            "newmtl" => {
+                if args.is_empty() {
+                    drop("no material name");
+                    continue;
+                }
+                let _ = write!(out, "newmtl {}", args.join(" "));
+            }
+            k if k.starts_with("map_") || k == "bump" || k == "disp" || k == "decal" || k == "refl" || k == "norm" => {
+                if args.is_empty() {
+                    drop("no file name");
+                    continue;
+                }
+                let _ = write!(out, "{k} {}", args.join(" "));
+            }
+            _ if keyword.starts_with('#') => continue,
+            _ => {
+                out.push_str(line.trim());
+            }
+        }
+        out.push('\n');
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn face_corners_are_checked_with_tobjs_rules() {
+        assert!(check_corner("3", 3, 0, 0).is_ok());
+        assert!(check_corner("-3", 3, 0, 0).is_ok());
+        assert!(check_corner("4", 3, 0, 0).unwrap_err().contains("vertex index 4 out of range"));
+        assert!(check_corner("-4", 3, 0, 0).is_err());
+        assert!(check_corner("0", 3, 0, 0).unwrap_err().contains("start at 1"));
+        assert!(check_corner("1/2", 3, 1, 0).unwrap_err().contains("texture coordinate"));
+        assert!(check_corner("1//1", 3, 0, 1).is_ok());
+        assert!(check_corner("1/1/1/1", 3, 1, 1).is_err());
+        assert!(check_corner("x", 3, 0, 0).is_err());
+        assert!(check_corner("99999999999999999999", 3, 0, 0).is_err());
+        assert!(check_corner("-9223372036854775808", 3, 0, 0).is_err());
+    }
+
+    #[test]
+    fn obj_sanitizer_reports_line_numbers_and_rewrites() {
+        let mut n = ObjNotes::default();
+        let e = sanitize_obj("v 0 0 0\nv 1 0 0\nf 1 2 3\n", &mut n).unwrap_err();
+        assert!(e.starts_with("line 3:") && e.contains("vertex index 3"), "{e}");
+        let mut n = ObjNotes::default();
+        let s = sanitize_obj("v 0 0 0\nvt 0.5\nl 1 1\nmtllib\ta b.mtl\nf 1 1 1\n", &mut n).unwrap();
+        assert_eq!(s, "v 0 0 0\nvt 0.5 0\nmtllib a b.mtl\nf 1 1 1\n");
+        assert!(sanitize_obj("v 1 2\n", &mut ObjNotes::default()).unwrap_err().contains("line 1"));
+        assert!(sanitize_obj("v 1 2 3 0\n", &mut ObjNotes::default()).unwrap_err().contains("w = 0"));
+        assert!(sanitize_obj("v 0 0 0 \\\n 1\n", &mut ObjNotes::default()).is_ok(), "continuation gives a w");
+    }
+
+    #[test]
+    fn mtl_sanitizer_completes_grey_colours_and_drops_junk() {
+        let mut notes = Vec::new();
+        let s = sanitize_mtl("newmtl a\nKd 0.5\nKs 1 x 2\nKa spectral f.rfl\nillum 2.0\nNs\nPr 0.3\n", &mut notes);
+        assert_eq!(s, "newmtl a\nKd 0.5 0.5 0.5\nillum 2\nPr 0.3\n");
+        assert_eq!(notes.len(), 3, "{notes:?}");
+        assert!(notes[0].starts_with("line 3:"));
+        // tobj must accept what the sanitizer lets through.
+        let (mats, _) = tobj::load_mtl_buf(&mut Cursor::new(s.as_bytes())).unwrap();
+        assert_eq!(mats[0].diffuse, Some([0.5; 3]));
+        assert_eq!(mats[0].unknown_param.get("Pr").map(String::as_str), Some("0.3"));
+    }
+
+    #[test]
+    fn map_statement_options_are_skipped() {
+        let m = parse_map_statement("-o 0.5 0.5 -s 2 2 1 -clamp on -bm 0.3 my texture.png");
+        assert_eq!(m, MapStatement { file: "my texture.png".into(), clamp: true });
+        assert_eq!(parse_map_statement("tex.png").file, "tex.png");
+        assert_eq!(parse_map_statement("-s 2 tex.png").file, "tex.png");
+        assert_eq!(parse_map_statement("-clamp").file, "");
+    }
 }

@@ -1,0 +1,196 @@
+//! Reading glTF accessors with every bound checked first.
+//!
+//! The gltf crate's reader trusts the file: some inputs trip assertions in it (gltf-rs/gltf#400,
+//! quantized attributes) and others would index past a buffer. Here each accessor is checked
+//! before a byte is read — dimensions and component type against what the attribute allows,
+//! `offset + stride·(count − 1) + element size` within its buffer view, the view within its
+//! buffer, sparse indices within the accessor — and integer components are decoded per the spec
+//! (glTF 2.0 §3.11: normalized `i8` is `max(c/127, −1)`, `u8` is `c/255`, and so on), which also
+//! covers KHR_mesh_quantization.
+
+use gltf::accessor::{sparse::IndexType, Accessor, DataType, Dimensions};
+
+/// An accessor without a buffer view is all zeros (plus sparse values): refuse absurd counts
+/// before allocating them.
+const MAX_ZERO_FILLED: usize = 1 << 24;
+
+/// Bytes of one component.
+fn component_size(t: DataType) -> usize {
+    match t {
+        DataType::I8 | DataType::U8 => 1,
+        DataType::I16 | DataType::U16 => 2,
+        DataType::U32 | DataType::F32 => 4,
+    }
+}
+
+fn type_name(t: DataType) -> &'static str {
+    match t {
+        DataType::I8 => "i8",
+        DataType::U8 => "u8",
+        DataType::I16 => "i16",
+        DataType::U16 => "u16",
+        DataType::U32 => "u32",
+        DataType::F32 => "f32",
+    }
+}
+
+/// The bytes of buffer view `view`, checked against its buffer.
+pub(super) fn view_bytes<'b>(view: &gltf::buffer::View<'_>, buffers: &'b [Vec<u8>]) -> Result<&'b [u8], String> {
+    let b = view.buffer().index();
+    let data = buffers.get(b).ok_or_else(|| format!("bufferView {} uses buffer {b}, which was not loaded", view.index()))?;
+    let start = view.offset();
+    match start.checked_add(view.length()) {
+        Some(end) if end <= data.len() => Ok(&data[start..end]),
+        _ => Err(format!(
+            "bufferView {} (offset {start}, length {}) runs past the end of buffer {b} ({} bytes)",
+            view.index(),
+            view.length(),
+            data.len()
+        )),
+    }
+}
+
+/// Checks that `count` elements of `elem` bytes at `offset` with `stride` fit in `len` bytes.
+fn fits(count: usize, elem: usize, offset: usize, stride: usize, len: usize) -> bool {
+    if count == 0 {
+        return offset <= len;
+    }
+    (count - 1).checked_mul(stride).and_then(|x| x.checked_add(offset)).and_then(|x| x.checked_add(elem)).is_some_and(|end| end <= len)
+}
+
+/// Reads `count × n` components with `decode` (which receives at least one component's bytes),
+/// applying sparse substitution.
+fn read_with<T: Copy>(
+    acc: &Accessor<'_>,
+    buffers: &[Vec<u8>],
+    what: &str,
+    zero: T,
+    decode: &dyn Fn(&[u8]) -> T,
+) -> Result<Vec<T>, String> {
+    let i = acc.index();
+    let n = acc.dimensions().multiplicity();
+    let cs = component_size(acc.data_type());
+    let elem = cs * n;
+    let count = acc.count();
+    let mut out = match acc.view() {
+        Some(view) => {
+            let bytes = view_bytes(&view, buffers).map_err(|e| format!("accessor {i} ({what}): {e}"))?;
+            let stride = view.stride().unwrap_or(elem);
+            if stride < elem {
+                return Err(format!("accessor {i} ({what}): byteStride {stride} is smaller than an element ({elem} bytes)"));
+            }
+            let offset = acc.offset();
+            if !fits(count, elem, offset, stride, bytes.len()) {
+                return Err(format!(
+                    "accessor {i} ({what}): {count} elements of {elem} bytes (stride {stride}, offset {offset}) \
+                     do not fit in bufferView {} ({} bytes)",
+                    view.index(),
+                    bytes.len()
+                ));
+            }
+            let mut out = Vec::with_capacity(count * n);
+            for k in 0..count {
+                let base = offset + k * stride;
+                for c in 0..n {
+                    out.push(decode(&bytes[base + c * cs..base + (c + 1) * cs]));
+                }
+            }
+            out
+        }
+        None => {
+            if count > MAX_ZERO_FILLED {
+                return Err(format!("accessor {i} ({what}): {count} elements without a bufferView is too many"));
+            }
+            vec![zero; count * n]
+        }
+    };
+    if let Some(sparse) = acc.sparse() {
+        let m = sparse.count();
+        if m > count {
+            return Err(format!("accessor {i} ({what}): {m} sparse values for {count} elements"));
+        }
+        let idx = sparse.indices();
+        let isize_ = match idx.index_type() {
+            IndexType::U8 => 1,
+            IndexType::U16 => 2,
+            IndexType::U32 => 4,
+        };
+        let ibytes = view_bytes(&idx.view(), buffers).map_err(|e| format!("accessor {i} ({what}) sparse indices: {e}"))?;
+        let values = sparse.values();
+        let vbytes = view_bytes(&values.view(), buffers).map_err(|e| format!("accessor {i} ({what}) sparse values: {e}"))?;
+        if !fits(m, isize_, idx.offset(), isize_, ibytes.len()) || !fits(m, elem, values.offset(), elem, vbytes.len()) {
+            return Err(format!("accessor {i} ({what}): {m} sparse entries do not fit in their bufferViews"));
+        }
+        for s in 0..m {
+            let at = idx.offset() + s * isize_;
+            let target = read_uint(&ibytes[at..at + isize_]) as usize;
+            if target >= count {
+                return Err(format!("accessor {i} ({what}): sparse index {target} out of range ({count} elements)"));
+            }
+            let base = values.offset() + s * elem;
+            for c in 0..n {
+                out[target * n + c] = decode(&vbytes[base + c * cs..base + (c + 1) * cs]);
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Little-endian unsigned integer of 1, 2 or 4 bytes.
+fn read_uint(b: &[u8]) -> u32 {
+    match b.len() {
+        1 => b[0] as u32,
+        2 => u16::from_le_bytes([b[0], b[1]]) as u32,
+        _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]),
+    }
+}
+
+/// One component as f32: floats as stored, integers normalized (glTF 2.0 §3.11) or converted.
+fn decode_float(t: DataType, normalized: bool) -> impl Fn(&[u8]) -> f32 {
+    move |b: &[u8]| match (t, normalized) {
+        (DataType::F32, _) => f32::from_le_bytes([b[0], b[1], b[2], b[3]]),
+        (DataType::I8, true) => (b[0] as i8 as f32 / 127.0).max(-1.0),
+        (DataType::U8, true) => b[0] as f32 / 255.0,
+        (DataType::I16, true) => (i16::from_le_bytes([b[0], b[1]]) as f32 / 32767.0).max(-1.0),
+        (DataType::U16, true) => u16::from_le_bytes([b[0], b[1]]) as f32 / 65535.0,
+        (DataType::U32, true) => read_uint(b) as f32 / u32::MAX as f32,
+        (DataType::I8, false) => b[0] as i8 as f32,
+        (DataType::I16, false) => i16::from_le_bytes([b[0], b[1]]) as f32,
+        (DataType::U8 | DataType::U16 | DataType::U32, false) => read_uint(b) as f32,
+    }
+}
+
+/// Reads a vertex attribute of dimensions `dims` as `count × dims` floats. `allowed` lists the
+/// component types the attribute may have (core glTF plus KHR_mesh_quantization).
+pub(super) fn read_floats(
+    acc: &Accessor<'_>,
+    buffers: &[Vec<u8>],
+    what: &str,
+    dims: Dimensions,
+    allowed: &[DataType],
+) -> Result<Vec<f32>, String> {
+    if acc.dimensions() != dims {
+        return Err(format!("accessor {} ({what}) is {:?}, expected {dims:?}", acc.index(), acc.dimensions()));
+    }
+    let t = acc.data_type();
+    if !allowed.contains(&t) {
+        return Err(format!("accessor {} ({what}) has component type {}, which {what} cannot have", acc.index(), type_name(t)));
+    }
+    read_with(acc, buffers, what, 0.0, &decode_float(t, acc.normalized()))
+}
+
+/// Reads an index accessor (scalar u8/u16/u32), checking every index against `vertex_count`.
+pub(super) fn read_indices(acc: &Accessor<'_>, buffers: &[Vec<u8>], vertex_count: usize) -> Result<Vec<u32>, String> {
+    let i = acc.index();
+    if acc.dimensions() != Dimensions::Scalar {
+        return Err(format!("index accessor {i} is {:?}, expected Scalar", acc.dimensions()));
+    }
+    if !matches!(acc.data_type(), DataType::U8 | DataType::U16 | DataType::U32) || acc.normalized() {
+        return Err(format!("index accessor {i} has component type {}, expected u8, u16 or u32", type_name(acc.data_type())));
+    }
+    let indices = read_with(acc, buffers, "indices", 0u32, &read_uint)?;
+    if let Some((k, &bad)) = indices.iter().enumerate().find(|(_, &v)| v as usize >= vertex_count) {
+        return Err(format!("index accessor {i}: index {k} is {bad}, but the primitive has {vertex_count} vertices"));
+    }
+    Ok(indices)
+}

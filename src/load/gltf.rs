@@ -1,0 +1,643 @@
+//! glTF 2.0 loading: `.gltf` (external or data-URI buffers and images) and `.glb`.
+//!
+//! The gltf crate parses and validates the JSON; buffers, images and accessors are read here
+//! (see `accessor.rs` for why). What is used: the default scene (or `--scene-index`), its node
+//! hierarchy (TRS with normalized quaternions, or matrices), every triangle primitive (lists,
+//! strips, fans; points and lines are skipped with a warning), positions, normals, the base
+//! colour texture's uv set and tangents; materials (see `material_map.rs`); perspective and
+//! orthographic cameras; KHR_lights_punctual lights.
+//!
+//! Units: KHR_lights_punctual gives point and spot intensities in candela (lm/sr) and
+//! directional illuminance in lux (lm/m²). The renderer works in radiometric units, so they are
+//! divided by 683 lm/W, the luminous efficacy that defines the candela (monochromatic light at
+//! 540 THz, SI brochure 9th ed. §2.3.1): `W/sr = cd / 683`, `W/m² = lux / 683`, per RGB channel
+//! after multiplying by the light's linear colour.
+//!
+//! UVs: glTF puts the texture origin at the top left, the renderer (like OBJ) at the bottom
+//! left, so `v` is flipped on load (`v' = 1 − v`), after KHR_texture_transform is applied.
+
+use super::accessor::{read_floats, read_indices, view_bytes};
+use super::material_map::{GltfMaterial, MaterialParams, MaterialSource};
+use super::texture::{channel_means, decode_image, to_texture, TexelSpace};
+use super::{LoadOptions, LoadReport, Loaded, WarningCounter};
+use crate::camera::{Camera, Projection};
+use crate::color::Color;
+use crate::error::{Error, Result};
+use crate::geometry::Mesh;
+use crate::light::{DirectionalLight, Light, SpotLight};
+use crate::material::{Material, Texture, WrapMode};
+use crate::scene::Scene;
+use ::gltf::accessor::{DataType, Dimensions};
+use ::gltf::mesh::{Mode, Semantic};
+use ::gltf::Gltf;
+use glam::{Affine3A, Mat4, Quat, Vec2, Vec3, Vec3A, Vec4};
+use image::DynamicImage;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// The extensions whose data is used (a file may require any of these).
+pub const SUPPORTED_EXTENSIONS: &[&str] = &[
+    "KHR_lights_punctual",
+    "KHR_materials_emissive_strength",
+    "KHR_materials_ior",
+    "KHR_materials_pbrSpecularGlossiness",
+    "KHR_materials_transmission",
+    "KHR_materials_unlit",
+    "KHR_mesh_quantization",
+    "KHR_texture_transform",
+];
+
+/// The luminous efficacy that defines the candela, lm/W.
+pub const LUMENS_PER_WATT: f32 = 683.0;
+
+const FLOAT_ATTRIBUTE: &[DataType] = &[DataType::F32];
+/// POSITION: float, or any 8/16-bit integer with KHR_mesh_quantization.
+const POSITION_TYPES: &[DataType] = &[DataType::F32, DataType::I8, DataType::U8, DataType::I16, DataType::U16];
+/// NORMAL and TANGENT: float, or normalized i8/i16 with KHR_mesh_quantization.
+const DIRECTION_TYPES: &[DataType] = &[DataType::F32, DataType::I8, DataType::I16];
+/// TEXCOORD_n: float, normalized u8/u16 (core), i8/i16 and unnormalized (quantization).
+const TEXCOORD_TYPES: &[DataType] = &[DataType::F32, DataType::I8, DataType::U8, DataType::I16, DataType::U16];
+
+/// Loads a glTF or GLB file whose bytes are `bytes`.
+pub(super) fn load_gltf(path: &Path, bytes: &[u8], options: &LoadOptions) -> Result<Loaded> {
+    let err = |m: String| Error::load(path, m);
+    let gltf = parse(bytes).map_err(err)?;
+    let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let buffers = load_buffers(&gltf, &base).map_err(err)?;
+    let mut loader = Loader {
+        doc: &gltf.document,
+        base,
+        buffers,
+        images: HashMap::new(),
+        textures: HashMap::new(),
+        materials: HashMap::new(),
+        scene: Scene::new(path.display().to_string()),
+        report: LoadReport::default(),
+        counter: WarningCounter::default(),
+        cameras: Vec::new(),
+    };
+    for ext in gltf.extensions_used() {
+        if !SUPPORTED_EXTENSIONS.contains(&ext) {
+            loader.report.warnings.push(format!("extension {ext} is used by the file but not supported; ignored"));
+        }
+    }
+    loader.load_scene(options).map_err(err)?;
+    let Loader { mut scene, mut report, counter, mut cameras, .. } = loader;
+    cameras.sort_by_key(|c| (c.0, c.1));
+    for (_, _, cam, desc) in cameras {
+        scene.cameras.push(cam);
+        report.camera_sources.push(desc);
+    }
+    counter.flush_into(&mut report.warnings);
+    Ok(Loaded { scene, report })
+}
+
+/// Parses and validates the document; a required extension that is not supported is named.
+fn parse(bytes: &[u8]) -> Result<Gltf, String> {
+    let gltf = Gltf::from_slice_without_validation(bytes).map_err(|e| match e {
+        ::gltf::Error::Binary(e) => format!("malformed GLB container: {e}"),
+        ::gltf::Error::Deserialize(e) => format!("malformed glTF JSON: {e}"),
+        e => format!("cannot parse: {e}"),
+    })?;
+    let root = gltf.document.as_json();
+    let version = root.asset.version.as_str();
+    if !version.starts_with("2.") {
+        return Err(format!("glTF version {version} is not supported (only 2.x)"));
+    }
+    let unsupported: Vec<&str> =
+        root.extensions_required.iter().map(String::as_str).filter(|e| !SUPPORTED_EXTENSIONS.contains(e)).collect();
+    if !unsupported.is_empty() {
+        return Err(format!(
+            "the file requires extension{} {}, which prtracer does not support (supported: {})",
+            if unsupported.len() > 1 { "s" } else { "" },
+            unsupported.join(", "),
+            SUPPORTED_EXTENSIONS.join(", ")
+        ));
+    }
+    use ::gltf::json::validation::Validate;
+    let mut errors = Vec::new();
+    root.validate(root, ::gltf::json::Path::new, &mut |path, error| {
+        let path = path().to_string();
+        // Required extensions were checked above against our own list (which includes
+        // KHR_mesh_quantization, handled here but unknown to the gltf crate).
+        if !path.starts_with("extensionsRequired") {
+            errors.push(format!("{path}: {error}"));
+        }
+    });
+    if !errors.is_empty() {
+        let n = errors.len();
+        errors.truncate(5);
+        return Err(format!(
+            "invalid glTF: {}{}",
+            errors.join("; "),
+            if n > 5 { format!(" (and {} more)", n - 5) } else { String::new() }
+        ));
+    }
+    Ok(gltf)
+}
+
+/// Reads a URI: `data:` (base64 or percent-encoded) or a path relative to the glTF file.
+fn read_uri(base: &Path, uri: &str) -> Result<Vec<u8>, String> {
+    if let Some(rest) = uri.strip_prefix("data:") {
+        let (meta, payload) = rest.split_once(',').ok_or("data URI without ','")?;
+        return if meta.ends_with(";base64") {
+            base64::decode(payload.trim()).map_err(|e| format!("data URI is not valid base64: {e}"))
+        } else {
+            Ok(urlencoding::decode_binary(payload.as_bytes()).into_owned())
+        };
+    }
+    if uri.contains("://") || uri.starts_with("file:") {
+        return Err(format!("URI '{uri}': only relative paths and data: URIs are supported"));
+    }
+    let decoded = urlencoding::decode(uri).map_err(|_| format!("URI '{uri}' is not valid percent-encoded UTF-8"))?;
+    let file = base.join(decoded.as_ref());
+    std::fs::read(&file).map_err(|e| format!("cannot read {}: {e}", file.display()))
+}
+
+fn load_buffers(gltf: &Gltf, base: &Path) -> Result<Vec<Vec<u8>>, String> {
+    let mut blob = gltf.blob.clone();
+    let mut out = Vec::new();
+    for b in gltf.buffers() {
+        let data = match b.source() {
+            ::gltf::buffer::Source::Bin => blob
+                .take()
+                .ok_or_else(|| format!("buffer {} refers to the GLB binary chunk, which the file does not have", b.index()))?,
+            ::gltf::buffer::Source::Uri(uri) => read_uri(base, uri).map_err(|e| format!("buffer {}: {e}", b.index()))?,
+        };
+        if data.len() < b.length() {
+            return Err(format!("buffer {} has {} bytes, but the file declares byteLength {}", b.index(), data.len(), b.length()));
+        }
+        out.push(data);
+    }
+    Ok(out)
+}
+
+/// A camera found in the hierarchy: (glTF camera index, traversal order, camera, description).
+type FoundCamera = (usize, usize, Camera, String);
+
+struct Loader<'a> {
+    doc: &'a ::gltf::Document,
+    base: PathBuf,
+    buffers: Vec<Vec<u8>>,
+    images: HashMap<usize, Arc<DynamicImage>>,
+    textures: HashMap<(usize, u8, u8), Arc<Texture>>,
+    materials: HashMap<Option<usize>, (u32, GltfMaterialUse)>,
+    scene: Scene,
+    report: LoadReport,
+    counter: WarningCounter,
+    cameras: Vec<FoundCamera>,
+}
+
+/// What a primitive needs to know of its material: which uv set the base colour texture reads
+/// and its KHR_texture_transform.
+#[derive(Clone, Copy, Debug, Default)]
+struct GltfMaterialUse {
+    tex_coord: u32,
+    transform: Option<UvTransform>,
+}
+
+/// KHR_texture_transform: `uv' = T·R·S·uv` (the extension's spec, "Overview").
+#[derive(Clone, Copy, Debug)]
+struct UvTransform {
+    offset: Vec2,
+    rotation: f32,
+    scale: Vec2,
+}
+
+impl UvTransform {
+    fn apply(&self, uv: Vec2) -> Vec2 {
+        let (s, c) = self.rotation.sin_cos();
+        let p = uv * self.scale;
+        Vec2::new(c * p.x + s * p.y, -s * p.x + c * p.y) + self.offset
+    }
+}
+
+impl Loader<'_> {
+    fn load_scene(&mut self, options: &LoadOptions) -> Result<(), String> {
+        let n_scenes = self.doc.scenes().len();
+        let roots: Vec<::gltf::Node> = match options.scene_index {
+            Some(i) => self
+                .doc
+                .scenes()
+                .nth(i)
+                .ok_or_else(|| format!("--scene-index {i}: the file has {n_scenes} scene(s)"))?
+                .nodes()
+                .collect(),
+            None => match self.doc.default_scene().or_else(|| self.doc.scenes().next()) {
+                Some(s) => s.nodes().collect(),
+                None => {
+                    // No scene: render every node that is nobody's child.
+                    let mut is_child = vec![false; self.doc.nodes().len()];
+                    for n in self.doc.nodes() {
+                        for c in n.children() {
+                            is_child[c.index()] = true;
+                        }
+                    }
+                    if self.doc.nodes().len() > 0 {
+                        self.report.warnings.push("the file has no scenes; all root nodes are used".into());
+                    }
+                    self.doc.nodes().filter(|n| !is_child[n.index()]).collect()
+                }
+            },
+        };
+        let mut visited = vec![false; self.doc.nodes().len()];
+        let mut stack: Vec<(::gltf::Node, Mat4)> = roots.into_iter().rev().map(|n| (n, Mat4::IDENTITY)).collect();
+        let mut order = 0usize;
+        while let Some((node, parent)) = stack.pop() {
+            let i = node.index();
+            if visited[i] {
+                return Err(format!("node {i} appears twice in the scene's hierarchy (glTF requires a tree; a cycle?)"));
+            }
+            visited[i] = true;
+            let world = parent * self.local_matrix(&node)?;
+            if !world.is_finite() {
+                return Err(format!("node {i}: its world transform is not finite"));
+            }
+            let node_name = node.name().map_or_else(|| format!("node {i}"), |n| format!("node {i} '{n}'"));
+            if let Some(mesh) = node.mesh() {
+                self.add_mesh(&mesh, world, &node_name)?;
+            }
+            if let Some(cam) = node.camera() {
+                self.add_camera(&cam, world, &node_name, order);
+                order += 1;
+            }
+            if let Some(light) = node.light() {
+                self.add_light(&light, world, &node_name);
+            }
+            if node.skin().is_some() {
+                self.counter.add("skins ignored (meshes drawn in their bind pose)", || node_name.clone());
+            }
+            let children: Vec<_> = node.children().collect();
+            for c in children.into_iter().rev() {
+                stack.push((c, world));
+            }
+        }
+        if self.doc.animations().len() > 0 {
+            self.report.warnings.push(format!("{} animation(s) ignored", self.doc.animations().len()));
+        }
+        Ok(())
+    }
+
+    /// The node's local transform: its matrix, or T·R·S with the quaternion normalized.
+    fn local_matrix(&mut self, node: &::gltf::Node) -> Result<Mat4, String> {
+        let i = node.index();
+        match node.transform() {
+            ::gltf::scene::Transform::Matrix { matrix } => {
+                let m = Mat4::from_cols_array_2d(&matrix);
+                if !m.is_finite() {
+                    return Err(format!("node {i}: matrix has non-finite entries"));
+                }
+                if m.row(3) != Vec4::new(0.0, 0.0, 0.0, 1.0) {
+                    self.counter.add("node matrices with a projective last row (used as affine)", || format!("node {i}"));
+                }
+                Ok(m)
+            }
+            ::gltf::scene::Transform::Decomposed { translation, rotation, scale } => {
+                let (t, s) = (Vec3::from(translation), Vec3::from(scale));
+                let q = Vec4::from(rotation);
+                if !(t.is_finite() && s.is_finite() && q.is_finite()) {
+                    return Err(format!("node {i}: translation, rotation or scale is not finite"));
+                }
+                let len = q.length();
+                if !(len > 1e-12) {
+                    return Err(format!("node {i}: rotation quaternion {rotation:?} has zero length"));
+                }
+                if (len - 1.0).abs() > 1e-4 {
+                    self.counter.add("non-unit rotation quaternions normalized", || format!("node {i}, length {len}"));
+                }
+                let q = Quat::from_vec4(q / len);
+                Ok(Mat4::from_scale_rotation_translation(s, q, t))
+            }
+        }
+    }
+
+    fn add_mesh(&mut self, mesh: &::gltf::Mesh, world: Mat4, node_name: &str) -> Result<(), String> {
+        let transform = Affine3A::from_mat4(world);
+        let n_prims = mesh.primitives().len();
+        let mesh_name = mesh.name().map_or_else(|| format!("mesh {}", mesh.index()), str::to_string);
+        for prim in mesh.primitives() {
+            let name = if n_prims > 1 { format!("{mesh_name}/{}", prim.index()) } else { mesh_name.clone() };
+            let what = format!("{node_name}, mesh {} primitive {}", mesh.index(), prim.index());
+            let mode = prim.mode();
+            if matches!(mode, Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip) {
+                self.counter.add("point and line primitives skipped", || what.clone());
+                continue;
+            }
+            let Some(pos_acc) = prim.get(&Semantic::Positions) else {
+                self.counter.add("primitives without POSITION skipped", || what.clone());
+                continue;
+            };
+            let (material, usage) = self.material(prim.material())?;
+            let err = |e: String| format!("{what}: {e}");
+            let positions = read_floats(&pos_acc, &self.buffers, "POSITION", Dimensions::Vec3, POSITION_TYPES).map_err(err)?;
+            let positions: Vec<Vec3> = positions.chunks_exact(3).map(Vec3::from_slice).collect();
+            let n = positions.len();
+            let same_count = |k: usize, attr: &str| -> Result<(), String> {
+                if k != n {
+                    return Err(format!("{what}: {attr} has {k} elements but POSITION has {n}"));
+                }
+                Ok(())
+            };
+            let mut out = Mesh::new(name, material);
+            out.transform = transform;
+            if let Some(acc) = prim.get(&Semantic::Normals) {
+                let v = read_floats(&acc, &self.buffers, "NORMAL", Dimensions::Vec3, DIRECTION_TYPES).map_err(err)?;
+                same_count(v.len() / 3, "NORMAL")?;
+                out.normals =
+                    v.chunks_exact(3).map(Vec3::from_slice).map(|v| if v.is_finite() { v } else { Vec3::ZERO }).collect();
+            }
+            if let Some(acc) = prim.get(&Semantic::TexCoords(usage.tex_coord)) {
+                let v = read_floats(&acc, &self.buffers, "TEXCOORD", Dimensions::Vec2, TEXCOORD_TYPES).map_err(err)?;
+                same_count(v.len() / 2, "TEXCOORD")?;
+                out.uvs = v
+                    .chunks_exact(2)
+                    .map(Vec2::from_slice)
+                    .map(|uv| usage.transform.map_or(uv, |t| t.apply(uv)))
+                    .map(|uv| if uv.is_finite() { Vec2::new(uv.x, 1.0 - uv.y) } else { Vec2::ZERO })
+                    .collect();
+            }
+            if let Some(acc) = prim.get(&Semantic::Tangents) {
+                let v = read_floats(&acc, &self.buffers, "TANGENT", Dimensions::Vec4, DIRECTION_TYPES).map_err(err)?;
+                same_count(v.len() / 4, "TANGENT")?;
+                out.tangents =
+                    v.chunks_exact(4).map(Vec4::from_slice).map(|t| if t.is_finite() { t } else { Vec4::ZERO }).collect();
+            }
+            let _ = FLOAT_ATTRIBUTE;
+            let indices: Vec<u32> = match prim.indices() {
+                Some(acc) => read_indices(&acc, &self.buffers, n).map_err(err)?,
+                None => (0..n as u32).collect(),
+            };
+            out.positions = positions;
+            out.indices = match mode {
+                Mode::Triangles => {
+                    if indices.len() % 3 != 0 {
+                        self.counter.add("triangle lists whose length is not a multiple of 3 (tail ignored)", || what.clone());
+                    }
+                    indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect()
+                }
+                // glTF 2.0 §3.7.2.1: strip triangle i is (i, i+1+i%2, i+2−i%2), keeping the winding.
+                Mode::TriangleStrip => (0..indices.len().saturating_sub(2))
+                    .map(|i| [indices[i], indices[i + 1 + i % 2], indices[i + 2 - i % 2]])
+                    .collect(),
+                // Fan triangle i is (i+1, i+2, 0).
+                _ => (0..indices.len().saturating_sub(2)).map(|i| [indices[i + 1], indices[i + 2], indices[0]]).collect(),
+            };
+            if prim.morph_targets().len() > 0 {
+                self.counter.add("morph targets ignored", || what.clone());
+            }
+            if out.indices.is_empty() {
+                continue;
+            }
+            out.validate().map_err(err)?;
+            self.scene.meshes.push(out);
+        }
+        Ok(())
+    }
+
+    fn image(&mut self, image: &::gltf::Image) -> Result<Arc<DynamicImage>, String> {
+        let i = image.index();
+        if let Some(img) = self.images.get(&i) {
+            return Ok(img.clone());
+        }
+        let what = image.name().map_or_else(|| format!("image {i}"), |n| format!("image {i} '{n}'"));
+        let bytes: Vec<u8> = match image.source() {
+            ::gltf::image::Source::View { view, .. } => {
+                view_bytes(&view, &self.buffers).map_err(|e| format!("{what}: {e}"))?.to_vec()
+            }
+            ::gltf::image::Source::Uri { uri, .. } => read_uri(&self.base, uri).map_err(|e| format!("{what}: {e}"))?,
+        };
+        let img = Arc::new(decode_image(&bytes).map_err(|e| format!("{what}: {e}"))?);
+        self.images.insert(i, img.clone());
+        Ok(img)
+    }
+
+    /// A colour texture (sRGB → linear) with the sampler's wrap modes.
+    fn color_texture(&mut self, tex: &::gltf::Texture) -> Result<Arc<Texture>, String> {
+        let wrap = |m: ::gltf::texture::WrappingMode| match m {
+            ::gltf::texture::WrappingMode::ClampToEdge => WrapMode::ClampToEdge,
+            ::gltf::texture::WrappingMode::MirroredRepeat => WrapMode::MirroredRepeat,
+            ::gltf::texture::WrappingMode::Repeat => WrapMode::Repeat,
+        };
+        let sampler = tex.sampler();
+        let image = tex.source();
+        let (wrap_u, wrap_v) = (wrap(sampler.wrap_s()), wrap(sampler.wrap_t()));
+        let key = (image.index(), wrap_u as u8, wrap_v as u8);
+        if let Some(t) = self.textures.get(&key) {
+            return Ok(t.clone());
+        }
+        let img = self.image(&image)?;
+        let name = image.name().map_or_else(|| format!("image {}", image.index()), str::to_string);
+        let mut t = to_texture(&name, &img, TexelSpace::Color);
+        (t.wrap_u, t.wrap_v) = (wrap_u, wrap_v);
+        let t = Arc::new(t);
+        self.textures.insert(key, t.clone());
+        Ok(t)
+    }
+
+    fn material(&mut self, m: ::gltf::Material) -> Result<(u32, GltfMaterialUse), String> {
+        if let Some(&found) = self.materials.get(&m.index()) {
+            return Ok(found);
+        }
+        let Some(index) = m.index() else {
+            let i = self.scene.add_material(Material::default());
+            self.report.material_sources.push("default (primitives without a material): Lambert 0.8 grey".into());
+            self.materials.insert(None, (i, GltfMaterialUse::default()));
+            return Ok((i, GltfMaterialUse::default()));
+        };
+        let name = m.name().map_or_else(|| format!("material {index}"), str::to_string);
+        let what = format!("material {index} '{name}'");
+        let pbr = m.pbr_metallic_roughness();
+        let mut g = GltfMaterial {
+            base_color: Color::from(Vec4::from(pbr.base_color_factor()).truncate().to_array()),
+            metallic: pbr.metallic_factor(),
+            roughness: pbr.roughness_factor(),
+            emissive: Color::from(m.emissive_factor()) * m.emissive_strength().unwrap_or(1.0),
+            ior: m.ior().unwrap_or(1.5),
+            unlit: m.unlit(),
+            double_sided: m.double_sided(),
+            ..GltfMaterial::default()
+        };
+        let mut usage = GltfMaterialUse::default();
+        let mut base_info = pbr.base_color_texture();
+        if let Some(sg) = m.pbr_specular_glossiness() {
+            g.specular_glossiness = Some((
+                Color::from(Vec4::from(sg.diffuse_factor()).truncate().to_array()),
+                Color::from(sg.specular_factor()),
+                sg.glossiness_factor(),
+            ));
+            base_info = sg.diffuse_texture();
+        }
+        if let Some(info) = base_info {
+            let t = self.color_texture(&info.texture()).map_err(|e| format!("{what}: {e}"))?;
+            let mean = t.texels.iter().fold(Color::BLACK, |a, &c| a + c) / t.texels.len().max(1) as f32;
+            g.base_color_texture_mean = Some(mean);
+            g.base_color_texture = Some(t);
+            usage.tex_coord = info.tex_coord();
+            if let Some(tt) = info.texture_transform() {
+                usage.transform = Some(UvTransform {
+                    offset: Vec2::from(tt.offset()),
+                    rotation: tt.rotation(),
+                    scale: Vec2::from(tt.scale()),
+                });
+                if let Some(set) = tt.tex_coord() {
+                    usage.tex_coord = set;
+                }
+            }
+        }
+        // Textures the renderer cannot sample per texel are averaged into their factors.
+        if let Some(info) = pbr.metallic_roughness_texture() {
+            let img = self.image(&info.texture().source()).map_err(|e| format!("{what}: {e}"))?;
+            let mean = channel_means(&img);
+            g.roughness *= mean[1];
+            g.metallic *= mean[2];
+            self.counter.add("metallicRoughness textures averaged into the factors", || what.clone());
+        }
+        if let Some(info) = m.emissive_texture() {
+            let t = self.color_texture(&info.texture()).map_err(|e| format!("{what}: {e}"))?;
+            let mean = t.texels.iter().fold(Color::BLACK, |a, &c| a + c) / t.texels.len().max(1) as f32;
+            g.emissive = g.emissive * mean;
+            self.counter.add("emissive textures averaged into the emissive factor", || what.clone());
+        }
+        if let Some(tr) = m.transmission() {
+            g.transmission = tr.transmission_factor();
+            if let Some(info) = tr.transmission_texture() {
+                let img = self.image(&info.texture().source()).map_err(|e| format!("{what}: {e}"))?;
+                g.transmission *= channel_means(&img)[0];
+            }
+        }
+        if m.normal_texture().is_some() {
+            self.counter.add("normal maps ignored", || what.clone());
+        }
+        if m.alpha_mode() != ::gltf::material::AlphaMode::Opaque {
+            self.counter.add("alpha modes MASK/BLEND ignored (rendered opaque)", || what.clone());
+        }
+        let params = MaterialParams { name: name.clone(), source: MaterialSource::Gltf(g.clone()) };
+        let (material, notes) = Mesh::create_material(&params);
+        for n in notes {
+            self.report.warnings.push(format!("{what}: {n}"));
+        }
+        self.report.material_sources.push(describe(&what, &g));
+        let i = self.scene.add_material(material);
+        self.materials.insert(Some(index), (i, usage));
+        Ok((i, usage))
+    }
+
+    fn add_camera(&mut self, cam: &::gltf::Camera, world: Mat4, node_name: &str, order: usize) {
+        let eye = world.transform_point3(Vec3::ZERO);
+        let forward = world.transform_vector3(-Vec3::Z);
+        let up = world.transform_vector3(Vec3::Y);
+        let name = cam.name().map_or_else(|| format!("camera {}", cam.index()), |n| format!("camera {} '{n}'", cam.index()));
+        let (projection, aspect) = match cam.projection() {
+            ::gltf::camera::Projection::Perspective(p) => {
+                (Projection::Perspective { vertical_fov_deg: p.yfov().to_degrees() }, p.aspect_ratio())
+            }
+            ::gltf::camera::Projection::Orthographic(o) => {
+                (Projection::Orthographic { xmag: o.xmag().abs(), ymag: o.ymag().abs() }, None)
+            }
+        };
+        match Camera::from_frame(eye, forward, up, projection) {
+            Some(mut c) => {
+                c.authored_aspect = aspect.filter(|a| a.is_finite() && *a > 0.0);
+                let aspect = c.authored_aspect.map(|a| format!(", aspect ratio {a}")).unwrap_or_default();
+                self.cameras.push((cam.index(), order, c, format!("glTF {name} on {node_name}{aspect}")));
+            }
+            None => self.report.warnings.push(format!("glTF {name} on {node_name} is degenerate (zero scale or field of view); skipped")),
+        }
+    }
+
+    fn add_light(&mut self, light: &::gltf::khr_lights_punctual::Light, world: Mat4, node_name: &str) {
+        use ::gltf::khr_lights_punctual::Kind;
+        let colour = Color::from(light.color());
+        let intensity = light.intensity();
+        let radiometric = colour * (intensity / LUMENS_PER_WATT);
+        let position = Vec3A::from(world.transform_point3(Vec3::ZERO));
+        let direction = Vec3A::from(world.transform_vector3(-Vec3::Z)).normalize_or_zero();
+        let name = light.name().map_or_else(|| format!("light {}", light.index()), |n| format!("light {} '{n}'", light.index()));
+        let (l, units) = match light.kind() {
+            Kind::Point => (Light::Point(crate::light::PointLight { position, intensity: radiometric }), "cd"),
+            Kind::Spot { inner_cone_angle, outer_cone_angle } => (
+                Light::Spot(SpotLight {
+                    position,
+                    direction,
+                    intensity: radiometric,
+                    cos_inner: inner_cone_angle.cos(),
+                    cos_outer: outer_cone_angle.cos(),
+                }),
+                "cd",
+            ),
+            Kind::Directional => (Light::Directional(DirectionalLight { direction, irradiance: radiometric }), "lux"),
+        };
+        if !l.is_valid() || (l.position().is_none() && direction == Vec3A::ZERO) || !(intensity >= 0.0) {
+            self.report.warnings.push(format!("glTF {name} on {node_name} is not valid (intensity {intensity}); skipped"));
+            return;
+        }
+        self.scene.lights.push(l);
+        self.report.light_sources.push(format!(
+            "glTF {name} on {node_name}: {intensity} {units} × colour {colour} → {radiometric} {}",
+            if units == "cd" { "W/sr" } else { "W/m²" }
+        ));
+    }
+}
+
+fn describe(what: &str, g: &GltfMaterial) -> String {
+    let mut s = format!("glTF {what}: baseColor {}", g.base_color);
+    if let Some(t) = &g.base_color_texture {
+        s += &format!(" × texture {} ({}×{})", t.name, t.width, t.height);
+    }
+    s += &format!(", metallic {}, roughness {}", g.metallic, g.roughness);
+    if !g.emissive.is_black() {
+        s += &format!(", emissive {}", g.emissive);
+    }
+    if g.transmission > 0.0 {
+        s += &format!(", transmission {}, ior {}", g.transmission, g.ior);
+    }
+    if g.unlit {
+        s += ", unlit";
+    }
+    if g.specular_glossiness.is_some() {
+        s += ", specular-glossiness";
+    }
+    if g.double_sided {
+        s += ", double-sided";
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn uv_transform_follows_the_extension_spec() {
+        // Rotation by 90°: (1, 0) → (cos, −sin) = (0, −1), then offset.
+        let t = UvTransform { offset: Vec2::new(0.5, 1.0), rotation: std::f32::consts::FRAC_PI_2, scale: Vec2::ONE };
+        let p = t.apply(Vec2::X);
+        assert!((p - Vec2::new(0.5, 0.0)).length() < 1e-6, "{p}");
+        let s = UvTransform { offset: Vec2::ZERO, rotation: 0.0, scale: Vec2::new(2.0, 3.0) };
+        assert_eq!(s.apply(Vec2::ONE), Vec2::new(2.0, 3.0));
+    }
+
+    #[test]
+    fn data_uris_and_bad_uris() {
+        assert_eq!(read_uri(Path::new("."), "data:application/octet-stream;base64,AAEC").unwrap(), vec![0, 1, 2]);
+        assert_eq!(read_uri(Path::new("."), "data:,a%20b").unwrap(), b"a b");
+        assert!(read_uri(Path::new("."), "data:;base64,!!!").unwrap_err().contains("base64"));
+        assert!(read_uri(Path::new("."), "%FF.bin").unwrap_err().contains("percent-encoded"));
+        assert!(read_uri(Path::new("."), "http://example.com/a.bin").is_err());
+        assert!(read_uri(Path::new("."), "no-such-file.bin").unwrap_err().contains("no-such-file.bin"));
+    }
+
+    #[test]
+    fn unsupported_required_extensions_are_named() {
+        let json = br#"{"asset":{"version":"2.0"},"extensionsUsed":["KHR_draco_mesh_compression"],"extensionsRequired":["KHR_draco_mesh_compression"]}"#;
+        let e = parse(json).unwrap_err();
+        assert!(e.contains("requires extension KHR_draco_mesh_compression"), "{e}");
+        let q = br#"{"asset":{"version":"2.0"},"extensionsUsed":["KHR_mesh_quantization"],"extensionsRequired":["KHR_mesh_quantization"]}"#;
+        assert!(parse(q).is_ok());
+        assert!(parse(br#"{"asset":{"version":"1.0"}}"#).unwrap_err().contains("version 1.0"));
+        assert!(parse(br#"{"asset":{"version":"2.0"},"meshes":[{"primitives":[{"attributes":{"POSITION":7}}]}]}"#)
+            .unwrap_err()
+            .contains("invalid glTF"));
+    }
+}

@@ -1,0 +1,125 @@
+//! Decoding texture images (PNG, JPEG, TGA, BMP, HDR, EXR) into linear-RGB [`Texture`]s.
+//!
+//! The format is recognised from the content, not the file name. Colour textures with integer
+//! texels are sRGB-encoded by convention (glTF 2.0 §3.9.2 requires it for baseColor and emissive;
+//! MTL files carry no colour-space information and every exporter writes sRGB), so they are
+//! converted to linear with the IEC 61966-2-1 curve; float images (HDR, EXR) are already linear.
+//! Data textures (glTF metallicRoughness, transmission) are read as stored.
+
+use crate::color::Color;
+use crate::material::{srgb_to_linear, Texture};
+use image::{DynamicImage, ImageReader, Limits};
+use std::io::Cursor;
+
+/// How a decoded image's texels are to be read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub(crate) enum TexelSpace {
+    /// sRGB-encoded colour (converted to linear).
+    Color,
+    /// Linear data, read as stored (data textures are only averaged so far, by `channel_means`).
+    #[allow(dead_code)]
+    Data,
+}
+
+/// Largest texture accepted, in texels per side; more is a corrupt header or not worth the memory.
+const MAX_SIDE: u32 = 16384;
+
+/// Decodes `bytes` into an image, refusing absurd sizes before allocating.
+pub(crate) fn decode_image(bytes: &[u8]) -> Result<DynamicImage, String> {
+    let mut reader = ImageReader::new(Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| format!("cannot read the image: {e}"))?;
+    if reader.format().is_none() {
+        return Err("not an image in a supported format (PNG, JPEG, TGA, BMP, HDR, EXR)".into());
+    }
+    let mut limits = Limits::default();
+    limits.max_image_width = Some(MAX_SIDE);
+    limits.max_image_height = Some(MAX_SIDE);
+    limits.max_alloc = Some(1 << 30);
+    reader.limits(limits);
+    let img = reader.decode().map_err(|e| format!("cannot decode the image: {e}"))?;
+    if img.width() == 0 || img.height() == 0 {
+        return Err("the image has no texels".into());
+    }
+    Ok(img)
+}
+
+/// Converts a decoded image into a texture (alpha dropped).
+pub(crate) fn to_texture(name: &str, img: &DynamicImage, space: TexelSpace) -> Texture {
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let is_float = matches!(img, DynamicImage::ImageRgb32F(_) | DynamicImage::ImageRgba32F(_));
+    let texels: Vec<Color> = if !is_float && img.color().bytes_per_pixel() / img.color().channel_count() == 1 {
+        // 8-bit: one table lookup per channel instead of a powf.
+        let lut: Vec<f32> = (0..256)
+            .map(|i| {
+                let c = i as f32 / 255.0;
+                if space == TexelSpace::Color {
+                    srgb_to_linear(c)
+                } else {
+                    c
+                }
+            })
+            .collect();
+        img.to_rgb8().pixels().map(|p| Color::new(lut[p[0] as usize], lut[p[1] as usize], lut[p[2] as usize])).collect()
+    } else {
+        let decode = |c: f32| if space == TexelSpace::Color && !is_float { srgb_to_linear(c) } else { c };
+        img.to_rgb32f().pixels().map(|p| Color::new(decode(p[0]), decode(p[1]), decode(p[2]))).collect()
+    };
+    // w, h > 0 and texels.len() == w·h by construction.
+    Texture::new(name, w, h, texels).unwrap_or_else(|| unreachable_texture(name))
+}
+
+/// The mean of each channel (R, G, B, A) of a data texture, in [0, 1].
+pub(crate) fn channel_means(img: &DynamicImage) -> [f32; 4] {
+    let rgba = img.to_rgba32f();
+    let mut sum = [0f64; 4];
+    for p in rgba.pixels() {
+        for c in 0..4 {
+            sum[c] += p[c] as f64;
+        }
+    }
+    let n = (rgba.width() as f64 * rgba.height() as f64).max(1.0);
+    sum.map(|s| (s / n) as f32)
+}
+
+#[cold]
+fn unreachable_texture(name: &str) -> Texture {
+    // Only reachable if `image` returned a buffer of the wrong size: a 1×1 magenta texture
+    // makes that visible instead of panicking.
+    Texture::new(name, 1, 1, vec![Color::new(1.0, 0.0, 1.0)]).expect("1x1 texture")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn png(pixels: &[[u8; 3]], w: u32, h: u32) -> Vec<u8> {
+        let img = image::RgbImage::from_raw(w, h, pixels.iter().flatten().copied().collect()).unwrap();
+        let mut out = Vec::new();
+        img.write_to(&mut Cursor::new(&mut out), image::ImageFormat::Png).unwrap();
+        out
+    }
+
+    #[test]
+    fn srgb_png_becomes_linear_and_rows_start_at_the_top() {
+        let bytes = png(&[[255, 0, 0], [0, 128, 0]], 1, 2);
+        let img = decode_image(&bytes).unwrap();
+        let t = to_texture("t", &img, TexelSpace::Color);
+        assert_eq!((t.width, t.height), (1, 2));
+        assert_eq!(t.texels[0], Color::new(1.0, 0.0, 0.0));
+        // sRGB 128/255 = 0.50196 → linear 0.21586 (IEC 61966-2-1).
+        assert!((t.texels[1].g - 0.21586).abs() < 1e-4, "{}", t.texels[1]);
+        let d = to_texture("d", &img, TexelSpace::Data);
+        assert!((d.texels[1].g - 128.0 / 255.0).abs() < 1e-6);
+        let m = channel_means(&img);
+        assert!((m[0] - 0.5).abs() < 1e-6 && (m[3] - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn garbage_is_refused_with_a_reason() {
+        assert!(decode_image(b"not an image at all").unwrap_err().contains("supported format"));
+        let mut bytes = png(&[[1, 2, 3]; 4], 2, 2);
+        bytes.truncate(bytes.len() / 2);
+        assert!(decode_image(&bytes).unwrap_err().contains("decode"));
+    }
+}
