@@ -120,8 +120,11 @@ fn parse(bytes: &[u8]) -> Result<Gltf, String> {
     root.validate(root, ::gltf::json::Path::new, &mut |path, error| {
         let path = path().to_string();
         // Required extensions were checked above against our own list (which includes
-        // KHR_mesh_quantization, handled here but unknown to the gltf crate).
-        if !path.starts_with("extensionsRequired") {
+        // KHR_mesh_quantization, handled here but unknown to the gltf crate). POSITION's
+        // min/max are required by the spec but not needed (bounds are computed from the data),
+        // and exporters omit them: not a reason to refuse a file.
+        let position_bounds = path.contains("attributes[\"POSITION\"].m");
+        if !path.starts_with("extensionsRequired") && !position_bounds {
             errors.push(format!("{path}: {error}"));
         }
     });

@@ -281,8 +281,10 @@ impl Surface {
             emission: ke,
         };
         if has_pbr {
-            // The PBR extension's dielectric reflectance comes from Ni, not Ks.
+            // The PBR extension's dielectric reflectance comes from Ni, not Ks, and its lobe width
+            // from Pr (or Ns through Walter's relation when Pr is absent).
             s.specular = Color::splat(f0_of_ior(m.ni.filter(|n| n.is_finite() && *n > 0.0).unwrap_or(1.5)));
+            s.shininess = shininess_from_roughness(roughness);
         }
         let glass = |s: &mut Surface, notes: &mut Vec<String>| {
             s.transparency = match m.tf {

@@ -1,0 +1,508 @@
+//! The loaders end to end: counts, transforms, uv orientation (by ray casting and by rendering),
+//! the material mapping, and the errors malformed files must give. Expected values are worked
+//! out by hand from the asset definitions in assets/make_assets.py (or, for the shared models,
+//! taken from ../shared/models/README.md, which was written independently).
+
+use glam::{Vec2, Vec3, Vec3A};
+use prtracer::load::{load, LoadOptions, Loaded};
+use prtracer::{AccelConfig, Brdf, Color, Ray, RenderSettings, Scene, WhittedTracer};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+fn assets() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets")
+}
+
+fn shared_models() -> Option<PathBuf> {
+    let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/models");
+    if d.is_dir() {
+        Some(d)
+    } else {
+        eprintln!("note: ../shared/models is absent; skipping the shared-model test");
+        None
+    }
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("prtracer-loaders-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn load_ok(p: &Path) -> Loaded {
+    load(p, &LoadOptions::default()).unwrap_or_else(|e| panic!("{} should load: {e}", p.display()))
+}
+
+fn load_err(p: &Path) -> String {
+    match load(p, &LoadOptions::default()) {
+        Ok(_) => panic!("{} should not load", p.display()),
+        Err(e) => {
+            let msg = e.to_string();
+            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            assert!(msg.contains(&name), "the error must name the file {name}: {msg}");
+            msg
+        }
+    }
+}
+
+fn mesh<'a>(s: &'a Scene, name: &str) -> &'a prtracer::Mesh {
+    s.meshes.iter().find(|m| m.name == name).unwrap_or_else(|| panic!("no mesh '{name}'"))
+}
+
+fn material<'a>(s: &'a Scene, name: &str) -> &'a prtracer::Material {
+    s.materials.iter().find(|m| m.name == name).unwrap_or_else(|| panic!("no material '{name}'"))
+}
+
+fn world_vertices(m: &prtracer::Mesh) -> Vec<Vec3> {
+    m.positions.iter().map(|&p| m.transform.transform_point3(p)).collect()
+}
+
+fn has_vertex(m: &prtracer::Mesh, p: Vec3) -> bool {
+    world_vertices(m).iter().any(|v| (*v - p).length() < 1e-5)
+}
+
+/// The base colour the first hit along `ray` sees (texture × factor at the hit's uv).
+fn colour_seen(scene: &prtracer::PreparedScene, origin: Vec3, dir: Vec3) -> (String, Color) {
+    let ray = Ray::new(Vec3A::from(origin), Vec3A::from(dir.normalize()));
+    let is = scene.intersect(&ray).expect("the ray hits");
+    (is.material.name.clone(), is.material.base_color_at(is.uv))
+}
+
+const RED: Color = Color::new(1.0, 0.0, 0.0);
+const GREEN: Color = Color::new(0.0, 1.0, 0.0);
+const BLUE: Color = Color::new(0.0, 0.0, 1.0);
+
+#[test]
+fn obj_objects_counts_and_material_mapping() {
+    let l = load_ok(&assets().join("materials.obj"));
+    let s = &l.scene;
+    let names: Vec<&str> = s.meshes.iter().map(|m| m.name.as_str()).collect();
+    assert_eq!(names, ["floor", "red_box", "mirror", "glass", "lamp", "l_shape"]);
+    // Quads give 2 triangles, boxes 12, the hexagon 4.
+    assert_eq!(s.counts().triangles, 2 + 12 + 2 + 12 + 2 + 4);
+    assert_eq!(s.counts().textures, 1);
+    assert!(!mesh(s, "floor").normals.is_empty() && !mesh(s, "floor").uvs.is_empty());
+    assert!(mesh(s, "red_box").normals.is_empty(), "no vn: flat shading");
+    // illum 2: Blinn-Phong with Ks and Ns as written.
+    let m = material(s, "blinn_phong");
+    assert_eq!(m.base_color, Color::new(0.8, 0.1, 0.1));
+    match &m.brdf {
+        Brdf::BlinnPhong(b) => assert_eq!((b.specular, b.shininess), (Color::splat(0.5), 64.0)),
+        other => panic!("{other:?}"),
+    }
+    // illum 3: mirror weight max(Ks); illum 7: glass of index Ni; Ke: emission; illum 1 textured.
+    assert_eq!(material(s, "mirror").reflectivity, 0.9);
+    let g = material(s, "glass");
+    assert_eq!((g.transparency, g.ior), (1.0, 1.5));
+    assert_eq!(material(s, "emitter").emission, Color::new(4.0, 4.0, 3.5));
+    let t = material(s, "textured");
+    assert_eq!(t.brdf.name(), "lambert");
+    assert_eq!(t.base_color_texture.as_ref().map(|t| (t.width, t.height)), Some((32, 32)));
+    // Pr 0.4, no Pm: dielectric, Blinn-Phong exponent 2/α² − 2 with α = 0.4² (Walter et al. 2007).
+    match &material(s, "pbr").brdf {
+        Brdf::BlinnPhong(b) => {
+            let alpha = 0.4f32 * 0.4;
+            assert!((b.shininess - (2.0 / (alpha * alpha) - 2.0)).abs() < 1e-2, "{}", b.shininess);
+            assert!((b.specular.r - 0.04).abs() < 1e-6);
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(l.report.warnings.iter().any(|w| w.contains("concave")), "{:?}", l.report.warnings);
+}
+
+#[test]
+fn obj_concave_face_is_tiled_exactly() {
+    let s = load_ok(&assets().join("materials.obj")).scene;
+    let m = mesh(&s, "l_shape");
+    assert_eq!(m.indices.len(), 4);
+    let mut area = 0.0;
+    for i in 0..m.indices.len() {
+        let [a, b, c] = m.world_triangle(i);
+        let n = (b - a).cross(c - a);
+        assert!(n.y > 0.0, "winding kept (normal up)");
+        area += 0.5 * n.length();
+        // The notch of the L is x > −1.3, z < 1.3: no triangle may reach into it.
+        let centroid = (a + b + c) / 3.0;
+        assert!(!(centroid.x > -1.3 && centroid.z < 1.3), "triangle {i} covers the notch: {centroid}");
+    }
+    // A 0.5 × 1 column plus a 0.5 × 0.5 foot.
+    assert!((area - 0.75).abs() < 1e-5, "{area}");
+}
+
+#[test]
+fn obj_uvs_have_the_origin_at_the_bottom_left() {
+    let s = load_ok(&assets().join("materials.obj")).scene.prepare(&AccelConfig::default()).unwrap();
+    // The floor's vt (0,0) is at x = −2, z = +2 (front left) and the texture's bottom-left
+    // quadrant is blue; rays straight down at spots no other object covers.
+    let down = -Vec3::Y;
+    assert_eq!(colour_seen(&s, Vec3::new(-0.3, 5.0, 1.0), down), ("textured".into(), BLUE));
+    assert_eq!(colour_seen(&s, Vec3::new(1.8, 5.0, 0.3), down), ("textured".into(), Color::WHITE));
+    assert_eq!(colour_seen(&s, Vec3::new(-1.8, 5.0, -1.0), down), ("textured".into(), RED));
+    assert_eq!(colour_seen(&s, Vec3::new(1.0, 5.0, -1.0), down), ("textured".into(), GREEN));
+}
+
+/// The hierarchy asset's expected world-space facts, computed by hand: the root turns its
+/// children 90° about +Y, (x, y, z) → (z, y, −x).
+fn check_hierarchy(s: &Scene) {
+    let names: Vec<&str> = s.meshes.iter().map(|m| m.name.as_str()).collect();
+    assert_eq!(names, ["quad", "cube", "strip", "floor"], "depth-first node order");
+    // quad_node: T(0,1,0)·S(2): corner (1,1,0) → (2,3,0), turned → (0,3,−2).
+    let quad = mesh(s, "quad");
+    assert!(has_vertex(quad, Vec3::new(0.0, 3.0, -2.0)) && has_vertex(quad, Vec3::new(0.0, -1.0, 2.0)));
+    // arm matrix T(3,0,0), cube_node T(0,0,1): corner (.5,.5,.5) → (3.5,.5,1.5) → (1.5,.5,−3.5).
+    assert!(has_vertex(mesh(s, "cube"), Vec3::new(1.5, 0.5, -3.5)));
+    // strip_node: T(1,−1.6,2)·R_y(90°): (1,.25,0) → (0,.25,−1) → (1,−1.35,1).
+    let strip = mesh(s, "strip");
+    assert!(has_vertex(strip, Vec3::new(1.0, -1.35, 1.0)));
+    // A 4-vertex strip is two triangles, both wound like the first (facing local +Z → world +X).
+    assert_eq!(strip.indices.len(), 2);
+    for i in 0..2 {
+        let [a, b, c] = strip.world_triangle(i);
+        assert!((b - a).cross(c - a).x > 0.0, "strip triangle {i} winding");
+    }
+    assert_eq!(s.cameras.len(), 1);
+    let cam = s.cameras[0];
+    assert!((cam.eye - Vec3A::new(10.0, 1.0, 0.0)).length() < 1e-5);
+    assert!((cam.forward - Vec3A::new(-1.0, 0.0, 0.0)).length() < 1e-6, "{}", cam.forward);
+    match cam.projection {
+        prtracer::Projection::Perspective { vertical_fov_deg } => assert!((vertical_fov_deg - 0.8f32.to_degrees()).abs() < 1e-4),
+        p => panic!("{p:?}"),
+    }
+    // 683·120 cd → 120 W/sr; the spot points down with cones 0.4 and 0.7 rad, 683·30 cd × colour.
+    assert_eq!(s.lights.len(), 2);
+    match s.lights[0] {
+        prtracer::Light::Point(p) => {
+            assert_eq!(p.position, Vec3A::new(6.0, 6.0, 4.0));
+            assert!((p.intensity.g - 120.0).abs() < 1e-3);
+        }
+        l => panic!("{l:?}"),
+    }
+    match s.lights[1] {
+        prtracer::Light::Spot(p) => {
+            assert!((p.direction - Vec3A::new(0.0, -1.0, 0.0)).length() < 1e-6);
+            assert!((p.cos_inner - 0.4f32.cos()).abs() < 1e-6 && (p.cos_outer - 0.7f32.cos()).abs() < 1e-6);
+            assert!((p.intensity.r - 30.0).abs() < 1e-3 && (p.intensity.b - 24.0).abs() < 1e-3);
+        }
+        l => panic!("{l:?}"),
+    }
+    // Emissive factor × KHR_materials_emissive_strength; transmission + ior → dielectric.
+    assert_eq!(material(s, "emitter").emission, Color::new(4.0, 2.0, 1.0));
+    let g = material(s, "glass");
+    assert_eq!((g.transparency, g.ior), (1.0, 1.45));
+    let tex = material(s, "textured").base_color_texture.clone().expect("textured");
+    assert_eq!((tex.wrap_u, tex.wrap_v), (prtracer::material::WrapMode::ClampToEdge, prtracer::material::WrapMode::MirroredRepeat));
+}
+
+#[test]
+fn gltf_hierarchy_camera_lights_and_materials() {
+    let l = load_ok(&assets().join("hierarchy.gltf"));
+    check_hierarchy(&l.scene);
+    assert!(l.report.warnings.iter().any(|w| w.contains("quaternion")), "{:?}", l.report.warnings);
+}
+
+#[test]
+fn glb_is_the_same_scene_as_gltf() {
+    let a = load_ok(&assets().join("hierarchy.gltf")).scene;
+    let b = load_ok(&assets().join("hierarchy.glb")).scene;
+    check_hierarchy(&b);
+    for (ma, mb) in a.meshes.iter().zip(&b.meshes) {
+        assert_eq!(world_vertices(ma), world_vertices(mb));
+        assert_eq!((&ma.indices, &ma.uvs, &ma.normals), (&mb.indices, &mb.uvs, &mb.normals));
+    }
+    let ta = material(&a, "textured").base_color_texture.clone().unwrap();
+    let tb = material(&b, "textured").base_color_texture.clone().unwrap();
+    assert_eq!(ta.texels, tb.texels);
+}
+
+#[test]
+fn gltf_with_data_uris_loads_without_companion_files() {
+    use base64_shim::encode;
+    let dir = scratch("datauri");
+    let mut doc: Value = serde_json::from_str(&std::fs::read_to_string(assets().join("hierarchy.gltf")).unwrap()).unwrap();
+    let bin = std::fs::read(assets().join("hierarchy.bin")).unwrap();
+    let png = std::fs::read(assets().join("quadrants.png")).unwrap();
+    doc["buffers"][0]["uri"] = Value::from(format!("data:application/octet-stream;base64,{}", encode(&bin)));
+    doc["images"][0]["uri"] = Value::from(format!("data:image/png;base64,{}", encode(&png)));
+    let p = dir.join("inline.gltf");
+    std::fs::write(&p, serde_json::to_string(&doc).unwrap()).unwrap();
+    check_hierarchy(&load_ok(&p).scene);
+}
+
+#[test]
+fn gltf_uvs_are_flipped_to_the_bottom_left_origin() {
+    let s = load_ok(&assets().join("hierarchy.gltf")).scene.prepare(&AccelConfig::default()).unwrap();
+    // The quad faces +X; image right is world −Z. Its glTF uv (0,0) is at the top-left corner,
+    // which must show the texture's top-left (red) quadrant.
+    let towards = -Vec3::X;
+    assert_eq!(colour_seen(&s, Vec3::new(10.0, 2.0, 1.0), towards), ("textured".into(), RED));
+    assert_eq!(colour_seen(&s, Vec3::new(10.0, 2.0, -1.0), towards), ("textured".into(), GREEN));
+    assert_eq!(colour_seen(&s, Vec3::new(10.0, 0.0, 1.0), towards), ("textured".into(), BLUE));
+    assert_eq!(colour_seen(&s, Vec3::new(10.0, 0.0, -1.0), towards), ("textured".into(), Color::WHITE));
+}
+
+#[test]
+fn rendered_textured_quad_shows_each_quadrant_in_place() {
+    // Through the file's own camera the quad spans the middle 47% of a square image
+    // (half-size 2 at distance 10 with tan(0.4) = 0.4228); its quadrant centres sit at 38% and 62%.
+    let s = load_ok(&assets().join("hierarchy.glb")).scene;
+    let camera = s.cameras[0];
+    let prepared = s.prepare(&AccelConfig::default()).unwrap();
+    let settings = RenderSettings { width: 64, height: 64, samples: 1, jitter: false, ..Default::default() };
+    let (film, _) = WhittedTracer::new(&prepared, camera, settings).compute_image(None);
+    let at = |x: usize, y: usize| film.pixels[y * 64 + x];
+    let dominant = |c: Color| {
+        let m = c.max_component();
+        assert!(m > 0.02, "lit: {c}");
+        [c.r, c.g, c.b].map(|v| v > 0.5 * m)
+    };
+    assert_eq!(dominant(at(24, 24)), [true, false, false], "top left red: {}", at(24, 24));
+    assert_eq!(dominant(at(40, 24)), [false, true, false], "top right green: {}", at(40, 24));
+    assert_eq!(dominant(at(24, 40)), [false, false, true], "bottom left blue: {}", at(24, 40));
+    assert_eq!(dominant(at(40, 40)), [true, true, true], "bottom right white: {}", at(40, 40));
+}
+
+/// Writes `doc` (with an inline buffer made of `bin`) as a .gltf in `dir`.
+fn write_gltf(dir: &Path, name: &str, mut doc: Value, bin: &[u8]) -> PathBuf {
+    doc["buffers"] = serde_json::json!([{
+        "uri": format!("data:application/octet-stream;base64,{}", base64_shim::encode(bin)),
+        "byteLength": bin.len()
+    }]);
+    let p = dir.join(name);
+    std::fs::write(&p, serde_json::to_string(&doc).unwrap()).unwrap();
+    p
+}
+
+/// A one-triangle glTF whose positions are `pos` bytes of `ctype`, with optional indices.
+fn triangle_doc(ctype: u32, normalized: bool, pos_len: usize, index: Option<(u32, usize)>) -> Value {
+    let mut doc = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": pos_len}],
+        "accessors": [{"bufferView": 0, "componentType": ctype, "normalized": normalized, "count": 3, "type": "VEC3"}],
+    });
+    if let Some((ictype, off)) = index {
+        doc["bufferViews"].as_array_mut().unwrap().push(serde_json::json!({"buffer": 0, "byteOffset": off, "byteLength": 6}));
+        doc["accessors"].as_array_mut().unwrap().push(serde_json::json!({"bufferView": 1, "componentType": ictype, "count": 3, "type": "SCALAR"}));
+        doc["meshes"][0]["primitives"][0]["indices"] = Value::from(1);
+    }
+    doc
+}
+
+#[test]
+fn quantized_positions_are_decoded_not_panicked_on() {
+    // KHR_mesh_quantization: normalized i16 positions (c / 32767), padded to 4-byte elements.
+    let dir = scratch("quant");
+    let vals: [[i16; 4]; 3] = [[0, 0, 0, 0], [32767, 0, 0, 0], [0, -32767, 16384, 0]];
+    let bin: Vec<u8> = vals.iter().flatten().flat_map(|v| v.to_le_bytes()).collect();
+    let mut doc = triangle_doc(5122, true, bin.len(), None);
+    doc["bufferViews"][0]["byteStride"] = Value::from(8);
+    doc["extensionsUsed"] = serde_json::json!(["KHR_mesh_quantization"]);
+    doc["extensionsRequired"] = serde_json::json!(["KHR_mesh_quantization"]);
+    let s = load_ok(&write_gltf(&dir, "quantized.gltf", doc, &bin)).scene;
+    let p = &s.meshes[0].positions;
+    assert_eq!(p[1], Vec3::X);
+    assert_eq!(p[2], Vec3::new(0.0, -1.0, 16384.0 / 32767.0));
+}
+
+#[test]
+fn gltf_errors_name_the_file_and_the_problem() {
+    let dir = scratch("gltf-errors");
+    let f32s = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+    let tri = f32s(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
+
+    // An index past the vertex count.
+    let mut bin = tri.clone();
+    bin.extend([0u16, 1, 7].iter().flat_map(|v| v.to_le_bytes()));
+    let e = load_err(&write_gltf(&dir, "bad-index.gltf", triangle_doc(5126, false, 36, Some((5123, 36))), &bin));
+    assert!(e.contains("index 2 is 7") && e.contains("3 vertices"), "{e}");
+
+    // An accessor whose elements run past its buffer view.
+    let mut doc = triangle_doc(5126, false, 36, None);
+    doc["accessors"][0]["count"] = Value::from(1_000_000_000u64);
+    let e = load_err(&write_gltf(&dir, "huge-count.gltf", doc, &tri));
+    assert!(e.contains("do not fit"), "{e}");
+
+    // A buffer view past its buffer.
+    let mut doc = triangle_doc(5126, false, 36, None);
+    doc["bufferViews"][0]["byteOffset"] = Value::from(4000);
+    let e = load_err(&write_gltf(&dir, "view-past-buffer.gltf", doc, &tri));
+    assert!(e.contains("runs past the end of buffer 0"), "{e}");
+
+    // A required extension that is not supported is named.
+    let mut doc = triangle_doc(5126, false, 36, None);
+    doc["extensionsUsed"] = serde_json::json!(["EXT_meshopt_compression"]);
+    doc["extensionsRequired"] = serde_json::json!(["EXT_meshopt_compression"]);
+    let e = load_err(&write_gltf(&dir, "meshopt.gltf", doc, &tri));
+    assert!(e.contains("requires extension EXT_meshopt_compression"), "{e}");
+
+    // A node that is its own child.
+    let mut doc = triangle_doc(5126, false, 36, None);
+    doc["nodes"][0]["children"] = serde_json::json!([0]);
+    let e = load_err(&write_gltf(&dir, "cycle.gltf", doc, &tri));
+    assert!(e.contains("node 0"), "{e}");
+
+    // NaN positions: loaded, left out and counted.
+    let mut nan = tri.clone();
+    nan[0..4].copy_from_slice(&f32::NAN.to_le_bytes());
+    let mut doc = triangle_doc(5126, false, 72, None);
+    doc["accessors"][0]["count"] = Value::from(6);
+    nan.extend(f32s(&[0.0, 0.0, 1.0, 1.0, 0.0, 1.0, 0.0, 1.0, 1.0]));
+    let l = load_ok(&write_gltf(&dir, "nan.gltf", doc, &nan));
+    assert_eq!(l.scene.counts().non_finite_triangles, 1);
+    assert!(l.report.warnings.iter().any(|w| w.contains("NaN")), "{:?}", l.report.warnings);
+
+    // Malformed JSON, a missing .bin, a scene index out of range, an undecodable image.
+    let text = std::fs::read_to_string(assets().join("hierarchy.gltf")).unwrap();
+    let p = dir.join("truncated.gltf");
+    std::fs::write(&p, &text[..text.len() / 2]).unwrap();
+    assert!(load_err(&p).contains("malformed glTF JSON"));
+    let p = dir.join("lonely.gltf");
+    std::fs::write(&p, &text).unwrap();
+    let e = load_err(&p);
+    assert!(e.contains("hierarchy.bin"), "{e}");
+    let e = load(&assets().join("hierarchy.gltf"), &LoadOptions { scene_index: Some(3) }).unwrap_err().to_string();
+    assert!(e.contains("--scene-index 3") && e.contains("1 scene"), "{e}");
+    std::fs::copy(assets().join("hierarchy.bin"), dir.join("hierarchy.bin")).unwrap();
+    std::fs::write(dir.join("quadrants.png"), b"\x89PNG\r\n\x1a\n but not really").unwrap();
+    let e = load_err(&p);
+    assert!(e.contains("image 0") && e.contains("decode"), "{e}");
+}
+
+#[test]
+fn obj_problems_are_warnings_or_errors_as_documented() {
+    let dir = scratch("obj-errors");
+    let write = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let quad = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n";
+    // A missing .mtl: warning and the default material.
+    let l = load_ok(&write("no-mtl.obj", &format!("mtllib gone.mtl\n{quad}usemtl red\nf 1 2 3 4\n")));
+    assert_eq!(l.scene.materials.len(), 1);
+    assert_eq!(l.scene.materials[0].name, "default");
+    assert!(l.report.warnings.iter().any(|w| w.contains("gone.mtl")), "{:?}", l.report.warnings);
+    // A missing texture: warning, the material keeps Kd.
+    std::fs::write(dir.join("tex.mtl"), "newmtl t\nKd 0.5\nmap_Kd -s 2 2 missing.png\n").unwrap();
+    let l = load_ok(&write("no-tex.obj", &format!("mtllib tex.mtl\n{quad}usemtl t\nf 1 2 3 4\n")));
+    assert_eq!(l.scene.materials[0].base_color, Color::splat(0.5));
+    assert!(l.scene.materials[0].base_color_texture.is_none());
+    assert!(l.report.warnings.iter().any(|w| w.contains("missing.png")), "{:?}", l.report.warnings);
+    // A texture that exists but does not decode: an error naming it.
+    std::fs::write(dir.join("junk.png"), b"this is not a PNG").unwrap();
+    std::fs::write(dir.join("junk.mtl"), "newmtl t\nmap_Kd junk.png\n").unwrap();
+    let p = write("junk-tex.obj", &format!("mtllib junk.mtl\n{quad}usemtl t\nf 1 2 3 4\n"));
+    let e = load(&p, &LoadOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("junk.png") && e.contains("junk-tex.obj"), "{e}");
+    // Out-of-range faces: an error with the line number.
+    let e = load_err(&write("bad-face.obj", &format!("{quad}f 1 2 9\n")));
+    assert!(e.contains("line 5") && e.contains("vertex index 9"), "{e}");
+    // NaN and zero-area triangles are counted, not rendered.
+    let l = load_ok(&write("defects.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv nan 0 0\nv 2 0 0\nf 1 2 3\nf 1 2 4\nf 1 2 5\n"));
+    let c = l.scene.counts();
+    assert_eq!((c.triangles, c.non_finite_triangles, c.zero_area_triangles), (3, 1, 1));
+    // Nothing to render.
+    assert!(load_err(&write("empty.obj", "# nothing\nv 0 0 0\n")).contains("no triangles"));
+    assert!(load_err(&write("flat.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n")).contains("none of its 1 triangles"));
+    // Line elements are skipped, not turned into triangles (tobj would).
+    let l = load_ok(&write("lines.obj", &format!("{quad}l 1 2 3\nf 1 2 3\n")));
+    assert_eq!(l.scene.counts().triangles, 1);
+}
+
+#[test]
+fn wrong_extensions_and_missing_files() {
+    let dir = scratch("sniff");
+    let copy = |from: &str, to: &str| {
+        let p = dir.join(to);
+        std::fs::copy(assets().join(from), &p).unwrap();
+        p
+    };
+    assert!(load_err(&copy("quadrants.png", "image.obj")).contains("PNG image"));
+    assert!(load_err(&copy("hierarchy.glb", "binary.gltf")).contains("rename it to .glb"));
+    assert!(load_err(&copy("hierarchy.gltf", "json.glb")).contains("rename it to .gltf"));
+    assert!(load_err(&copy("materials.obj", "text.glb")).contains("text"));
+    assert!(load_err(&copy("materials.obj", "model.fbx")).contains("unsupported scene format"));
+    assert!(load_err(&dir.join("absent.obj")).contains("absent.obj"));
+    std::fs::write(dir.join("zero.glb"), b"").unwrap();
+    assert!(load_err(&dir.join("zero.glb")).contains("empty"));
+}
+
+#[test]
+fn cli_info_and_render_report_loader_problems() {
+    let exe = env!("CARGO_BIN_EXE_prtracer");
+    let o = std::process::Command::new(exe).args(["info"]).arg(assets().join("hierarchy.glb")).output().unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success());
+    assert!(out.contains("cameras: 1") && out.contains("W/sr") && out.contains("from glTF material"), "{out}");
+    let dir = scratch("cli");
+    std::fs::write(dir.join("broken.gltf"), "{\"asset\": ").unwrap();
+    let o = std::process::Command::new(exe).args(["render", "broken.gltf", "-o", "x.png"]).current_dir(&dir).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("broken.gltf") && err.contains("malformed glTF JSON") && !err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn shared_models_load_with_their_documented_counts_and_bounds() {
+    let Some(d) = shared_models() else { return };
+    // (file, triangles, bounds min, max) from ../shared/models/README.md.
+    let cases: &[(&str, usize, [f32; 3], [f32; 3])] = &[
+        ("Duck/Duck.glb", 4212, [-0.692985, 0.099294, -0.613282], [0.961799, 1.6397, 0.539252]),
+        ("Avocado/Avocado.gltf", 682, [-0.021281, -0.000048, -0.013809], [0.021281, 0.062848, 0.013809]),
+        // With its non-unit quaternion normalized.
+        ("Cameras/Cameras.gltf", 2, [0.0, 0.0, -0.6], [1.0, 0.8, 0.0]),
+        ("stanford-bunny/stanford-bunny.obj", 69451, [-0.09469, 0.032987, -0.061874], [0.061009, 0.187321, 0.0588]),
+        ("sponza-dabrovic/sponza.obj", 66454, [-17.40276, -0.906689, -7.798512], [17.41724, 15.653312, 7.801489]),
+    ];
+    for &(file, tris, lo, hi) in cases {
+        let p = d.join(file);
+        if !p.is_file() {
+            eprintln!("note: {file} is absent; skipped");
+            continue;
+        }
+        let s = load_ok(&p).scene;
+        assert_eq!(s.counts().triangles, tris, "{file}");
+        let b = s.bounds();
+        let tol = 1e-4 * (Vec3A::from_array(hi) - Vec3A::from_array(lo)).length().max(1.0);
+        assert!((b.min - Vec3A::from_array(lo)).abs().max_element() < tol, "{file}: min {} vs {lo:?}", b.min);
+        assert!((b.max - Vec3A::from_array(hi)).abs().max_element() < tol, "{file}: max {} vs {hi:?}", b.max);
+        match file {
+            "Duck/Duck.glb" => {
+                assert_eq!((s.counts().textures, s.cameras.len()), (1, 1));
+                assert!(!s.meshes[0].uvs.is_empty() && !s.meshes[0].normals.is_empty());
+            }
+            "Avocado/Avocado.gltf" => assert_eq!(s.counts().textures, 1),
+            "Cameras/Cameras.gltf" => {
+                assert_eq!(s.cameras.len(), 2);
+                assert!(matches!(s.cameras[1].projection, prtracer::Projection::Orthographic { xmag: 1.0, ymag: 1.0 }));
+                assert!((s.cameras[0].eye - Vec3A::new(0.5, 0.5, 3.0)).length() < 1e-6);
+            }
+            "sponza-dabrovic/sponza.obj" => assert!(s.meshes.len() >= 34, "one mesh per group: {}", s.meshes.len()),
+            _ => {}
+        }
+        let _ = Vec2::ZERO;
+    }
+}
+
+/// Base64 for building data URIs in tests (RFC 4648, with padding), written out here so the
+/// test does not check the loader's decoder against itself.
+mod base64_shim {
+    pub fn encode(data: &[u8]) -> String {
+        const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+        let mut s = String::with_capacity(data.len().div_ceil(3) * 4);
+        for c in data.chunks(3) {
+            let b = [c[0], *c.get(1).unwrap_or(&0), *c.get(2).unwrap_or(&0)];
+            let n = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
+            for k in 0..4 {
+                if k <= c.len() {
+                    s.push(A[(n >> (18 - 6 * k) & 63) as usize] as char);
+                } else {
+                    s.push('=');
+                }
+            }
+        }
+        s
+    }
+}
