@@ -115,6 +115,26 @@ fn parse(bytes: &[u8]) -> Result<Gltf, String> {
             SUPPORTED_EXTENSIONS.join(", ")
         ));
     }
+    // gltf-json's validation indexes `accessors` with the POSITION attribute's index before
+    // checking it (gltf-json 1.4.1, mesh.rs `primitive_validate_hook`), so an out-of-range index
+    // would panic there: check attribute indices first. (Found by tests/loader_fuzz.rs.)
+    for (mi, mesh) in root.meshes.iter().enumerate() {
+        for (pi, prim) in mesh.primitives.iter().enumerate() {
+            for (semantic, index) in &prim.attributes {
+                if index.value() >= root.accessors.len() {
+                    let name = match semantic {
+                        ::gltf::json::validation::Checked::Valid(s) => s.to_string(),
+                        ::gltf::json::validation::Checked::Invalid => "an attribute".to_string(),
+                    };
+                    return Err(format!(
+                        "meshes[{mi}].primitives[{pi}]: {name} refers to accessor {}, but the file has {}",
+                        index.value(),
+                        root.accessors.len()
+                    ));
+                }
+            }
+        }
+    }
     use ::gltf::json::validation::Validate;
     let mut errors = Vec::new();
     root.validate(root, ::gltf::json::Path::new, &mut |path, error| {
