@@ -196,6 +196,24 @@ impl Scene {
         Some(Light::point(c + offset, Color::splat(2.5 * offset.length_squared())))
     }
 
+    /// The light added when the scene has none and is seen through `camera` — one of the file's
+    /// own cameras or a command-line one, which may look from any side (so the fixed offset of
+    /// [`Scene::default_light`] could light the model from behind): a white point light above
+    /// and to the left of the eye, at `eye + (0.5·up − 0.5·right)·r` with `r` the eye's distance
+    /// to the centre of the bounds (at least the diagonal), giving 2.5 W/m² at that centre like
+    /// [`Scene::default_light`].
+    pub fn default_light_for(&self, camera: &Camera) -> Option<Light> {
+        let b = self.bounds();
+        if b.is_empty() {
+            return None;
+        }
+        let c = b.center();
+        let r = (c - camera.eye).length().max(b.diagonal()).max(1e-6);
+        let p = camera.eye + (camera.up * 0.5 - camera.right * 0.5) * r;
+        let d2 = (p - c).length_squared();
+        Some(Light::point(p.into(), Color::splat(2.5 * d2)))
+    }
+
     /// Validates the scene, takes every mesh to world space and builds the accelerator.
     pub fn prepare(mut self, config: &AccelConfig) -> Result<PreparedScene> {
         self.validate()?;

@@ -106,7 +106,10 @@ fn one_centred_sample_equals_the_pixel_centre_ray() {
     // sample streams has nothing left to change.
     let d = scratch("centre");
     let a = prtracer(&["render", "--samples", "1", "--no-jitter", "--size", "8x8", "-o", "a.pfm", "--quiet"], &d);
-    let b = prtracer(&["render", "--samples", "1", "--no-jitter", "--size", "8x8", "-o", "b.pfm", "--quiet", "--seed", "9"], &d);
+    let b = prtracer(
+        &["render", "--samples", "1", "--no-jitter", "--size", "8x8", "-o", "b.pfm", "--quiet", "--seed", "9"],
+        &d,
+    );
     assert!(a.status.success() && b.status.success());
     assert_eq!(std::fs::read(d.join("a.pfm")).unwrap(), std::fs::read(d.join("b.pfm")).unwrap(), "no randomness left");
 }

@@ -3,13 +3,14 @@
 //! an error that names a file, never a panic or a hang. Inputs that once found a bug are kept in
 //! tests/corpus/ and replayed by `corpus_files_load_or_fail_cleanly`.
 
-use prtracer::load::{load, LoadOptions};
 use proptest::prelude::*;
+use prtracer::load::{load, LoadOptions};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-const FILES: &[&str] = &["materials.obj", "materials.mtl", "quadrants.png", "hierarchy.gltf", "hierarchy.bin", "hierarchy.glb"];
+const FILES: &[&str] =
+    &["materials.obj", "materials.mtl", "quadrants.png", "hierarchy.gltf", "hierarchy.bin", "hierarchy.glb"];
 
 fn assets() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("assets")
@@ -23,7 +24,11 @@ fn asset(name: &str) -> Vec<u8> {
 /// that uses `target`, and checks the outcome. Returns whether it loaded.
 fn load_mutated(target: &str, bytes: &[u8]) -> Result<bool, TestCaseError> {
     static N: AtomicUsize = AtomicUsize::new(0);
-    let dir = std::env::temp_dir().join(format!("prtracer-fuzz-{}-{}", std::process::id(), N.fetch_add(1, Ordering::Relaxed)));
+    let dir = std::env::temp_dir().join(format!(
+        "prtracer-fuzz-{}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    ));
     std::fs::create_dir_all(&dir).unwrap();
     for f in FILES {
         std::fs::copy(assets().join(f), dir.join(f)).unwrap();
@@ -45,10 +50,7 @@ fn load_mutated(target: &str, bytes: &[u8]) -> Result<bool, TestCaseError> {
             Err(e) => {
                 loaded = false;
                 let msg = e.to_string();
-                prop_assert!(
-                    FILES.iter().any(|f| msg.contains(f)),
-                    "the error must name a file: {msg}"
-                );
+                prop_assert!(FILES.iter().any(|f| msg.contains(f)), "the error must name a file: {msg}");
             }
         }
     }

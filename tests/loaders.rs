@@ -166,7 +166,9 @@ fn check_hierarchy(s: &Scene) {
     assert!((cam.eye - Vec3A::new(10.0, 1.0, 0.0)).length() < 1e-5);
     assert!((cam.forward - Vec3A::new(-1.0, 0.0, 0.0)).length() < 1e-6, "{}", cam.forward);
     match cam.projection {
-        prtracer::Projection::Perspective { vertical_fov_deg } => assert!((vertical_fov_deg - 0.8f32.to_degrees()).abs() < 1e-4),
+        prtracer::Projection::Perspective { vertical_fov_deg } => {
+            assert!((vertical_fov_deg - 0.8f32.to_degrees()).abs() < 1e-4)
+        }
         p => panic!("{p:?}"),
     }
     // 683·120 cd → 120 W/sr; the spot points down with cones 0.4 and 0.7 rad, 683·30 cd × colour.
@@ -191,7 +193,10 @@ fn check_hierarchy(s: &Scene) {
     let g = material(s, "glass");
     assert_eq!((g.transparency, g.ior), (1.0, 1.45));
     let tex = material(s, "textured").base_color_texture.clone().expect("textured");
-    assert_eq!((tex.wrap_u, tex.wrap_v), (prtracer::material::WrapMode::ClampToEdge, prtracer::material::WrapMode::MirroredRepeat));
+    assert_eq!(
+        (tex.wrap_u, tex.wrap_v),
+        (prtracer::material::WrapMode::ClampToEdge, prtracer::material::WrapMode::MirroredRepeat)
+    );
 }
 
 #[test]
@@ -219,7 +224,8 @@ fn glb_is_the_same_scene_as_gltf() {
 fn gltf_with_data_uris_loads_without_companion_files() {
     use base64_shim::encode;
     let dir = scratch("datauri");
-    let mut doc: Value = serde_json::from_str(&std::fs::read_to_string(assets().join("hierarchy.gltf")).unwrap()).unwrap();
+    let mut doc: Value =
+        serde_json::from_str(&std::fs::read_to_string(assets().join("hierarchy.gltf")).unwrap()).unwrap();
     let bin = std::fs::read(assets().join("hierarchy.bin")).unwrap();
     let png = std::fs::read(assets().join("quadrants.png")).unwrap();
     doc["buffers"][0]["uri"] = Value::from(format!("data:application/octet-stream;base64,{}", encode(&bin)));
@@ -284,8 +290,14 @@ fn triangle_doc(ctype: u32, normalized: bool, pos_len: usize, index: Option<(u32
         "accessors": [{"bufferView": 0, "componentType": ctype, "normalized": normalized, "count": 3, "type": "VEC3"}],
     });
     if let Some((ictype, off)) = index {
-        doc["bufferViews"].as_array_mut().unwrap().push(serde_json::json!({"buffer": 0, "byteOffset": off, "byteLength": 6}));
-        doc["accessors"].as_array_mut().unwrap().push(serde_json::json!({"bufferView": 1, "componentType": ictype, "count": 3, "type": "SCALAR"}));
+        doc["bufferViews"]
+            .as_array_mut()
+            .unwrap()
+            .push(serde_json::json!({"buffer": 0, "byteOffset": off, "byteLength": 6}));
+        doc["accessors"]
+            .as_array_mut()
+            .unwrap()
+            .push(serde_json::json!({"bufferView": 1, "componentType": ictype, "count": 3, "type": "SCALAR"}));
         doc["meshes"][0]["primitives"][0]["indices"] = Value::from(1);
     }
     doc
@@ -401,7 +413,8 @@ fn obj_problems_are_warnings_or_errors_as_documented() {
     let e = load_err(&write("bad-face.obj", &format!("{quad}f 1 2 9\n")));
     assert!(e.contains("line 5") && e.contains("vertex index 9"), "{e}");
     // NaN and zero-area triangles are counted, not rendered.
-    let l = load_ok(&write("defects.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv nan 0 0\nv 2 0 0\nf 1 2 3\nf 1 2 4\nf 1 2 5\n"));
+    let l =
+        load_ok(&write("defects.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv nan 0 0\nv 2 0 0\nf 1 2 3\nf 1 2 4\nf 1 2 5\n"));
     let c = l.scene.counts();
     assert_eq!((c.triangles, c.non_finite_triangles, c.zero_area_triangles), (3, 1, 1));
     // Nothing to render.
@@ -439,9 +452,19 @@ fn cli_info_and_render_report_loader_problems() {
     assert!(out.contains("cameras: 1") && out.contains("W/sr") && out.contains("from glTF material"), "{out}");
     let dir = scratch("cli");
     std::fs::write(dir.join("broken.gltf"), "{\"asset\": ").unwrap();
-    let o = std::process::Command::new(exe).args(["render", "broken.gltf", "-o", "x.png"]).current_dir(&dir).output().unwrap();
+    let o = std::process::Command::new(exe)
+        .args(["render", "broken.gltf", "-o", "x.png"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && err.contains("broken.gltf") && err.contains("malformed glTF JSON") && !err.contains("panicked"), "{err}");
+    assert!(
+        !o.status.success()
+            && err.contains("broken.gltf")
+            && err.contains("malformed glTF JSON")
+            && !err.contains("panicked"),
+        "{err}"
+    );
 }
 
 #[test]

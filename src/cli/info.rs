@@ -76,9 +76,16 @@ pub fn run(args: &InfoArgs) -> Result<()> {
         }
     }
     if scene.lights.is_empty() {
-        match scene.default_light() {
+        let light = match scene.cameras.first() {
+            Some(cam) => scene.default_light_for(cam),
+            None => scene.default_light(),
+        };
+        match light {
             Some(Light::Point(l)) => {
-                println!("  (none: render adds a point light at {} of {} W/sr unless --light is given)", l.position, l.intensity)
+                println!(
+                    "  (none: render adds a point light at {} of {} W/sr unless --light is given)",
+                    l.position, l.intensity
+                )
             }
             _ => println!("  (none)"),
         }

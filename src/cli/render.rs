@@ -33,13 +33,17 @@ pub fn load(args: &SceneArgs, quiet: bool) -> Result<Scene> {
     Ok(scene)
 }
 
-/// Adds the command line's lights; adds the default light when the scene has none at all.
-pub fn apply_lights(scene: &mut Scene, view: &ViewArgs) {
+/// Adds the command line's lights; adds a default light only when the scene has no light of its
+/// own and none is given with `--light`. With the framing camera (the scene has no camera and no
+/// `--eye`) it is [`Scene::default_light`] (the Embree reference's `--auto-light`); with any other
+/// camera it is [`Scene::default_light_for`] that camera, so it lights the side that is seen.
+pub fn apply_lights(scene: &mut Scene, view: &ViewArgs, camera: &Camera, framed: bool) {
     for &(p, c) in &view.lights {
         scene.lights.push(Light::point(p, c));
     }
     if scene.lights.is_empty() {
-        if let Some(l) = scene.default_light() {
+        let light = if framed { scene.default_light() } else { scene.default_light_for(camera) };
+        if let Some(l) = light {
             eprintln!("note: the scene has no lights; added {l}");
             scene.lights.push(l);
         }
@@ -91,8 +95,9 @@ pub fn run(args: &RenderArgs) -> Result<()> {
 
 fn render(args: &RenderArgs, threads: usize) -> Result<()> {
     let mut scene = load(&args.scene, args.quiet)?;
-    apply_lights(&mut scene, &args.view);
     let camera = camera(&scene, &args.view)?;
+    let framed = scene.cameras.is_empty() && args.view.eye.is_none() && args.view.target.is_none();
+    apply_lights(&mut scene, &args.view, &camera, framed);
     let config = AccelConfig { kind: args.accel, intersector: args.intersector };
     let prepared = scene.prepare(&config)?;
     let c = prepared.counts;

@@ -37,7 +37,8 @@ fn type_name(t: DataType) -> &'static str {
 /// The bytes of buffer view `view`, checked against its buffer.
 pub(super) fn view_bytes<'b>(view: &gltf::buffer::View<'_>, buffers: &'b [Vec<u8>]) -> Result<&'b [u8], String> {
     let b = view.buffer().index();
-    let data = buffers.get(b).ok_or_else(|| format!("bufferView {} uses buffer {b}, which was not loaded", view.index()))?;
+    let data =
+        buffers.get(b).ok_or_else(|| format!("bufferView {} uses buffer {b}, which was not loaded", view.index()))?;
     let start = view.offset();
     match start.checked_add(view.length()) {
         Some(end) if end <= data.len() => Ok(&data[start..end]),
@@ -55,7 +56,11 @@ fn fits(count: usize, elem: usize, offset: usize, stride: usize, len: usize) -> 
     if count == 0 {
         return offset <= len;
     }
-    (count - 1).checked_mul(stride).and_then(|x| x.checked_add(offset)).and_then(|x| x.checked_add(elem)).is_some_and(|end| end <= len)
+    (count - 1)
+        .checked_mul(stride)
+        .and_then(|x| x.checked_add(offset))
+        .and_then(|x| x.checked_add(elem))
+        .is_some_and(|end| end <= len)
 }
 
 /// Reads `count × n` components with `decode` (which receives at least one component's bytes),
@@ -77,7 +82,9 @@ fn read_with<T: Copy>(
             let bytes = view_bytes(&view, buffers).map_err(|e| format!("accessor {i} ({what}): {e}"))?;
             let stride = view.stride().unwrap_or(elem);
             if stride < elem {
-                return Err(format!("accessor {i} ({what}): byteStride {stride} is smaller than an element ({elem} bytes)"));
+                return Err(format!(
+                    "accessor {i} ({what}): byteStride {stride} is smaller than an element ({elem} bytes)"
+                ));
             }
             let offset = acc.offset();
             if !fits(count, elem, offset, stride, bytes.len()) {
@@ -115,9 +122,11 @@ fn read_with<T: Copy>(
             IndexType::U16 => 2,
             IndexType::U32 => 4,
         };
-        let ibytes = view_bytes(&idx.view(), buffers).map_err(|e| format!("accessor {i} ({what}) sparse indices: {e}"))?;
+        let ibytes =
+            view_bytes(&idx.view(), buffers).map_err(|e| format!("accessor {i} ({what}) sparse indices: {e}"))?;
         let values = sparse.values();
-        let vbytes = view_bytes(&values.view(), buffers).map_err(|e| format!("accessor {i} ({what}) sparse values: {e}"))?;
+        let vbytes =
+            view_bytes(&values.view(), buffers).map_err(|e| format!("accessor {i} ({what}) sparse values: {e}"))?;
         if !fits(m, isize_, idx.offset(), isize_, ibytes.len()) || !fits(m, elem, values.offset(), elem, vbytes.len()) {
             return Err(format!("accessor {i} ({what}): {m} sparse entries do not fit in their bufferViews"));
         }
@@ -174,7 +183,11 @@ pub(super) fn read_floats(
     }
     let t = acc.data_type();
     if !allowed.contains(&t) {
-        return Err(format!("accessor {} ({what}) has component type {}, which {what} cannot have", acc.index(), type_name(t)));
+        return Err(format!(
+            "accessor {} ({what}) has component type {}, which {what} cannot have",
+            acc.index(),
+            type_name(t)
+        ));
     }
     read_with(acc, buffers, what, 0.0, &decode_float(t, acc.normalized()))
 }
@@ -186,7 +199,10 @@ pub(super) fn read_indices(acc: &Accessor<'_>, buffers: &[Vec<u8>], vertex_count
         return Err(format!("index accessor {i} is {:?}, expected Scalar", acc.dimensions()));
     }
     if !matches!(acc.data_type(), DataType::U8 | DataType::U16 | DataType::U32) || acc.normalized() {
-        return Err(format!("index accessor {i} has component type {}, expected u8, u16 or u32", type_name(acc.data_type())));
+        return Err(format!(
+            "index accessor {i} has component type {}, expected u8, u16 or u32",
+            type_name(acc.data_type())
+        ));
     }
     let indices = read_with(acc, buffers, "indices", 0u32, &read_uint)?;
     if let Some((k, &bad)) = indices.iter().enumerate().find(|(_, &v)| v as usize >= vertex_count) {

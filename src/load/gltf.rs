@@ -183,13 +183,20 @@ fn load_buffers(gltf: &Gltf, base: &Path) -> Result<Vec<Vec<u8>>, String> {
     let mut out = Vec::new();
     for b in gltf.buffers() {
         let data = match b.source() {
-            ::gltf::buffer::Source::Bin => blob
-                .take()
-                .ok_or_else(|| format!("buffer {} refers to the GLB binary chunk, which the file does not have", b.index()))?,
-            ::gltf::buffer::Source::Uri(uri) => read_uri(base, uri).map_err(|e| format!("buffer {}: {e}", b.index()))?,
+            ::gltf::buffer::Source::Bin => blob.take().ok_or_else(|| {
+                format!("buffer {} refers to the GLB binary chunk, which the file does not have", b.index())
+            })?,
+            ::gltf::buffer::Source::Uri(uri) => {
+                read_uri(base, uri).map_err(|e| format!("buffer {}: {e}", b.index()))?
+            }
         };
         if data.len() < b.length() {
-            return Err(format!("buffer {} has {} bytes, but the file declares byteLength {}", b.index(), data.len(), b.length()));
+            return Err(format!(
+                "buffer {} has {} bytes, but the file declares byteLength {}",
+                b.index(),
+                data.len(),
+                b.length()
+            ));
         }
         out.push(data);
     }
@@ -270,7 +277,9 @@ impl Loader<'_> {
         while let Some((node, parent)) = stack.pop() {
             let i = node.index();
             if visited[i] {
-                return Err(format!("node {i} appears twice in the scene's hierarchy (glTF requires a tree; a cycle?)"));
+                return Err(format!(
+                    "node {i} appears twice in the scene's hierarchy (glTF requires a tree; a cycle?)"
+                ));
             }
             visited[i] = true;
             let world = parent * self.local_matrix(&node)?;
@@ -312,7 +321,8 @@ impl Loader<'_> {
                     return Err(format!("node {i}: matrix has non-finite entries"));
                 }
                 if m.row(3) != Vec4::new(0.0, 0.0, 0.0, 1.0) {
-                    self.counter.add("node matrices with a projective last row (used as affine)", || format!("node {i}"));
+                    self.counter
+                        .add("node matrices with a projective last row (used as affine)", || format!("node {i}"));
                 }
                 Ok(m)
             }
@@ -353,7 +363,8 @@ impl Loader<'_> {
             };
             let (material, usage) = self.material(prim.material())?;
             let err = |e: String| format!("{what}: {e}");
-            let positions = read_floats(&pos_acc, &self.buffers, "POSITION", Dimensions::Vec3, POSITION_TYPES).map_err(err)?;
+            let positions =
+                read_floats(&pos_acc, &self.buffers, "POSITION", Dimensions::Vec3, POSITION_TYPES).map_err(err)?;
             let positions: Vec<Vec3> = positions.chunks_exact(3).map(Vec3::from_slice).collect();
             let n = positions.len();
             let same_count = |k: usize, attr: &str| -> Result<(), String> {
@@ -367,8 +378,11 @@ impl Loader<'_> {
             if let Some(acc) = prim.get(&Semantic::Normals) {
                 let v = read_floats(&acc, &self.buffers, "NORMAL", Dimensions::Vec3, DIRECTION_TYPES).map_err(err)?;
                 same_count(v.len() / 3, "NORMAL")?;
-                out.normals =
-                    v.chunks_exact(3).map(Vec3::from_slice).map(|v| if v.is_finite() { v } else { Vec3::ZERO }).collect();
+                out.normals = v
+                    .chunks_exact(3)
+                    .map(Vec3::from_slice)
+                    .map(|v| if v.is_finite() { v } else { Vec3::ZERO })
+                    .collect();
             }
             if let Some(acc) = prim.get(&Semantic::TexCoords(usage.tex_coord)) {
                 let v = read_floats(&acc, &self.buffers, "TEXCOORD", Dimensions::Vec2, TEXCOORD_TYPES).map_err(err)?;
@@ -383,8 +397,11 @@ impl Loader<'_> {
             if let Some(acc) = prim.get(&Semantic::Tangents) {
                 let v = read_floats(&acc, &self.buffers, "TANGENT", Dimensions::Vec4, DIRECTION_TYPES).map_err(err)?;
                 same_count(v.len() / 4, "TANGENT")?;
-                out.tangents =
-                    v.chunks_exact(4).map(Vec4::from_slice).map(|t| if t.is_finite() { t } else { Vec4::ZERO }).collect();
+                out.tangents = v
+                    .chunks_exact(4)
+                    .map(Vec4::from_slice)
+                    .map(|t| if t.is_finite() { t } else { Vec4::ZERO })
+                    .collect();
             }
             let _ = FLOAT_ATTRIBUTE;
             let indices: Vec<u32> = match prim.indices() {
@@ -395,7 +412,8 @@ impl Loader<'_> {
             out.indices = match mode {
                 Mode::Triangles => {
                     if indices.len() % 3 != 0 {
-                        self.counter.add("triangle lists whose length is not a multiple of 3 (tail ignored)", || what.clone());
+                        self.counter
+                            .add("triangle lists whose length is not a multiple of 3 (tail ignored)", || what.clone());
                     }
                     indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect()
                 }
@@ -404,7 +422,9 @@ impl Loader<'_> {
                     .map(|i| [indices[i], indices[i + 1 + i % 2], indices[i + 2 - i % 2]])
                     .collect(),
                 // Fan triangle i is (i+1, i+2, 0).
-                _ => (0..indices.len().saturating_sub(2)).map(|i| [indices[i + 1], indices[i + 2], indices[0]]).collect(),
+                _ => {
+                    (0..indices.len().saturating_sub(2)).map(|i| [indices[i + 1], indices[i + 2], indices[0]]).collect()
+                }
             };
             if prim.morph_targets().len() > 0 {
                 self.counter.add("morph targets ignored", || what.clone());
@@ -550,7 +570,8 @@ impl Loader<'_> {
         let eye = world.transform_point3(Vec3::ZERO);
         let forward = world.transform_vector3(-Vec3::Z);
         let up = world.transform_vector3(Vec3::Y);
-        let name = cam.name().map_or_else(|| format!("camera {}", cam.index()), |n| format!("camera {} '{n}'", cam.index()));
+        let name =
+            cam.name().map_or_else(|| format!("camera {}", cam.index()), |n| format!("camera {} '{n}'", cam.index()));
         let (projection, aspect) = match cam.projection() {
             ::gltf::camera::Projection::Perspective(p) => {
                 (Projection::Perspective { vertical_fov_deg: p.yfov().to_degrees() }, p.aspect_ratio())
@@ -565,7 +586,10 @@ impl Loader<'_> {
                 let aspect = c.authored_aspect.map(|a| format!(", aspect ratio {a}")).unwrap_or_default();
                 self.cameras.push((cam.index(), order, c, format!("glTF {name} on {node_name}{aspect}")));
             }
-            None => self.report.warnings.push(format!("glTF {name} on {node_name} is degenerate (zero scale or field of view); skipped")),
+            None => self
+                .report
+                .warnings
+                .push(format!("glTF {name} on {node_name} is degenerate (zero scale or field of view); skipped")),
         }
     }
 
@@ -576,7 +600,9 @@ impl Loader<'_> {
         let radiometric = colour * (intensity / LUMENS_PER_WATT);
         let position = Vec3A::from(world.transform_point3(Vec3::ZERO));
         let direction = Vec3A::from(world.transform_vector3(-Vec3::Z)).normalize_or_zero();
-        let name = light.name().map_or_else(|| format!("light {}", light.index()), |n| format!("light {} '{n}'", light.index()));
+        let name = light
+            .name()
+            .map_or_else(|| format!("light {}", light.index()), |n| format!("light {} '{n}'", light.index()));
         let (l, units) = match light.kind() {
             Kind::Point => (Light::Point(crate::light::PointLight { position, intensity: radiometric }), "cd"),
             Kind::Spot { inner_cone_angle, outer_cone_angle } => (
@@ -592,7 +618,9 @@ impl Loader<'_> {
             Kind::Directional => (Light::Directional(DirectionalLight { direction, irradiance: radiometric }), "lux"),
         };
         if !l.is_valid() || (l.position().is_none() && direction == Vec3A::ZERO) || !(intensity >= 0.0) {
-            self.report.warnings.push(format!("glTF {name} on {node_name} is not valid (intensity {intensity}); skipped"));
+            self.report
+                .warnings
+                .push(format!("glTF {name} on {node_name} is not valid (intensity {intensity}); skipped"));
             return;
         }
         self.scene.lights.push(l);

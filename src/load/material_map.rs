@@ -447,7 +447,10 @@ mod tests {
         let (m, _) = mtl(MtlMaterial { kd, ks, illum: Some(1), ..Default::default() });
         assert_eq!((m.brdf.name(), m.base_color), ("lambert", Color::new(0.5, 0.25, 0.125)));
         let (m, _) = mtl(MtlMaterial { kd, ks, ns: Some(96.0), illum: Some(2), ..Default::default() });
-        assert_eq!(m.brdf, Brdf::BlinnPhong(BlinnPhong { specular: Color::splat(0.5), shininess: 96.0, normalized: true }));
+        assert_eq!(
+            m.brdf,
+            Brdf::BlinnPhong(BlinnPhong { specular: Color::splat(0.5), shininess: 96.0, normalized: true })
+        );
         let (m, _) = mtl(MtlMaterial { kd, ks: Some(Color::new(0.9, 0.7, 0.8)), illum: Some(3), ..Default::default() });
         assert_eq!(m.reflectivity, 0.9);
         let (m, _) = mtl(MtlMaterial { ni: Some(1.33), illum: Some(7), ..Default::default() });
@@ -477,7 +480,12 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
-        let (m, notes) = mtl(MtlMaterial { kd: Some(Color::new(f32::NAN, 0.0, 0.0)), ni: Some(-1.0), illum: Some(7), ..Default::default() });
+        let (m, notes) = mtl(MtlMaterial {
+            kd: Some(Color::new(f32::NAN, 0.0, 0.0)),
+            ni: Some(-1.0),
+            illum: Some(7),
+            ..Default::default()
+        });
         assert_eq!((m.base_color, m.ior), (Color::splat(0.8), 1.5));
         assert_eq!(notes.len(), 2, "{notes:?}");
         assert!(m.validate().is_ok());
@@ -493,7 +501,8 @@ mod tests {
             Brdf::BlinnPhong(b) => assert_eq!(b.specular, red),
             other => panic!("{other:?}"),
         }
-        let (m, _) = gltf(GltfMaterial { metallic: 0.0, roughness: 0.5, transmission: 1.0, ior: 1.33, ..Default::default() });
+        let (m, _) =
+            gltf(GltfMaterial { metallic: 0.0, roughness: 0.5, transmission: 1.0, ior: 1.33, ..Default::default() });
         assert_eq!((m.transparency, m.ior, m.reflectivity), (1.0, 1.33, 0.0));
         let (m, _) = gltf(GltfMaterial {
             base_color: red,

@@ -59,7 +59,9 @@ pub(super) fn load_obj(path: &Path, bytes: &[u8]) -> Result<Loaded> {
     let known: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
     for name in &notes.usemtl_names {
         if !known.contains(&name.as_str()) {
-            report.warnings.push(format!("usemtl '{name}': no such material in the material libraries; default material used"));
+            report
+                .warnings
+                .push(format!("usemtl '{name}': no such material in the material libraries; default material used"));
         }
     }
     let mut counter = notes.counter;
@@ -168,8 +170,10 @@ impl MaterialBuilder<'_> {
         if let Some(spec) = &t.diffuse_texture {
             params.map_kd = self.texture(spec, &dir, obj, report)?;
         }
-        let (material, notes) =
-            Mesh::create_material(&MaterialParams { name: t.name.clone(), source: MaterialSource::Mtl(params.clone()) });
+        let (material, notes) = Mesh::create_material(&MaterialParams {
+            name: t.name.clone(),
+            source: MaterialSource::Mtl(params.clone()),
+        });
         for n in notes {
             report.warnings.push(format!("material '{}': {n}", t.name));
         }
@@ -189,7 +193,7 @@ impl MaterialBuilder<'_> {
             report.warnings.push(format!(
                 "texture '{}' not found (looked in {}); the material keeps its Kd colour",
                 map.file,
-                if dir.as_os_str().is_empty() { "." .to_string() } else { dir.display().to_string() }
+                if dir.as_os_str().is_empty() { ".".to_string() } else { dir.display().to_string() }
             ));
             return Ok(None);
         };
@@ -197,8 +201,8 @@ impl MaterialBuilder<'_> {
             return Ok(Some(t.clone()));
         }
         let bytes = std::fs::read(&file).map_err(|e| Error::io(&file, e))?;
-        let img = decode_image(&bytes)
-            .map_err(|e| Error::load(&file, format!("{e} (texture of {})", obj.display())))?;
+        let img =
+            decode_image(&bytes).map_err(|e| Error::load(&file, format!("{e} (texture of {})", obj.display())))?;
         let name = file.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
         let mut tex = to_texture(&name, &img, TexelSpace::Color);
         if map.clamp {
