@@ -1,6 +1,7 @@
 //! The command line: argument definitions and one module per subcommand. Binary-only; all the
 //! work is done by the library.
 
+pub mod converge;
 pub mod info;
 pub mod parse;
 pub mod render;
@@ -26,6 +27,8 @@ pub enum Command {
     Render(RenderArgs),
     /// Print what a scene file holds.
     Info(InfoArgs),
+    /// Render time against error: uniform N×N and adaptive sampling against a reference.
+    Converge(converge::ConvergeArgs),
 }
 
 /// Options shared by every command that loads a scene.
@@ -77,6 +80,16 @@ pub struct RenderArgs {
     /// N for N×N stratified samples per pixel.
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=64), value_name = "N")]
     pub samples: u32,
+    /// Adaptive supersampling: N×N (`--samples`) everywhere, then `--adaptive-max`² where the
+    /// samples or the neighbouring pixels differ by more than `--adaptive-threshold`.
+    #[arg(long)]
+    pub adaptive: bool,
+    /// Adaptive: display-space contrast (0..1, sRGB) above which a pixel is refined.
+    #[arg(long, default_value_t = 0.02, value_parser = parse::threshold, value_name = "T")]
+    pub adaptive_threshold: f32,
+    /// Adaptive: M for M×M samples in refined pixels (a multiple of `--samples`).
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=64), value_name = "M")]
+    pub adaptive_max: u32,
     /// Put each sample at its stratum's centre instead of jittering it.
     #[arg(long)]
     pub no_jitter: bool,

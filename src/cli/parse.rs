@@ -58,6 +58,15 @@ pub fn fov(s: &str) -> Result<f32, String> {
     Ok(v)
 }
 
+/// A contrast threshold: a finite number ≥ 0.
+pub fn threshold(s: &str) -> Result<f32, String> {
+    let v: f32 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
+    if !(v.is_finite() && v >= 0.0) {
+        return Err(format!("threshold {v} must be a finite number ≥ 0"));
+    }
+    Ok(v)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -72,5 +81,6 @@ mod tests {
         assert_eq!(light("0,1,0").unwrap().1, Color::splat(100.0));
         assert!(light("0,1,0:-1,0,0").is_err());
         assert!(fov("180").is_err() && fov("45").is_ok());
+        assert!(threshold("-1").is_err() && threshold("inf").is_err() && threshold("0.05") == Ok(0.05));
     }
 }

@@ -5,7 +5,7 @@ use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use prtracer::load::{load_scene, LoadOptions};
 use prtracer::output::{write_aov, write_film, ImageFormat};
-use prtracer::{builtin_scene, AccelConfig, Aov, Camera, Light, RenderSettings, RenderStats, Scene, WhittedTracer};
+use prtracer::{builtin_scene, AccelConfig, AdaptiveSettings, Aov, Camera, Light, RenderSettings, RenderStats, Scene, WhittedTracer};
 use std::io::IsTerminal;
 use std::time::Instant;
 
@@ -68,6 +68,9 @@ pub fn camera(scene: &Scene, view: &ViewArgs) -> Result<Camera> {
 /// Runs `render`.
 pub fn run(args: &RenderArgs) -> Result<()> {
     ImageFormat::from_path(&args.output)?;
+    if let Some(a) = adaptive(args) {
+        a.validate().map_err(|e| anyhow::anyhow!("--adaptive-max/--samples: {e}"))?;
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads.unwrap_or(0) as usize)
         .build()
@@ -110,6 +113,7 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
             jitter: !args.no_jitter,
             max_depth: args.max_depth,
             seed: args.seed,
+            adaptive: adaptive(args),
             ..Default::default()
         };
         let bar = progress_bar(height as u64, args.quiet);
@@ -117,7 +121,8 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
         let (film, rays) = WhittedTracer::new(&prepared, camera, settings).compute_image(Some(&tick));
         bar.finish_and_clear();
         write_film(&film, &args.output)?;
-        (args.samples * args.samples, rays)
+        let spp = (rays.camera as f64 / (width as f64 * height as f64)).round() as u32;
+        (spp, rays)
     };
     let seconds = start.elapsed().as_secs_f64();
     let stats = RenderStats {
@@ -141,6 +146,15 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
         std::fs::write(path, json + "\n").with_context(|| format!("{}: cannot write the stats", path.display()))?;
     }
     Ok(())
+}
+
+/// The adaptive settings `--adaptive` asks for: the coarse pass is `--samples`.
+fn adaptive(args: &RenderArgs) -> Option<AdaptiveSettings> {
+    args.adaptive.then_some(AdaptiveSettings {
+        base: args.samples,
+        max: args.adaptive_max,
+        threshold: args.adaptive_threshold,
+    })
 }
 
 fn progress_bar(rows: u64, quiet: bool) -> ProgressBar {

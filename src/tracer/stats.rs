@@ -13,6 +13,18 @@ pub struct RayCounts {
     pub reflection: u64,
     /// Refraction rays.
     pub refraction: u64,
+    /// Shadow rays that found a blocker (any-hit queries that stopped early).
+    pub shadow_occluded: u64,
+    /// Shadow rays not traced: the light is below the shading or geometric horizon (n·l ≤ 0) or
+    /// the BRDF is black for it.
+    pub shadow_skipped: u64,
+    /// Reflection/refraction rays not traced because the path's throughput fell below
+    /// `min_throughput`.
+    pub cut_throughput: u64,
+    /// Reflection/refraction rays not traced because the maximum depth was reached.
+    pub cut_depth: u64,
+    /// Texture lookups (BRDF evaluations of textured materials).
+    pub texture_lookups: u64,
 }
 
 impl RayCounts {
@@ -30,6 +42,11 @@ impl Add for RayCounts {
             shadow: self.shadow + o.shadow,
             reflection: self.reflection + o.reflection,
             refraction: self.refraction + o.refraction,
+            shadow_occluded: self.shadow_occluded + o.shadow_occluded,
+            shadow_skipped: self.shadow_skipped + o.shadow_skipped,
+            cut_throughput: self.cut_throughput + o.cut_throughput,
+            cut_depth: self.cut_depth + o.cut_depth,
+            texture_lookups: self.texture_lookups + o.texture_lookups,
         }
     }
 }
@@ -46,7 +63,7 @@ pub struct RenderStats {
     pub width: u32,
     /// Image height.
     pub height: u32,
-    /// Samples per pixel (N² for N×N).
+    /// Samples per pixel (N² for N×N; the mean for adaptive sampling, rounded).
     pub samples: u32,
     /// Render time in seconds (tracing only; loading and building excluded).
     pub seconds: f64,
@@ -71,7 +88,8 @@ impl std::fmt::Display for RenderStats {
         write!(
             f,
             "{}x{}, {} spp: {:.3} s, {:.2} Mrays/s (camera {}, shadow {}, reflection {}, refraction {}); \
-             {} + {} built in {:.1} ms, {} threads",
+             skipped: {} shadow (n·l ≤ 0 or black BRDF), {} secondary (throughput), {} secondary (depth); \
+             {} shadow rays occluded, {} texture lookups; {} + {} built in {:.1} ms, {} threads",
             self.width,
             self.height,
             self.samples,
@@ -81,6 +99,11 @@ impl std::fmt::Display for RenderStats {
             self.rays.shadow,
             self.rays.reflection,
             self.rays.refraction,
+            self.rays.shadow_skipped,
+            self.rays.cut_throughput,
+            self.rays.cut_depth,
+            self.rays.shadow_occluded,
+            self.rays.texture_lookups,
             self.accel,
             self.intersector,
             self.build_ms,

@@ -2,6 +2,7 @@
 //! Display"): direct light from point lights with shadow rays, perfect mirror reflection and
 //! refraction, recursively up to a maximum depth.
 
+use super::adaptive::AdaptiveSettings;
 use super::film::Film;
 use super::sampler::{PixelRng, StratifiedSampler};
 use super::stats::RayCounts;
@@ -31,6 +32,9 @@ pub struct RenderSettings {
     /// Secondary rays whose path weight falls below this are not traced (their contribution
     /// is at most this fraction of the pixel).
     pub min_throughput: f32,
+    /// Adaptive supersampling instead of uniform `samples × samples` (see
+    /// [`AdaptiveSettings`]); `samples` is then ignored.
+    pub adaptive: Option<AdaptiveSettings>,
 }
 
 impl Default for RenderSettings {
@@ -43,6 +47,7 @@ impl Default for RenderSettings {
             max_depth: 5,
             seed: 0,
             min_throughput: 1e-3,
+            adaptive: None,
         }
     }
 }
@@ -69,6 +74,9 @@ impl<'s> WhittedTracer<'s> {
     /// once per finished row (for progress bars). The result does not depend on the thread count:
     /// each pixel's samples come from its own random stream.
     pub fn compute_image(&self, on_row: Option<&(dyn Fn() + Sync)>) -> (Film, RayCounts) {
+        if let Some(a) = &self.settings.adaptive {
+            return self.compute_image_adaptive(a, on_row);
+        }
         let (w, h) = (self.settings.width, self.settings.height);
         let rows: Vec<(Vec<Color>, RayCounts)> = (0..h)
             .into_par_iter()
@@ -96,15 +104,25 @@ impl<'s> WhittedTracer<'s> {
         let sampler = StratifiedSampler { n: s.samples.max(1), jitter: s.jitter };
         let mut rng = PixelRng::new(s.seed, x, y);
         let mut sum = Color::BLACK;
-        sampler.for_each_sample(&mut rng, |sx, sy| {
-            let ray = self.camera.generate_ray(x, y, sx, sy, s.width, s.height);
-            counts.camera += 1;
-            sum += self.trace(&ray, 0, 1.0, counts);
-        });
+        sampler.for_each_sample(&mut rng, |sx, sy| sum += self.trace_sample(x, y, sx, sy, counts));
         sum / (sampler.n * sampler.n) as f32
     }
 
+    /// The radiance of the camera ray through `(x + sx, y + sy)`.
+    #[inline]
+    pub fn trace_sample(&self, x: u32, y: u32, sx: f32, sy: f32, counts: &mut RayCounts) -> Color {
+        let s = &self.settings;
+        let ray = self.camera.generate_ray(x, y, sx, sy, s.width, s.height);
+        counts.camera += 1;
+        self.trace(&ray, 0, 1.0, counts)
+    }
+
     /// Radiance arriving along `ray` at recursion `depth`, for a path of weight `throughput`.
+    ///
+    /// Work the surface does not need is skipped and counted (see [`RayCounts`]): the Fresnel
+    /// term and refraction only for transmissive materials of a scene that has any, reflection only
+    /// for a non-zero mirror or Fresnel weight, secondary rays only while the path weight stays
+    /// above `min_throughput` and the depth below `max_depth`.
     pub fn trace(&self, ray: &Ray, depth: u32, throughput: f32, counts: &mut RayCounts) -> Color {
         let Some(is) = self.scene.intersect(ray) else {
             return self.scene.scene.background;
@@ -112,40 +130,50 @@ impl<'s> WhittedTracer<'s> {
         let m = is.material;
         let mut radiance = m.emission;
         let w_direct = m.diffuse_weight();
-        if w_direct > 0.0 {
+        if w_direct > 0.0 && self.scene.features.lights {
             radiance += self.direct_light(&is, counts) * w_direct;
-        }
-        if depth >= self.settings.max_depth {
-            return radiance;
         }
         let features = &self.scene.features;
         let opaque = 1.0 - m.transparency;
         let w_mirror = opaque * m.reflectivity;
+        let transmits = features.refraction && m.transparency > 0.0;
+        if depth >= self.settings.max_depth {
+            counts.cut_depth += (w_mirror > 0.0 || transmits) as u64;
+            return radiance;
+        }
         let mut w_reflect = w_mirror;
         let mut w_refract = 0.0;
-        if features.refraction && m.transparency > 0.0 {
+        if transmits {
             let cos_i = is.view.dot(is.shading_normal);
             let f = fresnel_schlick(cos_i, is.eta());
             w_reflect += m.transparency * f;
             w_refract = m.transparency * (1.0 - f);
         }
         let min = self.settings.min_throughput;
-        if w_refract > 0.0 && throughput * w_refract >= min {
-            match is.refracted_dir() {
-                Some(dir) => {
-                    counts.refraction += 1;
-                    let r = Ray::new(is.spawn_origin(dir), dir);
-                    radiance += self.trace(&r, depth + 1, throughput * w_refract, counts) * w_refract;
+        if w_refract > 0.0 {
+            if throughput * w_refract < min {
+                counts.cut_throughput += 1;
+            } else {
+                match is.refracted_dir() {
+                    Some(dir) => {
+                        counts.refraction += 1;
+                        let r = Ray::new(is.spawn_origin(dir), dir);
+                        radiance += self.trace(&r, depth + 1, throughput * w_refract, counts) * w_refract;
+                    }
+                    // Schlick's F and Snell's law agree on the critical angle; should rounding ever
+                    // differ, total internal reflection sends the weight to the reflected ray.
+                    None => w_reflect += w_refract,
                 }
-                // Schlick's F and Snell's law agree on the critical angle; should rounding ever
-                // differ, total internal reflection sends the weight to the reflected ray.
-                None => w_reflect += w_refract,
             }
         }
-        if w_reflect > 0.0 && throughput * w_reflect >= min {
-            counts.reflection += 1;
-            let r = is.reflected_ray();
-            radiance += self.trace(&r, depth + 1, throughput * w_reflect, counts) * w_reflect;
+        if w_reflect > 0.0 {
+            if throughput * w_reflect < min {
+                counts.cut_throughput += 1;
+            } else {
+                counts.reflection += 1;
+                let r = is.reflected_ray();
+                radiance += self.trace(&r, depth + 1, throughput * w_reflect, counts) * w_reflect;
+            }
         }
         radiance
     }
@@ -158,14 +186,20 @@ impl<'s> WhittedTracer<'s> {
             let Some(s) = light.illuminate(is.position) else { continue };
             let cos = is.shading_normal.dot(s.wi);
             if cos <= 0.0 || is.geometric_normal.dot(s.wi) <= 0.0 {
+                counts.shadow_skipped += 1;
                 continue;
             }
+            // `eval_brdf` samples the base-colour texture iff the material has one.
+            counts.texture_lookups += is.material.base_color_texture.is_some() as u64;
             let f = is.material.eval_brdf(is, s.wi);
             if f.is_black() {
+                counts.shadow_skipped += 1;
                 continue;
             }
             counts.shadow += 1;
+            // Any-hit query: the accelerator stops at the first blocker it finds.
             if self.scene.occluded(&is.shadow_ray_towards(&s)) {
+                counts.shadow_occluded += 1;
                 continue;
             }
             sum += s.irradiance * f * cos;

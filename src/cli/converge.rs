@@ -1,0 +1,184 @@
+//! `prtracer converge`: render time against image error.
+
+use super::{parse, SceneArgs, ViewArgs};
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use prtracer::converge::{self, Sampling, REFERENCE_SEED};
+use prtracer::output::{read_pfm, write_film};
+use prtracer::{AccelConfig, AccelKind, AdaptiveSettings, Color, Film, IntersectorKind, RenderSettings};
+use std::path::{Path, PathBuf};
+
+/// `converge` options.
+#[derive(Args, Debug, Clone)]
+pub struct ConvergeArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    #[command(flatten)]
+    pub view: ViewArgs,
+    /// Image size (kept small: every setting is rendered `--repeats` times).
+    #[arg(long, value_parser = parse::size, default_value = "160x120", value_name = "WxH")]
+    pub size: (u32, u32),
+    /// Read the reference image (linear .pfm or .exr of the same size) instead of rendering it.
+    #[arg(long, value_name = "FILE")]
+    pub reference: Option<PathBuf>,
+    /// N for the N×N uniform reference render.
+    #[arg(long, default_value_t = 24, value_parser = clap::value_parser!(u32).range(1..=256), value_name = "N")]
+    pub reference_samples: u32,
+    /// Uniform N×N settings to sweep.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,3,4,6,8", value_name = "N,..")]
+    pub uniform: Vec<u32>,
+    /// Adaptive contrast thresholds to sweep.
+    #[arg(long, value_delimiter = ',', default_value = "0.1,0.05,0.02,0.01", value_parser = parse::threshold, value_name = "T,..")]
+    pub thresholds: Vec<f32>,
+    /// Adaptive: N for the N×N coarse pass.
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=64), value_name = "N")]
+    pub adaptive_base: u32,
+    /// Adaptive: M for at most M×M samples in refined pixels (multiples of the base); each M is
+    /// swept with each threshold.
+    #[arg(long, value_delimiter = ',', default_value = "8", value_name = "M,..")]
+    pub adaptive_max: Vec<u32>,
+    /// Renders per setting (median and min..max are reported).
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=100), value_name = "K")]
+    pub repeats: u32,
+    /// Leave out the FLIP metric.
+    #[arg(long)]
+    pub no_flip: bool,
+    /// Maximum recursion depth of reflection and refraction.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(0..=64), value_name = "D")]
+    pub max_depth: u32,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024), value_name = "N")]
+    pub threads: Option<u32>,
+    /// Accelerator.
+    #[arg(long, default_value = "auto", value_parser = |s: &str| s.parse::<AccelKind>())]
+    pub accel: AccelKind,
+    /// Ray–triangle intersector.
+    #[arg(long, default_value = "watertight", value_parser = |s: &str| s.parse::<IntersectorKind>())]
+    pub intersector: IntersectorKind,
+    /// Where converge.csv, converge_runs.csv, converge.png and reference.pfm go.
+    #[arg(long, default_value = ".", value_name = "DIR")]
+    pub out_dir: PathBuf,
+    /// Plot title (default: the scene's name).
+    #[arg(long)]
+    pub title: Option<String>,
+}
+
+/// Runs `converge`.
+pub fn run(args: &ConvergeArgs) -> Result<()> {
+    let sweep: Vec<Sampling> = args
+        .uniform
+        .iter()
+        .map(|&n| {
+            if !(1..=64).contains(&n) {
+                bail!("--uniform {n}: N must be in 1..=64");
+            }
+            Ok(Sampling::Uniform(n))
+        })
+        .chain(args.adaptive_max.iter().flat_map(|&max| args.thresholds.iter().map(move |&t| (max, t))).map(|(max, threshold)| {
+            let a = AdaptiveSettings { base: args.adaptive_base, max, threshold };
+            a.validate().map_err(|e| anyhow::anyhow!("--adaptive-base/--adaptive-max: {e}"))?;
+            Ok(Sampling::Adaptive(a))
+        }))
+        .collect::<Result<_>>()?;
+    std::fs::create_dir_all(&args.out_dir)
+        .with_context(|| format!("{}: cannot create the output folder", args.out_dir.display()))?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads.unwrap_or(0) as usize)
+        .build()
+        .context("cannot start worker threads")?;
+    pool.install(|| converge_in_pool(args, &sweep))
+}
+
+fn converge_in_pool(args: &ConvergeArgs, sweep: &[Sampling]) -> Result<()> {
+    let mut scene = super::render::load(&args.scene)?;
+    super::render::apply_lights(&mut scene, &args.view);
+    let camera = super::render::camera(&scene, &args.view)?;
+    let prepared = scene.prepare(&AccelConfig { kind: args.accel, intersector: args.intersector })?;
+    let (width, height) = args.size;
+    let base = RenderSettings { width, height, max_depth: args.max_depth, ..Default::default() };
+    let reference = match &args.reference {
+        Some(path) => read_reference(path, width, height)?,
+        None => {
+            let n = args.reference_samples;
+            eprintln!("rendering the {n}x{n} reference ({width}x{height}) ...");
+            let (film, seconds, _) = converge::render(&prepared, camera, &base, Sampling::Uniform(n), REFERENCE_SEED);
+            let path = args.out_dir.join("reference.pfm");
+            write_film(&film, &path)?;
+            eprintln!("reference: {seconds:.1} s, written to {}", path.display());
+            film
+        }
+    };
+    let points = converge::sweep(
+        &prepared,
+        camera,
+        &base,
+        sweep,
+        args.repeats,
+        &reference,
+        !args.no_flip,
+        |done, total, s, run| {
+            eprintln!(
+                "[{done}/{total}] {:<8} {:<14} {:6.2} spp {:7.3} s  rmse {:.4e}  relmse {:.4e}{}",
+                s.method(),
+                s.label(),
+                run.samples_per_pixel,
+                run.seconds,
+                run.error.rmse,
+                run.error.rel_mse,
+                run.error.flip.map(|f| format!("  flip {f:.4e}")).unwrap_or_default()
+            )
+        },
+    )?;
+    let csv = args.out_dir.join("converge.csv");
+    converge::write_summary_csv(&csv, &points)?;
+    converge::write_runs_csv(&args.out_dir.join("converge_runs.csv"), &points)?;
+    let png = args.out_dir.join("converge.png");
+    let title = args.title.clone().unwrap_or_else(|| prepared.scene.name.clone());
+    converge::write_plot(&png, &title, &points)?;
+    for line in converge::match_lines(&points) {
+        println!("{line}");
+    }
+    println!(
+        "{}: {} settings x {} repeats, {} + {}; wrote {} and {}",
+        title,
+        sweep.len(),
+        args.repeats,
+        prepared.accel.kind().name(),
+        prepared.accel.intersector().name(),
+        csv.display(),
+        png.display()
+    );
+    Ok(())
+}
+
+/// Reads a linear reference image (PFM or EXR) of `width × height`.
+fn read_reference(path: &Path, width: u32, height: u32) -> Result<Film> {
+    let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
+    let (w, h, pixels) = match ext.as_deref() {
+        Some("pfm") => {
+            let (w, h, channels, data) = read_pfm(path)?;
+            let px: Vec<Color> = match channels {
+                3 => data.chunks_exact(3).map(|c| Color::new(c[0], c[1], c[2])).collect(),
+                _ => data.iter().map(|&v| Color::splat(v)).collect(),
+            };
+            (w, h, px)
+        }
+        Some("exr") => {
+            let img = image::open(path)
+                .with_context(|| format!("{}: cannot read the reference image", path.display()))?
+                .into_rgb32f();
+            let (w, h) = img.dimensions();
+            (w, h, img.pixels().map(|p| Color::new(p.0[0], p.0[1], p.0[2])).collect())
+        }
+        _ => bail!("{}: the reference must be a linear .pfm or .exr image", path.display()),
+    };
+    if (w, h) != (width, height) {
+        bail!("{}: the reference is {w}x{h} but --size is {width}x{height}", path.display());
+    }
+    let film = Film { width: w, height: h, pixels };
+    let bad = film.non_finite_count();
+    if bad > 0 {
+        bail!("{}: {bad} reference pixel(s) are NaN or infinite", path.display());
+    }
+    Ok(film)
+}
