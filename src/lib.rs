@@ -36,6 +36,7 @@ pub mod output;
 pub mod plot;
 pub mod ray;
 pub mod scene;
+pub mod stress;
 pub mod tracer;
 
 pub use accel::{AccelConfig, AccelKind, Accelerator, ListAccelerator, RayAccelerator};

@@ -12,6 +12,7 @@ fn main() {
         Some(Command::Render(args)) => cli::render::run(args),
         Some(Command::Info(args)) => cli::info::run(args),
         Some(Command::Converge(args)) => cli::converge::run(args),
+        Some(Command::Stress(args)) => cli::stress::run(args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -37,6 +37,9 @@ pub enum AccelKind {
 }
 
 impl AccelKind {
+    /// Every concrete structure (not `Auto`), for tests and stress runs that cover them all.
+    pub const ALL: &'static [AccelKind] = &[AccelKind::List];
+
     /// The concrete structure for a scene of `primitives` primitives: `auto` picks the list
     /// for tiny scenes.
     pub fn resolve(self, _primitives: usize) -> AccelKind {

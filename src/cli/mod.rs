@@ -5,6 +5,7 @@ pub mod converge;
 pub mod info;
 pub mod parse;
 pub mod render;
+pub mod stress;
 
 use clap::{Args, Parser, Subcommand};
 use glam::Vec3;
@@ -29,6 +30,8 @@ pub enum Command {
     Info(InfoArgs),
     /// Render time against error: uniform N×N and adaptive sampling against a reference.
     Converge(converge::ConvergeArgs),
+    /// Numerical stability stress suite: leaks, false hits, self-intersection, acne, NaN.
+    Stress(stress::StressArgs),
 }
 
 /// Options shared by every command that loads a scene.
