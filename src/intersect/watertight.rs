@@ -32,6 +32,12 @@ impl TriangleIntersector for Watertight {
     const NAME: &'static str = "watertight";
 
     fn prepare_triangle(v: &[Vec3A; 3]) -> [Vec3A; 3] {
+        // A zero-area triangle's sheared edge functions are rounding noise that can share a
+        // sign (rays along a collinear triangle's line hit it); NaN vertices make every test on
+        // it fail the finite-determinant check, as the trait contract requires.
+        if crate::geometry::triangle_defect(v).is_some() {
+            return [Vec3A::NAN; 3];
+        }
         *v
     }
 
