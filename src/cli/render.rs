@@ -5,7 +5,7 @@ use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use prtracer::load::{LoadOptions, LoadReport};
 use prtracer::output::{write_aov, write_film, ImageFormat};
-use prtracer::{builtin_scene, AccelConfig, Aov, Camera, Light, RenderSettings, RenderStats, Scene, WhittedTracer};
+use prtracer::{builtin_scene, AccelConfig, AdaptiveSettings, Aov, Camera, Light, RenderSettings, RenderStats, Scene, WhittedTracer};
 use std::io::IsTerminal;
 use std::time::Instant;
 
@@ -50,6 +50,15 @@ pub fn apply_lights(scene: &mut Scene, view: &ViewArgs, camera: &Camera, framed:
     }
 }
 
+/// The render camera ([`camera`]) and the lights ([`apply_lights`]) for `scene`, as every command
+/// that renders a view sets them up.
+pub fn camera_and_lights(scene: &mut Scene, view: &ViewArgs) -> Result<Camera> {
+    let camera = camera(scene, view)?;
+    let framed = scene.cameras.is_empty() && view.eye.is_none() && view.target.is_none();
+    apply_lights(scene, view, &camera, framed);
+    Ok(camera)
+}
+
 /// The camera: the scene's (or `--camera-index`'s), else one framed from the bounds, with the
 /// command line's `--eye/--target/--up/--fov` overriding its parts.
 pub fn camera(scene: &Scene, view: &ViewArgs) -> Result<Camera> {
@@ -85,6 +94,9 @@ pub fn camera(scene: &Scene, view: &ViewArgs) -> Result<Camera> {
 /// Runs `render`.
 pub fn run(args: &RenderArgs) -> Result<()> {
     ImageFormat::from_path(&args.output)?;
+    if let Some(a) = adaptive(args) {
+        a.validate().map_err(|e| anyhow::anyhow!("--adaptive-max/--samples: {e}"))?;
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads.unwrap_or(0) as usize)
         .build()
@@ -101,9 +113,7 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
             m.brdf = (**brdf).clone();
         }
     }
-    let camera = camera(&scene, &args.view)?;
-    let framed = scene.cameras.is_empty() && args.view.eye.is_none() && args.view.target.is_none();
-    apply_lights(&mut scene, &args.view, &camera, framed);
+    let camera = camera_and_lights(&mut scene, &args.view)?;
     let config = AccelConfig { kind: args.accel, intersector: args.intersector };
     let prepared = scene.prepare(&config)?;
     let c = prepared.counts;
@@ -125,6 +135,7 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
             jitter: !args.no_jitter,
             max_depth: args.max_depth,
             seed: args.seed,
+            adaptive: adaptive(args),
             ..Default::default()
         };
         let bar = progress_bar(height as u64, args.quiet);
@@ -132,7 +143,8 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
         let (film, rays) = WhittedTracer::new(&prepared, camera, settings).compute_image(Some(&tick));
         bar.finish_and_clear();
         write_film(&film, &args.output)?;
-        (args.samples * args.samples, rays)
+        let spp = (rays.camera as f64 / (width as f64 * height as f64)).round() as u32;
+        (spp, rays)
     };
     let seconds = start.elapsed().as_secs_f64();
     let stats = RenderStats {
@@ -172,6 +184,15 @@ pub fn summary_line(name: &str, c: &prtracer::SceneCounts, bounds: &prtracer::Bo
         "{name}: {} triangles{left_out}, {} spheres, {} meshes, {} materials, {} textures, {} lights, {} cameras; bounds {bounds}",
         c.triangles, c.spheres, c.meshes, c.materials, c.textures, c.lights, c.cameras
     )
+}
+
+/// The adaptive settings `--adaptive` asks for: the coarse pass is `--samples`.
+fn adaptive(args: &RenderArgs) -> Option<AdaptiveSettings> {
+    args.adaptive.then_some(AdaptiveSettings {
+        base: args.samples,
+        max: args.adaptive_max,
+        threshold: args.adaptive_threshold,
+    })
 }
 
 fn progress_bar(rows: u64, quiet: bool) -> ProgressBar {
