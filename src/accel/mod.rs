@@ -1,11 +1,16 @@
 //! Ray accelerators: the closest-hit and any-hit queries over a scene's primitives.
 //!
-//! [`RayAccelerator`] is the seam; [`ListAccelerator`] tests every primitive (the baseline).
+//! [`RayAccelerator`] is the seam; [`ListAccelerator`] tests every primitive (the baseline);
+//! [`BvhAccelerator`] walks a tree built by obvhs with our own conservative traversal
+//! ([`traverse`]), returning bitwise the list's hits.
 //! [`Accelerator`] holds the one chosen for a render as a concrete type behind an enum, so a query
 //! costs one predictable branch per ray and the triangle test inside is statically dispatched.
 
+mod bvh;
 mod list;
+pub mod traverse;
 
+pub use bvh::{BvhAccelerator, BvhBuildError, BvhLayout, BvhOptions, BvhQuality, BvhStats};
 pub use list::ListAccelerator;
 
 use crate::geometry::Geometry;
@@ -31,17 +36,29 @@ pub trait RayAccelerator: Send + Sync {
 pub enum AccelKind {
     /// Test every primitive.
     List,
+    /// A [`BvhAccelerator`].
+    Bvh,
     /// Decide from the scene's size (see [`AccelKind::resolve`]).
     #[default]
     Auto,
 }
 
+/// `auto` uses the list up to this many primitives and the BVH above.
+///
+/// Measured (`prtracer bench`, 2 threads, primary rays, see BENCHMARKS.md): on the built-in scene
+/// and small test scenes the list is faster only while a ray's O(n) tests cost less than the
+/// BVH's per-ray setup and root/child box tests, i.e. for a handful of primitives; from about a
+/// dozen primitives on the BVH wins, and by orders of magnitude on real models.
+pub const AUTO_LIST_MAX_PRIMITIVES: usize = 8;
+
 impl AccelKind {
     /// The concrete structure for a scene of `primitives` primitives: `auto` picks the list
-    /// for tiny scenes.
-    pub fn resolve(self, _primitives: usize) -> AccelKind {
+    /// up to [`AUTO_LIST_MAX_PRIMITIVES`], else the BVH (with the configured layout and preset,
+    /// whose defaults are the measured fastest, see [`BvhOptions`]).
+    pub fn resolve(self, primitives: usize) -> AccelKind {
         match self {
-            AccelKind::Auto => AccelKind::List,
+            AccelKind::Auto if primitives <= AUTO_LIST_MAX_PRIMITIVES => AccelKind::List,
+            AccelKind::Auto => AccelKind::Bvh,
             k => k,
         }
     }
@@ -50,6 +67,7 @@ impl AccelKind {
     pub fn name(self) -> &'static str {
         match self {
             AccelKind::List => "list",
+            AccelKind::Bvh => "bvh",
             AccelKind::Auto => "auto",
         }
     }
@@ -60,8 +78,9 @@ impl std::str::FromStr for AccelKind {
     fn from_str(s: &str) -> Result<Self, String> {
         match s {
             "list" => Ok(AccelKind::List),
+            "bvh" => Ok(AccelKind::Bvh),
             "auto" => Ok(AccelKind::Auto),
-            _ => Err(format!("unknown accelerator '{s}' (expected list or auto)")),
+            _ => Err(format!("unknown accelerator '{s}' (expected list, bvh or auto)")),
         }
     }
 }
@@ -73,24 +92,47 @@ pub struct AccelConfig {
     pub kind: AccelKind,
     /// The triangle test.
     pub intersector: IntersectorKind,
+    /// Layout and build preset when the structure is a BVH.
+    pub bvh: BvhOptions,
 }
 
 /// One accelerator for one intersector.
 pub enum AccelFor<I: TriangleIntersector> {
     /// [`ListAccelerator`].
     List(ListAccelerator<I>),
+    /// [`BvhAccelerator`].
+    Bvh(BvhAccelerator<I>),
 }
 
 impl<I: TriangleIntersector> AccelFor<I> {
-    fn build(geometry: &Geometry, kind: AccelKind) -> Self {
-        match kind.resolve(geometry.len()) {
+    /// Builds the structure `config` asks for. A BVH that cannot be traversed (deeper than the
+    /// fixed traversal stack, only on degenerate input) falls back to the list with a warning.
+    pub fn build(geometry: &Geometry, config: &AccelConfig) -> Self {
+        match config.kind.resolve(geometry.len()) {
             AccelKind::List | AccelKind::Auto => AccelFor::List(ListAccelerator::build(geometry)),
+            AccelKind::Bvh => match BvhAccelerator::build(geometry, config.bvh) {
+                Ok(b) => AccelFor::Bvh(b),
+                Err(e) => {
+                    eprintln!("warning: {e}; using the list accelerator");
+                    AccelFor::List(ListAccelerator::build(geometry))
+                }
+            },
         }
     }
 
-    fn kind(&self) -> AccelKind {
+    /// The structure that was built (never `Auto`).
+    pub fn kind(&self) -> AccelKind {
         match self {
             AccelFor::List(_) => AccelKind::List,
+            AccelFor::Bvh(_) => AccelKind::Bvh,
+        }
+    }
+
+    /// The BVH's options, when it is one.
+    pub fn bvh(&self) -> Option<&BvhAccelerator<I>> {
+        match self {
+            AccelFor::List(_) => None,
+            AccelFor::Bvh(b) => Some(b),
         }
     }
 }
@@ -100,12 +142,14 @@ impl<I: TriangleIntersector> RayAccelerator for AccelFor<I> {
     fn closest_hit(&self, ray: &Ray) -> Option<Hit> {
         match self {
             AccelFor::List(a) => a.closest_hit(ray),
+            AccelFor::Bvh(a) => a.closest_hit(ray),
         }
     }
     #[inline]
     fn occluded(&self, ray: &Ray) -> bool {
         match self {
             AccelFor::List(a) => a.occluded(ray),
+            AccelFor::Bvh(a) => a.occluded(ray),
         }
     }
 }
@@ -124,9 +168,9 @@ impl Accelerator {
     /// Builds the accelerator `config` asks for over `geometry`.
     pub fn build(geometry: &Geometry, config: &AccelConfig) -> Accelerator {
         match config.intersector {
-            IntersectorKind::Plane => Accelerator::Plane(AccelFor::build(geometry, config.kind)),
-            IntersectorKind::Moller => Accelerator::Moller(AccelFor::build(geometry, config.kind)),
-            IntersectorKind::Watertight => Accelerator::Watertight(AccelFor::build(geometry, config.kind)),
+            IntersectorKind::Plane => Accelerator::Plane(AccelFor::build(geometry, config)),
+            IntersectorKind::Moller => Accelerator::Moller(AccelFor::build(geometry, config)),
+            IntersectorKind::Watertight => Accelerator::Watertight(AccelFor::build(geometry, config)),
         }
     }
 
@@ -136,6 +180,23 @@ impl Accelerator {
             Accelerator::Plane(a) => a.kind(),
             Accelerator::Moller(a) => a.kind(),
             Accelerator::Watertight(a) => a.kind(),
+        }
+    }
+
+    /// The BVH's options and build figures, when the structure is a BVH.
+    pub fn bvh_info(&self) -> Option<(BvhOptions, BvhStats)> {
+        match self {
+            Accelerator::Plane(a) => a.bvh().map(|b| (b.options(), b.stats())),
+            Accelerator::Moller(a) => a.bvh().map(|b| (b.options(), b.stats())),
+            Accelerator::Watertight(a) => a.bvh().map(|b| (b.options(), b.stats())),
+        }
+    }
+
+    /// `list`, or `bvh` with its layout and preset (e.g. `bvh (bvh2 medium)`).
+    pub fn describe(&self) -> String {
+        match self.bvh_info() {
+            Some((o, _)) => format!("bvh ({o})"),
+            None => self.kind().name().to_string(),
         }
     }
 
@@ -167,3 +228,4 @@ impl RayAccelerator for Accelerator {
         }
     }
 }
+

@@ -7,6 +7,7 @@ pub mod render;
 
 use clap::{Args, Parser, Subcommand};
 use glam::Vec3;
+use prtracer::accel::{BvhLayout, BvhOptions, BvhQuality};
 use prtracer::{AccelKind, Aov, Color, IntersectorKind};
 use std::path::PathBuf;
 
@@ -98,6 +99,8 @@ pub struct RenderArgs {
     /// Ray–triangle intersector.
     #[arg(long, default_value = "watertight", value_parser = |s: &str| s.parse::<IntersectorKind>())]
     pub intersector: IntersectorKind,
+    #[command(flatten)]
+    pub bvh: BvhArgs,
     /// Write the render summary as JSON.
     #[arg(long, value_name = "FILE.json")]
     pub stats: Option<PathBuf>,
@@ -113,6 +116,25 @@ impl Default for RenderArgs {
             Some(Command::Render(r)) => r,
             _ => unreachable!("'render' parses as the render command"),
         }
+    }
+}
+
+/// BVH layout and build preset (used when the accelerator is, or `auto` picks, a BVH).
+#[derive(Args, Debug, Clone, Copy, Default)]
+pub struct BvhArgs {
+    /// BVH node layout: bvh2 or cwbvh (default: the measured fastest, see BENCHMARKS.md).
+    #[arg(long = "bvh-layout", value_parser = |s: &str| s.parse::<BvhLayout>(), value_name = "LAYOUT")]
+    pub layout: Option<BvhLayout>,
+    /// BVH build preset: fastest, fast, medium or slow (default: medium).
+    #[arg(long = "bvh-quality", value_parser = |s: &str| s.parse::<BvhQuality>(), value_name = "PRESET")]
+    pub quality: Option<BvhQuality>,
+}
+
+impl BvhArgs {
+    /// The options, defaults filled in.
+    pub fn options(&self) -> BvhOptions {
+        let d = BvhOptions::default();
+        BvhOptions { layout: self.layout.unwrap_or(d.layout), quality: self.quality.unwrap_or(d.quality) }
     }
 }
 

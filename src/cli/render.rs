@@ -80,7 +80,7 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
     let mut scene = load(&args.scene)?;
     apply_lights(&mut scene, &args.view);
     let camera = camera(&scene, &args.view)?;
-    let config = AccelConfig { kind: args.accel, intersector: args.intersector };
+    let config = AccelConfig { kind: args.accel, intersector: args.intersector, bvh: args.bvh.options() };
     let prepared = scene.prepare(&config)?;
     let c = prepared.counts;
     if !args.quiet {
@@ -127,7 +127,7 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
         seconds,
         rays,
         mrays_per_s: rays.total() as f64 / seconds.max(1e-9) / 1e6,
-        accel: prepared.accel.kind().name().to_string(),
+        accel: prepared.accel.describe(),
         intersector: prepared.accel.intersector().name().to_string(),
         build_ms: prepared.build_time.as_secs_f64() * 1e3,
         triangles: c.triangles,

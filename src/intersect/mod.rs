@@ -37,6 +37,28 @@ pub trait TriangleIntersector: Copy + Send + Sync + 'static {
     fn intersect(tri: &Self::Triangle, ray: &Ray, rd: &Self::RayData, t_max: f32) -> Option<(f32, f32, f32)>;
 }
 
+/// Relative tolerance of [`hit_is_plausible`]: 2⁻¹⁷ = 128 ε (ε = 2⁻²⁴).
+pub const PLAUSIBLE_REL: f32 = 1.0 / 131072.0;
+
+/// The one check every intersector applies to a hit before reporting it: the point `o + t·d`
+/// must lie in the triangle's bounding box `[lo, hi]` enlarged by `2⁻¹⁷·(‖o‖∞ + ‖tri‖∞)`.
+///
+/// Why: an accurate hit point is within a few ε·(‖o‖ + ‖v‖) of the triangle, far inside that
+/// tolerance (for the watertight test this holds for every ray: its `t` is a convex combination of
+/// the sheared vertex depths, Woop et al. 2013, sec. 3.4). Möller–Trumbore and the plane test,
+/// however, divide by `d·n`, so for nearly grazing rays their `t` error grows like 1/sin θ and a
+/// "hit" can lie far from the triangle. Such a hit is numerical noise, and it is the only kind
+/// that a conservative BVH could legitimately skip (its point is outside the leaf's box), so it is
+/// dropped here, identically for every accelerator. This makes the BVH's identical-hits contract
+/// hold by construction: the BVH traversal enlarges boxes by twice this tolerance
+/// (see `accel::traverse`). Costs a few operations per *accepted* hit only.
+#[inline(always)]
+pub fn hit_is_plausible(lo: Vec3A, hi: Vec3A, ray: &Ray, t: f32) -> bool {
+    let p = ray.origin + ray.dir * t;
+    let tol = PLAUSIBLE_REL * (ray.origin.abs().max_element() + lo.abs().max(hi.abs()).max_element());
+    p.cmpge(lo - Vec3A::splat(tol)).all() && p.cmple(hi + Vec3A::splat(tol)).all()
+}
+
 /// Which intersector to use, as chosen on the command line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, serde::Serialize)]
 #[serde(rename_all = "lowercase")]

@@ -22,6 +22,14 @@ pub struct MollerTriangle {
     e2: Vec3A,
 }
 
+impl MollerTriangle {
+    #[inline(always)]
+    fn plausible(&self, ray: &Ray, t: f32) -> bool {
+        let (v1, v2) = (self.v0 + self.e1, self.v0 + self.e2);
+        super::hit_is_plausible(self.v0.min(v1).min(v2), self.v0.max(v1).max(v2), ray, t)
+    }
+}
+
 impl TriangleIntersector for MollerTrumbore {
     type Triangle = MollerTriangle;
     type RayData = ();
@@ -53,7 +61,7 @@ impl TriangleIntersector for MollerTrumbore {
             return None;
         }
         let t = tri.e2.dot(q) * inv_det;
-        if t >= ray.t_min && t <= t_max {
+        if t >= ray.t_min && t <= t_max && tri.plausible(ray, t) {
             Some((t, v, w))
         } else {
             None

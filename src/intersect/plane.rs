@@ -60,7 +60,10 @@ impl TriangleIntersector for PlaneBarycentric {
         let r = q - tri.v0;
         let v = r.cross(tri.e2).dot(tri.n_scaled);
         let w = tri.e1.cross(r).dot(tri.n_scaled);
-        if v >= 0.0 && w >= 0.0 && v + w <= 1.0 {
+        if v >= 0.0 && w >= 0.0 && v + w <= 1.0 && {
+            let (v1, v2) = (tri.v0 + tri.e1, tri.v0 + tri.e2);
+            super::hit_is_plausible(tri.v0.min(v1).min(v2), tri.v0.max(v1).max(v2), ray, t)
+        } {
             Some((t, v, w))
         } else {
             None

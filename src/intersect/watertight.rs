@@ -97,6 +97,9 @@ impl TriangleIntersector for Watertight {
         if !(t >= ray.t_min && t <= t_max) {
             return None;
         }
+        if !super::hit_is_plausible(tri[0].min(tri[1]).min(tri[2]), tri[0].max(tri[1]).max(tri[2]), ray, t) {
+            return None;
+        }
         Some((t, v * inv_det, w * inv_det))
     }
 }

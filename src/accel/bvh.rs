@@ -1,0 +1,407 @@
+//! The BVH accelerator: trees built by obvhs, traversed by our own conservative loops with our
+//! own intersectors.
+
+use std::time::Duration;
+
+use obvhs::aabb::Aabb;
+use obvhs::bvh2::node::Bvh2Node;
+use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
+use obvhs::bvh2::{leaf_collapser, Bvh2};
+use obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh;
+use obvhs::cwbvh::node::CwBvhNode;
+use obvhs::ploc::PlocBuilder;
+use obvhs::triangle::Triangle;
+use obvhs::BvhBuildParams;
+
+use super::traverse::{traverse_bvh2, traverse_cwbvh, SlabRay, WideRay, STACK_SIZE};
+use super::RayAccelerator;
+use crate::geometry::{Geometry, Sphere};
+use crate::intersect::TriangleIntersector;
+use crate::ray::{Hit, Ray};
+
+/// The node layout of a [`BvhAccelerator`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BvhLayout {
+    /// obvhs's binary BVH (48-byte nodes, SAH leaf collapse, up to 8 primitives per leaf).
+    #[default]
+    Bvh2,
+    /// obvhs's compressed 8-wide BVH (Ylitie, Karras, Laine 2017; 80-byte nodes with 8-bit child
+    /// boxes, up to 3 primitives per leaf).
+    Cwbvh,
+}
+
+impl BvhLayout {
+    /// Every layout.
+    pub const ALL: [BvhLayout; 2] = [BvhLayout::Bvh2, BvhLayout::Cwbvh];
+
+    /// The `--bvh-layout` name.
+    pub fn name(self) -> &'static str {
+        match self {
+            BvhLayout::Bvh2 => "bvh2",
+            BvhLayout::Cwbvh => "cwbvh",
+        }
+    }
+}
+
+impl std::str::FromStr for BvhLayout {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        BvhLayout::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| format!("unknown BVH layout '{s}' (expected bvh2 or cwbvh)"))
+    }
+}
+
+/// obvhs's build presets (`BvhBuildParams::*_build`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BvhQuality {
+    /// PLOC with search distance 1, no reinsertion; BVH2 leaves hold one primitive.
+    Fastest,
+    /// PLOC search 6, 2 % reinsertion.
+    Fast,
+    /// PLOC search 14, 5 % reinsertion (+10 % after the collapse): obvhs's "around Embree's build time".
+    #[default]
+    Medium,
+    /// PLOC search 24, 20 % reinsertion, 128-bit Morton codes, spatial pre-splits of large triangles.
+    Slow,
+}
+
+impl BvhQuality {
+    /// Every preset, fastest build first.
+    pub const ALL: [BvhQuality; 4] = [BvhQuality::Fastest, BvhQuality::Fast, BvhQuality::Medium, BvhQuality::Slow];
+
+    /// The `--bvh-quality` name.
+    pub fn name(self) -> &'static str {
+        match self {
+            BvhQuality::Fastest => "fastest",
+            BvhQuality::Fast => "fast",
+            BvhQuality::Medium => "medium",
+            BvhQuality::Slow => "slow",
+        }
+    }
+
+    /// obvhs's parameters.
+    pub fn params(self) -> BvhBuildParams {
+        match self {
+            BvhQuality::Fastest => BvhBuildParams::fastest_build(),
+            BvhQuality::Fast => BvhBuildParams::fast_build(),
+            BvhQuality::Medium => BvhBuildParams::medium_build(),
+            BvhQuality::Slow => BvhBuildParams::slow_build(),
+        }
+    }
+}
+
+impl std::str::FromStr for BvhQuality {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        BvhQuality::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| format!("unknown BVH quality '{s}' (expected fastest, fast, medium or slow)"))
+    }
+}
+
+/// How to build a [`BvhAccelerator`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, serde::Serialize)]
+pub struct BvhOptions {
+    /// Node layout.
+    pub layout: BvhLayout,
+    /// Build preset.
+    pub quality: BvhQuality,
+}
+
+impl std::fmt::Display for BvhOptions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} {}", self.layout.name(), self.quality.name())
+    }
+}
+
+/// Why a BVH could not be used.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum BvhBuildError {
+    /// The tree is deeper than the traversal's fixed stack (degenerate input, e.g. many primitives
+    /// with one centroid).
+    TooDeep {
+        /// Depth of the built tree.
+        depth: usize,
+    },
+}
+
+impl std::fmt::Display for BvhBuildError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            BvhBuildError::TooDeep { depth } => {
+                write!(f, "BVH depth {depth} exceeds the traversal stack ({STACK_SIZE})")
+            }
+        }
+    }
+}
+
+impl std::error::Error for BvhBuildError {}
+
+enum Nodes {
+    Bvh2(Vec<Bvh2Node>),
+    Cwbvh(Vec<CwBvhNode>),
+}
+
+/// Build figures of a [`BvhAccelerator`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct BvhStats {
+    /// Nodes of the tree.
+    pub nodes: usize,
+    /// Primitive slots (more than primitives when pre-splits put one triangle in several leaves).
+    pub slots: usize,
+    /// Depth of the tree (root = 1).
+    pub depth: usize,
+    /// obvhs's core build time (PLOC, reinsertion, collapse/conversion), without our data layout.
+    pub core_build: Duration,
+}
+
+/// A BVH over all primitives (triangles and spheres), built by obvhs.
+///
+/// Primitive data is reordered once into the tree's slot order (`slot_tris[slot]`, with the
+/// intersector's precomputed per-triangle data), so a leaf reads contiguous memory. Traversal is
+/// ours ([`super::traverse`]): conservative boxes, inclusive culling, and the one ordering rule
+/// [`Hit::is_closer_than`] — so it returns bitwise the hits of [`super::ListAccelerator`] with the
+/// same intersector, for every ray.
+pub struct BvhAccelerator<I: TriangleIntersector> {
+    nodes: Nodes,
+    /// Per slot: the intersector's triangle data (a placeholder for sphere slots).
+    slot_tris: Vec<I::Triangle>,
+    /// Per slot: the scene-wide primitive index.
+    slot_prims: Vec<u32>,
+    /// Spheres by `prim - first_sphere`.
+    spheres: Vec<Sphere>,
+    first_sphere: u32,
+    /// Largest coordinate magnitude of all primitive boxes (the `B` of the slab enlargement).
+    magnitude: f32,
+    options: BvhOptions,
+    stats: BvhStats,
+}
+
+fn aabb_of_triangle(v: &[glam::Vec3A; 3]) -> Aabb {
+    Aabb::new(v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2]))
+}
+
+/// Depth of a BVH2 (iterative: degenerate trees can be very deep).
+fn bvh2_depth(nodes: &[Bvh2Node]) -> usize {
+    let mut max = 0;
+    let mut todo = vec![(0usize, 1usize)];
+    while let Some((i, d)) = todo.pop() {
+        max = max.max(d);
+        let n = &nodes[i];
+        if n.prim_count == 0 {
+            todo.push((n.first_index as usize, d + 1));
+            todo.push((n.first_index as usize + 1, d + 1));
+        }
+    }
+    max
+}
+
+fn cwbvh_depth(nodes: &[CwBvhNode]) -> usize {
+    let mut max = 0;
+    let mut todo = vec![(0usize, 1usize)];
+    while let Some((i, d)) = todo.pop() {
+        max = max.max(d);
+        let n = &nodes[i];
+        for c in 0..8 {
+            if !n.is_leaf(c) {
+                todo.push((n.child_node_index(c) as usize, d + 1));
+            }
+        }
+    }
+    max
+}
+
+impl<I: TriangleIntersector> BvhAccelerator<I> {
+    /// Builds the tree over `geometry`'s hittable primitives (defective triangles and invalid
+    /// spheres are left out and keep their indices, as in the list). Uses rayon's current pool.
+    pub fn build(geometry: &Geometry, options: BvhOptions) -> Result<Self, BvhBuildError> {
+        let tri_ids: Vec<u32> = geometry.hittable_triangles().collect();
+        let sphere_ids: Vec<u32> = (0..geometry.spheres.len())
+            .filter(|&j| geometry.spheres[j].is_valid())
+            .map(|j| geometry.sphere_prim(j))
+            .collect();
+        let n_tri = tri_ids.len();
+        let first_sphere = geometry.triangles.len() as u32;
+        // Primitive k of the build: triangles first, then spheres.
+        let prim_of = |k: u32| if (k as usize) < n_tri { tri_ids[k as usize] } else { sphere_ids[k as usize - n_tri] };
+        let mut aabbs: Vec<Aabb> =
+            tri_ids.iter().map(|&i| aabb_of_triangle(&geometry.triangles[i as usize])).collect();
+        let mut indices: Vec<u32> = (0..n_tri as u32).collect();
+        let params = options.quality.params();
+        let mut core_build = Duration::ZERO;
+        let start = std::time::Instant::now();
+        if params.pre_split && n_tri > 0 {
+            // obvhs's spatial pre-splits (`build_*_from_tris` does the same): large triangles get
+            // several clipped boxes, all mapping back to the one triangle.
+            let tris: Vec<Triangle> = tri_ids
+                .iter()
+                .map(|&i| {
+                    let [v0, v1, v2] = geometry.triangles[i as usize];
+                    Triangle { v0, v1, v2 }
+                })
+                .collect();
+            let (mut largest, mut sum) = (0f32, 0f32);
+            for b in &aabbs {
+                largest = largest.max(b.half_area());
+                sum += b.half_area();
+            }
+            obvhs::splits::split_aabbs_preset(&mut aabbs, &mut indices, &tris, sum / n_tri as f32, largest);
+        }
+        for (j, &p) in sphere_ids.iter().enumerate() {
+            let b = geometry.spheres[(p - first_sphere) as usize].bounds();
+            aabbs.push(Aabb::new(b.min, b.max));
+            indices.push((n_tri + j) as u32);
+        }
+        let magnitude = aabbs.iter().fold(0f32, |m, b| m.max(b.min.abs().max(b.max.abs()).max_element()));
+
+        let (nodes, primitive_indices, depth) = if aabbs.is_empty() {
+            (Nodes::Bvh2(Vec::new()), Vec::new(), 0)
+        } else {
+            let mut bvh2: Bvh2 = PlocBuilder::with_capacity(aabbs.len()).build(
+                params.ploc_search_distance,
+                &aabbs,
+                indices,
+                params.sort_precision,
+                params.search_depth_threshold,
+            );
+            bvh2.uses_spatial_splits = params.pre_split;
+            let mut reinsertion = ReinsertionOptimizer::default();
+            reinsertion.run(&mut bvh2, params.reinsertion_batch_ratio, None);
+            match options.layout {
+                BvhLayout::Bvh2 => {
+                    leaf_collapser::collapse(
+                        &mut bvh2,
+                        params.max_prims_per_leaf.clamp(1, 255),
+                        params.collapse_traversal_cost,
+                    );
+                    reinsertion.run(
+                        &mut bvh2,
+                        params.reinsertion_batch_ratio * params.post_collapse_reinsertion_batch_ratio_multiplier,
+                        None,
+                    );
+                    core_build += start.elapsed();
+                    let depth = bvh2_depth(&bvh2.nodes);
+                    (Nodes::Bvh2(bvh2.nodes), bvh2.primitive_indices, depth)
+                }
+                BvhLayout::Cwbvh => {
+                    let cw = bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), true, false);
+                    core_build += start.elapsed();
+                    let depth = cwbvh_depth(&cw.nodes);
+                    (Nodes::Cwbvh(cw.nodes), cw.primitive_indices, depth)
+                }
+            }
+        };
+        if depth > STACK_SIZE {
+            return Err(BvhBuildError::TooDeep { depth });
+        }
+        let placeholder = I::prepare_triangle(&[glam::Vec3A::ZERO; 3]);
+        let slot_prims: Vec<u32> = primitive_indices.iter().map(|&k| prim_of(k)).collect();
+        let slot_tris = primitive_indices
+            .iter()
+            .map(|&k| {
+                if (k as usize) < n_tri {
+                    I::prepare_triangle(&geometry.triangles[tri_ids[k as usize] as usize])
+                } else {
+                    placeholder
+                }
+            })
+            .collect();
+        let node_count = match &nodes {
+            Nodes::Bvh2(n) => n.len(),
+            Nodes::Cwbvh(n) => n.len(),
+        };
+        let stats = BvhStats { nodes: node_count, slots: slot_prims.len(), depth, core_build };
+        Ok(BvhAccelerator {
+            nodes,
+            slot_tris,
+            slot_prims,
+            spheres: geometry.spheres.clone(),
+            first_sphere,
+            magnitude,
+            options,
+            stats,
+        })
+    }
+
+    /// What was built.
+    pub fn options(&self) -> BvhOptions {
+        self.options
+    }
+
+    /// Build figures.
+    pub fn stats(&self) -> BvhStats {
+        self.stats
+    }
+
+    /// Tests slot `slot` against `ray` up to `t_max`.
+    #[inline(always)]
+    fn test_slot(&self, slot: u32, ray: &Ray, rd: &I::RayData, t_max: f32) -> Option<Hit> {
+        let prim = self.slot_prims[slot as usize];
+        if prim < self.first_sphere {
+            I::intersect(&self.slot_tris[slot as usize], ray, rd, t_max).map(|(t, u, v)| Hit { t, u, v, prim })
+        } else {
+            self.spheres[(prim - self.first_sphere) as usize].intersect(ray, t_max, prim)
+        }
+    }
+
+    /// Closest hit by `Hit::is_closer_than` among the slots offered, lowering `t_best`.
+    #[inline(always)]
+    fn offer(&self, slot: u32, ray: &Ray, rd: &I::RayData, best: &mut Option<Hit>, t_best: &mut f32) {
+        if let Some(h) = self.test_slot(slot, ray, rd, *t_best) {
+            if best.is_none_or(|b| h.is_closer_than(&b)) {
+                *best = Some(h);
+                *t_best = h.t;
+            }
+        }
+    }
+}
+
+impl<I: TriangleIntersector> RayAccelerator for BvhAccelerator<I> {
+    fn closest_hit(&self, ray: &Ray) -> Option<Hit> {
+        // Non-finite rays: every intersector (and the sphere test) misses them, so the list does too.
+        if !(ray.origin.is_finite() && ray.dir.is_finite()) || ray.t_min.is_nan() || ray.t_max.is_nan() {
+            return None;
+        }
+        let rd = I::prepare_ray(ray);
+        let slab = SlabRay::new(ray, self.magnitude);
+        let mut best = None;
+        match &self.nodes {
+            Nodes::Bvh2(nodes) => traverse_bvh2(nodes, &slab, ray.t_max, |first, count, t_best| {
+                for slot in first..first + count {
+                    self.offer(slot, ray, &rd, &mut best, t_best);
+                }
+                false
+            }),
+            Nodes::Cwbvh(nodes) => traverse_cwbvh(nodes, &WideRay::new(&slab), ray.t_max, |slot, t_best| {
+                self.offer(slot, ray, &rd, &mut best, t_best);
+                false
+            }),
+        }
+        best
+    }
+
+    fn occluded(&self, ray: &Ray) -> bool {
+        if !(ray.origin.is_finite() && ray.dir.is_finite()) || ray.t_min.is_nan() || ray.t_max.is_nan() {
+            return false;
+        }
+        let rd = I::prepare_ray(ray);
+        let slab = SlabRay::new(ray, self.magnitude);
+        let mut hit = false;
+        match &self.nodes {
+            Nodes::Bvh2(nodes) => traverse_bvh2(nodes, &slab, ray.t_max, |first, count, _| {
+                hit = (first..first + count).any(|slot| self.test_slot(slot, ray, &rd, ray.t_max).is_some());
+                hit
+            }),
+            Nodes::Cwbvh(nodes) => traverse_cwbvh(nodes, &WideRay::new(&slab), ray.t_max, |slot, _| {
+                hit = self.test_slot(slot, ray, &rd, ray.t_max).is_some();
+                hit
+            }),
+        }
+        hit
+    }
+}

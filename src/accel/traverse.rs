@@ -1,0 +1,256 @@
+//! Conservative ray traversal over obvhs's BVH2 and CWBVH nodes.
+//!
+//! obvhs's own traversal is fast but does not keep the project's identical-hits contract for every
+//! ray (see the BVH notes: CWBVH drops rays with a −0.0 direction component and ignores hits at
+//! t < 1e-4; axis-parallel rays slip past shared axis-aligned faces because `safe_inverse` clamps
+//! 1/0 and the slab then collapses). These loops walk the same public node arrays with a slab test
+//! that is conservative by construction:
+//!
+//! * **Boxes are enlarged by δ at query time**, `δ = 2⁻¹⁶·(‖o‖∞ + B)` where `B` is the largest
+//!   coordinate magnitude of the scene. Folding δ into two shifted origins (`o + δ` for the min
+//!   planes, `o − δ` for the max planes) costs nothing per node. δ exceeds, with a wide margin, every
+//!   rounding error of the slab arithmetic (a few ε·(‖o‖ + B), Ize 2013, "Robust BVH Ray Traversal",
+//!   JCGT 2(2)), obvhs's ulp-level box rounding (CWBVH quantisation, pre-split clipping), and the
+//!   tolerance of the intersectors' plausibility check ([`crate::intersect::hit_is_plausible`],
+//!   2⁻¹⁷·(‖o‖∞ + ‖tri‖∞)): every hit an intersector can report lies inside the enlarged box of
+//!   its leaf, so a box entry `t` computed in f32 is never beyond a hit the list would accept.
+//! * **1/d is finite**: `1/±0 = ±inf` is clamped to ±2⁶⁴ (sign kept, so −0.0 behaves like a tiny
+//!   negative component). With finite factors and δ-shifted origins `0·inf = NaN` cannot occur;
+//!   a clamped slab still reaches ±δ·2⁶⁴ ≫ any hit distance, so no box is lost.
+//! * **Culling is inclusive**: a box is visited when `max(t_near, t_min) <= min(t_far, t_best)`.
+//!   A box entered exactly at the current best `t` is still visited, because an equal-`t` hit with
+//!   a smaller primitive index wins ([`crate::Hit::is_closer_than`]).
+
+use glam::{Vec3A, Vec4};
+use obvhs::bvh2::node::Bvh2Node;
+use obvhs::cwbvh::node::CwBvhNode;
+
+use crate::ray::Ray;
+
+/// Relative box enlargement (see the module docs): 2⁻¹⁶ = 256 ε with ε = 2⁻²⁴.
+const DELTA_REL: f32 = 1.0 / 65536.0;
+/// Largest magnitude of an inverse direction component (2⁶⁴).
+const INV_LIMIT: f32 = 18_446_744_073_709_551_616.0;
+
+/// Stack depth of both loops. Trees deeper than this are refused at build time (see
+/// [`super::bvh::BvhAccelerator::build`]), so the loops never overflow their fixed arrays.
+pub const STACK_SIZE: usize = 64;
+
+/// Per-ray constants of the slab test.
+#[derive(Clone, Copy)]
+pub struct SlabRay {
+    /// `o + δ`: subtracted from min planes (the plane moves out by δ).
+    o_min: Vec3A,
+    /// `o − δ`: subtracted from max planes.
+    o_max: Vec3A,
+    /// Clamped `1/d`.
+    inv: Vec3A,
+    t_min: f32,
+}
+
+impl SlabRay {
+    /// Sets up `ray` for a scene whose coordinates are at most `scene_magnitude` in absolute value.
+    #[inline(always)]
+    pub fn new(ray: &Ray, scene_magnitude: f32) -> Self {
+        let inv = (Vec3A::ONE / ray.dir).max(Vec3A::splat(-INV_LIMIT)).min(Vec3A::splat(INV_LIMIT));
+        let delta = DELTA_REL * (ray.origin.abs().max_element() + scene_magnitude);
+        SlabRay { o_min: ray.origin + delta, o_max: ray.origin - delta, inv, t_min: ray.t_min }
+    }
+
+    /// The entry distance when the box `[min, max]` (enlarged by δ) overlaps `[t_min, t_best]`.
+    #[inline(always)]
+    pub fn enter(&self, min: Vec3A, max: Vec3A, t_best: f32) -> Option<f32> {
+        let ta = (min - self.o_min) * self.inv;
+        let tb = (max - self.o_max) * self.inv;
+        let t_near = ta.min(tb).max_element().max(self.t_min);
+        let t_far = ta.max(tb).min_element().min(t_best);
+        (t_near <= t_far).then_some(t_near)
+    }
+}
+
+/// Walks a BVH2 (`nodes[0]` is the root; inner nodes' children are `first_index` and
+/// `first_index + 1`), nearer child first. `leaf(first_slot, count, &mut t_best)` tests a leaf,
+/// may lower `t_best`, and returns true to stop the traversal (any-hit).
+#[inline(always)]
+pub fn traverse_bvh2(
+    nodes: &[Bvh2Node],
+    ray: &SlabRay,
+    mut t_best: f32,
+    mut leaf: impl FnMut(u32, u32, &mut f32) -> bool,
+) {
+    let Some(root) = nodes.first() else { return };
+    if ray.enter(root.aabb.min, root.aabb.max, t_best).is_none() {
+        return;
+    }
+    let mut stack = [(0u32, 0f32); STACK_SIZE];
+    let mut sp = 0usize;
+    let mut node = root;
+    loop {
+        if node.prim_count == 0 {
+            let l = node.first_index as usize;
+            let (left, right) = (&nodes[l], &nodes[l + 1]);
+            let hl = ray.enter(left.aabb.min, left.aabb.max, t_best);
+            let hr = ray.enter(right.aabb.min, right.aabb.max, t_best);
+            match (hl, hr) {
+                (Some(tl), Some(tr)) => {
+                    let (near, far, t_far) = if tl <= tr { (left, l + 1, tr) } else { (right, l, tl) };
+                    stack[sp] = (far as u32, t_far);
+                    sp += 1;
+                    node = near;
+                    continue;
+                }
+                (Some(_), None) => {
+                    node = left;
+                    continue;
+                }
+                (None, Some(_)) => {
+                    node = right;
+                    continue;
+                }
+                (None, None) => {}
+            }
+        } else if leaf(node.first_index, node.prim_count, &mut t_best) {
+            return;
+        }
+        // Pop the next subtree that can still hold a hit no farther than t_best (inclusive).
+        loop {
+            if sp == 0 {
+                return;
+            }
+            sp -= 1;
+            let (i, t) = stack[sp];
+            if t <= t_best {
+                node = &nodes[i as usize];
+                break;
+            }
+        }
+    }
+}
+
+/// Per-ray constants of the CWBVH node test: the δ-shifted origins already chosen per axis for the
+/// near and far planes by the sign of `1/d` (so −0.0 takes the negative branch consistently).
+#[derive(Clone, Copy)]
+pub struct WideRay {
+    o_near: Vec3A,
+    o_far: Vec3A,
+    inv: Vec3A,
+    neg: [bool; 3],
+    t_min: f32,
+    /// obvhs's child-order code for the ray octant.
+    oct_inv4: u32,
+}
+
+impl WideRay {
+    /// From the slab constants of the same ray.
+    #[inline(always)]
+    pub fn new(s: &SlabRay) -> Self {
+        let neg = [s.inv.x < 0.0, s.inv.y < 0.0, s.inv.z < 0.0];
+        // For d > 0 the near plane is the min plane (origin o + δ), for d < 0 the max plane (o − δ).
+        let mask = glam::BVec3A::new(neg[0], neg[1], neg[2]);
+        let o_near = Vec3A::select(mask, s.o_max, s.o_min);
+        let o_far = Vec3A::select(mask, s.o_min, s.o_max);
+        let oct_inv4 =
+            (if neg[0] { 0 } else { 0x04040404 }) | (if neg[1] { 0 } else { 0x02020202 }) | (if neg[2] { 0 } else { 0x01010101 });
+        WideRay { o_near, o_far, inv: s.inv, neg, t_min: s.t_min, oct_inv4 }
+    }
+
+    /// obvhs's `CwBvhNode::intersect_ray`, with the δ-shifted origins, finite 1/d, our t_min and an
+    /// inclusive comparison with `t_best`: the hit mask of the node's children in obvhs's encoding.
+    #[inline(always)]
+    fn intersect(&self, node: &CwBvhNode, t_best: f32) -> u32 {
+        let p = Vec3A::from(node.p);
+        let a = node.compute_extent() * self.inv;
+        let adj_near = (p - self.o_near) * self.inv;
+        let adj_far = (p - self.o_far) * self.inv;
+        let (child_bits8, bit_index8) = node.get_child_and_index_bits(self.oct_inv4);
+        let mut hit_mask = 0u32;
+        #[inline(always)]
+        fn q(v: &[u8; 8], i: usize) -> Vec4 {
+            Vec4::new(v[i * 4] as f32, v[i * 4 + 1] as f32, v[i * 4 + 2] as f32, v[i * 4 + 3] as f32)
+        }
+        for i in 0..2 {
+            let (lo_x, hi_x) = (q(&node.child_min_x, i), q(&node.child_max_x, i));
+            let (nx, fx) = if self.neg[0] { (hi_x, lo_x) } else { (lo_x, hi_x) };
+            let tn_x = nx * a.x + adj_near.x;
+            let tf_x = fx * a.x + adj_far.x;
+            let (lo_y, hi_y) = (q(&node.child_min_y, i), q(&node.child_max_y, i));
+            let (ny, fy) = if self.neg[1] { (hi_y, lo_y) } else { (lo_y, hi_y) };
+            let tn_y = ny * a.y + adj_near.y;
+            let tf_y = fy * a.y + adj_far.y;
+            let (lo_z, hi_z) = (q(&node.child_min_z, i), q(&node.child_max_z, i));
+            let (nz, fz) = if self.neg[2] { (hi_z, lo_z) } else { (lo_z, hi_z) };
+            let tn_z = nz * a.z + adj_near.z;
+            let tf_z = fz * a.z + adj_far.z;
+            let t_near = tn_x.max(tn_y).max(tn_z).max(Vec4::splat(self.t_min));
+            let t_far = tf_x.min(tf_y).min(tf_z).min(Vec4::splat(t_best));
+            let mask = t_near.cmple(t_far).bitmask();
+            for j in 0..4 {
+                if mask & (1 << j) != 0 {
+                    let offset = i * 4 + j;
+                    let child_bits = ((child_bits8 >> (offset * 8)) as u32) & 0xff;
+                    let bit_index = ((bit_index8 >> (offset * 8)) as u32) & 0xff;
+                    hit_mask |= child_bits << bit_index;
+                }
+            }
+        }
+        hit_mask
+    }
+}
+
+#[inline(always)]
+fn firstbithigh(v: u32) -> u32 {
+    31 - v.leading_zeros()
+}
+
+/// Walks a CWBVH (obvhs's node encoding; the same group/stack logic as its `traverse!` macro, with
+/// [`WideRay`]'s conservative node test and a fixed stack). `prim(slot, &mut t_best)` tests one
+/// primitive slot and returns true to stop.
+#[inline(always)]
+pub fn traverse_cwbvh(
+    nodes: &[CwBvhNode],
+    ray: &WideRay,
+    mut t_best: f32,
+    mut prim: impl FnMut(u32, &mut f32) -> bool,
+) {
+    if nodes.is_empty() {
+        return;
+    }
+    // (base index, mask): node groups have mask bits in 24..32, primitive groups in 0..24.
+    let mut stack = [(0u32, 0u32); STACK_SIZE];
+    let mut sp = 0usize;
+    let mut current = (0u32, 0x8000_0000u32);
+    let mut prims = (0u32, 0u32);
+    loop {
+        while prims.1 != 0 {
+            let local = firstbithigh(prims.1);
+            prims.1 &= !(1u32 << local);
+            if prim(prims.0 + local, &mut t_best) {
+                return;
+            }
+        }
+        if current.1 & 0xff00_0000 != 0 {
+            let hits_imask = current.1;
+            let child_index_offset = firstbithigh(hits_imask);
+            current.1 &= !(1u32 << child_index_offset);
+            if current.1 & 0xff00_0000 != 0 {
+                stack[sp] = current;
+                sp += 1;
+            }
+            let slot_index = (child_index_offset - 24) ^ (ray.oct_inv4 & 0xff);
+            let relative_index = (hits_imask & !(0xffff_ffffu32 << slot_index)).count_ones();
+            let node = &nodes[(current.0 + relative_index) as usize];
+            let hitmask = ray.intersect(node, t_best);
+            current = (node.child_base_idx, (hitmask & 0xff00_0000) | node.imask as u32);
+            prims = (node.primitive_base_idx, hitmask & 0x00ff_ffff);
+        } else {
+            current = (0, 0);
+        }
+        if prims.1 == 0 && current.1 & 0xff00_0000 == 0 {
+            if sp == 0 {
+                return;
+            }
+            sp -= 1;
+            current = stack[sp];
+        }
+    }
+}
