@@ -252,11 +252,19 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
             }
             obvhs::splits::split_aabbs_preset(&mut aabbs, &mut indices, &tris, sum / n_tri as f32, largest);
         }
+        // obvhs's PLOC stores `indices[i]` in leaf i, and the later stages read
+        // `primitive_indices[leaf.first_index]`: that is only consistent when every original
+        // primitive k sits at position k (split pieces after all of them, as in
+        // `build_*_from_tris`). So the spheres go between the triangles and the split pieces.
+        let pieces_aabbs = aabbs.split_off(n_tri);
+        let pieces_indices = indices.split_off(n_tri);
         for (j, &p) in sphere_ids.iter().enumerate() {
             let b = geometry.spheres[(p - first_sphere) as usize].bounds();
             aabbs.push(Aabb::new(b.min, b.max));
             indices.push((n_tri + j) as u32);
         }
+        aabbs.extend(pieces_aabbs);
+        indices.extend(pieces_indices);
         let magnitude = aabbs.iter().fold(0f32, |m, b| m.max(b.min.abs().max(b.max.abs()).max_element()));
 
         let (nodes, primitive_indices, depth) = if aabbs.is_empty() {
