@@ -11,6 +11,7 @@ fn main() {
         None => cli::render::run(&cli::RenderArgs::default()),
         Some(Command::Render(args)) => cli::render::run(args),
         Some(Command::Info(args)) => cli::info::run(args),
+        Some(Command::Bench(args)) => cli::bench::run(args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

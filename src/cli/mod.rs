@@ -1,6 +1,7 @@
 //! The command line: argument definitions and one module per subcommand. Binary-only; all the
 //! work is done by the library.
 
+pub mod bench;
 pub mod info;
 pub mod parse;
 pub mod render;
@@ -27,6 +28,8 @@ pub enum Command {
     Render(RenderArgs),
     /// Print what a scene file holds.
     Info(InfoArgs),
+    /// Time the accelerator build and primary, shadow and incoherent ray queries.
+    Bench(BenchArgs),
 }
 
 /// Options shared by every command that loads a scene.
@@ -143,4 +146,50 @@ impl BvhArgs {
 pub struct InfoArgs {
     #[command(flatten)]
     pub scene: SceneArgs,
+}
+
+/// `bench` options.
+#[derive(Args, Debug, Clone)]
+pub struct BenchArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Camera overrides; the first `--light` is the shadow rays' point light (default: the
+    /// scene's default light position).
+    #[command(flatten)]
+    pub view: ViewArgs,
+    /// Primary-ray image size.
+    #[arg(long, value_parser = parse::size, default_value = "1024x768", value_name = "WxH")]
+    pub size: (u32, u32),
+    /// Accelerator.
+    #[arg(long, default_value = "auto", value_parser = |s: &str| s.parse::<AccelKind>())]
+    pub accel: AccelKind,
+    /// Ray–triangle intersector.
+    #[arg(long, default_value = "watertight", value_parser = |s: &str| s.parse::<IntersectorKind>())]
+    pub intersector: IntersectorKind,
+    #[command(flatten)]
+    pub bvh: BvhArgs,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024), value_name = "N")]
+    pub threads: Option<u32>,
+    /// Number of incoherent rays.
+    #[arg(long, default_value_t = 1_000_000, value_name = "N")]
+    pub incoherent: usize,
+    /// Seed of the incoherent rays (splitmix64).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Each ray set repeats whole passes until at least this many seconds.
+    #[arg(long, default_value_t = 1.0, value_name = "S")]
+    pub min_time: f64,
+    /// Builds to take the median build time of.
+    #[arg(long, default_value_t = 3, value_name = "N")]
+    pub build_repeats: usize,
+    /// Use at most N rays of each set, evenly spread (for the O(n) list on large scenes).
+    #[arg(long, value_name = "N")]
+    pub ray_limit: Option<usize>,
+    /// Ray sets to time.
+    #[arg(long, value_delimiter = ',', default_value = "primary,shadow,incoherent", value_name = "LIST")]
+    pub rays: Vec<String>,
+    /// One JSON object per ray set and line instead of the table.
+    #[arg(long)]
+    pub json: bool,
 }
