@@ -8,6 +8,7 @@
 
 mod bvh;
 mod list;
+pub mod raysets;
 pub mod traverse;
 
 pub use bvh::{BvhAccelerator, BvhBuildError, BvhLayout, BvhOptions, BvhQuality, BvhStats};

@@ -11,77 +11,10 @@
 use super::BenchArgs;
 use anyhow::{Context, Result};
 use glam::Vec3A;
-use prtracer::numerics::{length_exact, normalize_exact};
-use prtracer::{AccelConfig, Accelerator, Camera, PreparedScene, Ray, RayAccelerator};
+use prtracer::accel::raysets::{incoherent_rays, primary_rays, shadow_rays};
+use prtracer::{AccelConfig, Accelerator, Ray, RayAccelerator};
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
-
-/// splitmix64 exactly as `embree_ref` draws it.
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// `(next >> 40) · 2⁻²⁴` ∈ [0, 1).
-    fn uniform(&mut self) -> f32 {
-        (self.next() >> 40) as f32 * (1.0 / 16_777_216.0)
-    }
-}
-
-/// Primary rays through the pixel centres, row 0 (top) first.
-pub fn primary_rays(camera: &Camera, width: u32, height: u32) -> Vec<Ray> {
-    (0..height).flat_map(|y| (0..width).map(move |x| camera.generate_ray(x, y, 0.5, 0.5, width, height))).collect()
-}
-
-/// `n` incoherent rays: per ray five draws ux, uy, uz, uc, uphi (embree_ref's order).
-pub fn incoherent_rays(scene: &PreparedScene, n: usize, seed: u64) -> Vec<Ray> {
-    let b = scene.geometry.bounds();
-    let mut rng = SplitMix64(seed);
-    (0..n)
-        .map(|_| {
-            let (ux, uy, uz, uc, uphi) = (rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform());
-            let o = Vec3A::new(
-                b.min.x + ux * (b.max.x - b.min.x),
-                b.min.y + uy * (b.max.y - b.min.y),
-                b.min.z + uz * (b.max.z - b.min.z),
-            );
-            let cz = 1.0 - 2.0 * uc;
-            let phi = 6.283_185_5f32 * uphi;
-            let s = (1.0 - cz * cz).max(0.0).sqrt();
-            Ray::new(o, Vec3A::new(s * phi.cos(), s * phi.sin(), cz))
-        })
-        .collect()
-}
-
-/// One shadow ray per primary hit, towards the point `light`.
-pub fn shadow_rays(scene: &PreparedScene, primary: &[Ray], light: Vec3A) -> Vec<Ray> {
-    let n_tri = scene.geometry.triangles.len() as u32;
-    primary
-        .iter()
-        .filter_map(|r| {
-            let h = scene.closest_hit(r)?;
-            let p = r.origin + r.dir * h.t;
-            let ng = if h.prim < n_tri {
-                let [a, b, c] = scene.geometry.triangles[h.prim as usize];
-                (b - a).cross(c - a)
-            } else {
-                p - scene.geometry.spheres[(h.prim - n_tri) as usize].center
-            };
-            let mut n = normalize_exact(ng);
-            if n.dot(light - p) < 0.0 {
-                n = -n;
-            }
-            let origin = p + n * (1e-4 * h.t);
-            let to_light = light - origin;
-            Some(Ray::with_range(origin, normalize_exact(to_light), 0.0, length_exact(to_light)))
-        })
-        .collect()
-}
 
 /// Rays per work unit handed to a thread (embree_ref uses the same chunk size).
 const CHUNK: usize = 4096;
@@ -174,8 +107,8 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
     let build: Duration = builds[builds.len() / 2];
     let (w, h) = args.size;
     let primary = primary_rays(&camera, w, h);
-    let shadow = shadow_rays(&prepared, &primary, light);
-    let incoherent = incoherent_rays(&prepared, args.incoherent, args.seed);
+    let shadow = shadow_rays(&prepared.geometry, &prepared.accel, &primary, light);
+    let incoherent = incoherent_rays(&prepared.geometry, args.incoherent, args.seed);
     let accel = &prepared.accel;
     let mut figures = Vec::new();
     for kind in &args.rays {

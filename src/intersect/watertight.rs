@@ -15,29 +15,20 @@ use glam::Vec3A;
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Watertight;
 
-/// The per-ray permutation and shear of [`Watertight`].
+/// The per-ray permutation and shear of [`Watertight`], as the columns of the 3×3 matrix `M`
+/// whose rows are `e_kx − Sx·e_kz`, `e_ky − Sy·e_kz` and `Sz·e_kz`: `M·(v − o)` gives the sheared
+/// `(x, y, z·Sz)` of a vertex in three SIMD multiply-adds, without indexing by `kx, ky, kz` (which
+/// forces the vectors through memory). Each row has one zero entry and a unit or `Sz` entry, so
+/// every component is rounded exactly once, as `a[kx] − Sx·a[kz]` is in the paper: the results are
+/// bitwise those of the indexed form (up to the sign of an exact zero, which no test reads).
 #[derive(Clone, Copy, Debug)]
 pub struct ShearedRay {
-    kx: usize,
-    ky: usize,
-    kz: usize,
-    sx: f32,
-    sy: f32,
-    sz: f32,
+    cols: [Vec3A; 3],
 }
 
-impl TriangleIntersector for Watertight {
-    type Triangle = [Vec3A; 3];
-    type RayData = ShearedRay;
-    const NAME: &'static str = "watertight";
-
-    fn prepare_triangle(v: &[Vec3A; 3]) -> [Vec3A; 3] {
-        *v
-    }
-
-    #[inline(always)]
-    fn prepare_ray(ray: &Ray) -> ShearedRay {
-        let d = ray.dir;
+impl ShearedRay {
+    /// The permutation `(kx, ky, kz)` and shear `(Sx, Sy, Sz)` of Woop et al. 2013, sec. 3.1.
+    fn permutation(d: Vec3A) -> ([usize; 3], [f32; 3]) {
         let a = d.abs();
         let kz = if a.x > a.y {
             if a.x > a.z {
@@ -55,21 +46,43 @@ impl TriangleIntersector for Watertight {
         if d[kz] < 0.0 {
             std::mem::swap(&mut kx, &mut ky);
         }
-        ShearedRay { kx, ky, kz, sx: d[kx] / d[kz], sy: d[ky] / d[kz], sz: 1.0 / d[kz] }
+        ([kx, ky, kz], [d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]])
+    }
+
+    #[inline(always)]
+    fn shear(&self, p: Vec3A) -> Vec3A {
+        self.cols[0] * p.x + self.cols[1] * p.y + self.cols[2] * p.z
+    }
+}
+
+impl TriangleIntersector for Watertight {
+    type Triangle = [Vec3A; 3];
+    type RayData = ShearedRay;
+    const NAME: &'static str = "watertight";
+
+    fn prepare_triangle(v: &[Vec3A; 3]) -> [Vec3A; 3] {
+        *v
+    }
+
+    #[inline(always)]
+    fn prepare_ray(ray: &Ray) -> ShearedRay {
+        let ([kx, ky, kz], [sx, sy, sz]) = ShearedRay::permutation(ray.dir);
+        let mut rows = [[0f32; 3]; 3];
+        rows[0][kx] = 1.0;
+        rows[0][kz] = -sx;
+        rows[1][ky] = 1.0;
+        rows[1][kz] = -sy;
+        rows[2][kz] = sz;
+        let col = |i: usize| Vec3A::new(rows[0][i], rows[1][i], rows[2][i]);
+        ShearedRay { cols: [col(0), col(1), col(2)] }
     }
 
     #[inline(always)]
     fn intersect(tri: &[Vec3A; 3], ray: &Ray, s: &ShearedRay, t_max: f32) -> Option<(f32, f32, f32)> {
-        let a = tri[0] - ray.origin;
-        let b = tri[1] - ray.origin;
-        let c = tri[2] - ray.origin;
-        let (kx, ky, kz) = (s.kx, s.ky, s.kz);
-        let ax = a[kx] - s.sx * a[kz];
-        let ay = a[ky] - s.sy * a[kz];
-        let bx = b[kx] - s.sx * b[kz];
-        let by = b[ky] - s.sy * b[kz];
-        let cx = c[kx] - s.sx * c[kz];
-        let cy = c[ky] - s.sy * c[kz];
+        let a = s.shear(tri[0] - ray.origin);
+        let b = s.shear(tri[1] - ray.origin);
+        let c = s.shear(tri[2] - ray.origin);
+        let (ax, ay, bx, by, cx, cy) = (a.x, a.y, b.x, b.y, c.x, c.y);
         let mut u = cx * by - cy * bx;
         let mut v = ax * cy - ay * cx;
         let mut w = bx * ay - by * ax;
@@ -88,10 +101,8 @@ impl TriangleIntersector for Watertight {
         if det == 0.0 || !det.is_finite() {
             return None;
         }
-        let az = s.sz * a[kz];
-        let bz = s.sz * b[kz];
-        let cz = s.sz * c[kz];
-        let t_scaled = u * az + v * bz + w * cz;
+        // a.z, b.z, c.z are already Sz·a[kz] etc. (the third row of M).
+        let t_scaled = u * a.z + v * b.z + w * c.z;
         let inv_det = 1.0 / det;
         let t = t_scaled * inv_det;
         if !(t >= ray.t_min && t <= t_max) {
@@ -101,5 +112,79 @@ impl TriangleIntersector for Watertight {
             return None;
         }
         Some((t, v * inv_det, w * inv_det))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The paper's indexed form (Woop et al. 2013, fig. 1 / listing), kept as the reference.
+    fn reference(tri: &[Vec3A; 3], ray: &Ray, t_max: f32) -> Option<(f32, f32, f32)> {
+        let ([kx, ky, kz], [sx, sy, sz]) = ShearedRay::permutation(ray.dir);
+        let (a, b, c) = (tri[0] - ray.origin, tri[1] - ray.origin, tri[2] - ray.origin);
+        let (ax, ay) = (a[kx] - sx * a[kz], a[ky] - sy * a[kz]);
+        let (bx, by) = (b[kx] - sx * b[kz], b[ky] - sy * b[kz]);
+        let (cx, cy) = (c[kx] - sx * c[kz], c[ky] - sy * c[kz]);
+        let mut u = cx * by - cy * bx;
+        let mut v = ax * cy - ay * cx;
+        let mut w = bx * ay - by * ax;
+        if u == 0.0 || v == 0.0 || w == 0.0 {
+            let (ax, ay, bx, by, cx, cy) = (ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64);
+            u = (cx * by - cy * bx) as f32;
+            v = (ax * cy - ay * cx) as f32;
+            w = (bx * ay - by * ax) as f32;
+        }
+        if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+            return None;
+        }
+        let det = u + v + w;
+        if det == 0.0 || !det.is_finite() {
+            return None;
+        }
+        let t = (u * (sz * a[kz]) + v * (sz * b[kz]) + w * (sz * c[kz])) * (1.0 / det);
+        if !(t >= ray.t_min && t <= t_max) {
+            return None;
+        }
+        if !crate::intersect::hit_is_plausible(tri[0].min(tri[1]).min(tri[2]), tri[0].max(tri[1]).max(tri[2]), ray, t)
+        {
+            return None;
+        }
+        Some((t, v * (1.0 / det), w * (1.0 / det)))
+    }
+
+    #[test]
+    fn matrix_form_equals_the_indexed_form() {
+        let mut state = 12345u64;
+        let mut f = move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+        };
+        let (mut hits, mut n) = (0, 0);
+        for _ in 0..20000 {
+            let tri = [Vec3A::new(f(), f(), f()), Vec3A::new(f(), f(), f()), Vec3A::new(f(), f(), f())];
+            // Directions along axes (±0.0 components) too, and targets at the vertices.
+            let o = Vec3A::new(f(), f(), f()) * 3.0;
+            let d = match n % 4 {
+                0 => Vec3A::new(f(), f(), f()),
+                1 => tri[n % 3] - o,
+                2 => Vec3A::new(0.0, -0.0, f()),
+                _ => (tri[0] + tri[1]) * 0.5 - o,
+            };
+            n += 1;
+            let r = Ray::new(o, d);
+            let got = Watertight::intersect(&tri, &r, &Watertight::prepare_ray(&r), f32::INFINITY);
+            let want = reference(&tri, &r, f32::INFINITY);
+            match (got, want) {
+                (None, None) => {}
+                (Some((t, u, v)), Some((t2, u2, v2))) => {
+                    // Equal as numbers (the sign of an exact zero may differ, see ShearedRay).
+                    assert!(t.to_bits() == t2.to_bits() && u == u2 && v == v2, "{r}: {got:?} vs {want:?}");
+                    hits += 1;
+                }
+                _ => panic!("{r}: {got:?} vs {want:?}"),
+            }
+        }
+        assert!(hits > 1000, "{hits}");
     }
 }
