@@ -5,10 +5,12 @@ use std::time::Duration;
 
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::node::Bvh2Node;
+use obvhs::ray::{Ray as ObvhsRay, RayHit};
 use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
 use obvhs::bvh2::{leaf_collapser, Bvh2};
 use obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh;
 use obvhs::cwbvh::node::CwBvhNode;
+use glam::Vec3A;
 use obvhs::ploc::PlocBuilder;
 use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
@@ -143,8 +145,8 @@ impl std::fmt::Display for BvhBuildError {
 impl std::error::Error for BvhBuildError {}
 
 enum Nodes {
-    Bvh2(Vec<Bvh2Node>),
-    Cwbvh(Vec<CwBvhNode>),
+    Bvh2(Bvh2),
+    Cwbvh(obvhs::cwbvh::CwBvh),
 }
 
 /// Build figures of a [`BvhAccelerator`].
@@ -268,7 +270,7 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
         let magnitude = aabbs.iter().fold(0f32, |m, b| m.max(b.min.abs().max(b.max.abs()).max_element()));
 
         let (nodes, primitive_indices, depth) = if aabbs.is_empty() {
-            (Nodes::Bvh2(Vec::new()), Vec::new(), 0)
+            (Nodes::Bvh2(Bvh2::default()), Vec::new(), 0)
         } else {
             let mut bvh2: Bvh2 = PlocBuilder::with_capacity(aabbs.len()).build(
                 params.ploc_search_distance,
@@ -292,22 +294,27 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
                         params.reinsertion_batch_ratio * params.post_collapse_reinsertion_batch_ratio_multiplier,
                         None,
                     );
+                    if std::env::var_os("PRT_NO_REORDER").is_none() {
+                        bvh2.reorder_in_stack_traversal_order();
+                    }
                     core_build += start.elapsed();
                     let depth = bvh2_depth(&bvh2.nodes);
-                    (Nodes::Bvh2(bvh2.nodes), bvh2.primitive_indices, depth)
+                    let slots = bvh2.primitive_indices.clone();
+                    (Nodes::Bvh2(bvh2), slots, depth)
                 }
                 BvhLayout::Cwbvh => {
                     let cw = bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), true, false);
                     core_build += start.elapsed();
                     let depth = cwbvh_depth(&cw.nodes);
-                    (Nodes::Cwbvh(cw.nodes), cw.primitive_indices, depth)
+                    let slots = cw.primitive_indices.clone();
+                    (Nodes::Cwbvh(cw), slots, depth)
                 }
             }
         };
         if depth > STACK_SIZE {
             return Err(BvhBuildError::TooDeep { depth });
         }
-        let placeholder = I::prepare_triangle(&[glam::Vec3A::ZERO; 3]);
+        let placeholder = I::prepare_triangle(&[Vec3A::ZERO; 3]);
         let slot_prims: Vec<u32> = primitive_indices.iter().map(|&k| prim_of(k)).collect();
         let slot_tris = primitive_indices
             .iter()
@@ -320,8 +327,8 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
             })
             .collect();
         let node_count = match &nodes {
-            Nodes::Bvh2(n) => n.len(),
-            Nodes::Cwbvh(n) => n.len(),
+            Nodes::Bvh2(b) => b.nodes.len(),
+            Nodes::Cwbvh(b) => b.nodes.len(),
         };
         let stats = BvhStats { nodes: node_count, slots: slot_prims.len(), depth, core_build };
         Ok(BvhAccelerator {
@@ -379,13 +386,13 @@ impl<I: TriangleIntersector> RayAccelerator for BvhAccelerator<I> {
         let slab = SlabRay::new(ray, self.magnitude);
         let mut best = None;
         match &self.nodes {
-            Nodes::Bvh2(nodes) => traverse_bvh2(nodes, &slab, ray.t_max, |first, count, t_best| {
+            Nodes::Bvh2(b) => traverse_bvh2(&b.nodes, &slab, ray.t_max, |first, count, t_best| {
                 for slot in first..first + count {
                     self.offer(slot, ray, &rd, &mut best, t_best);
                 }
                 false
             }),
-            Nodes::Cwbvh(nodes) => traverse_cwbvh(nodes, &WideRay::new(&slab), ray.t_max, |slot, t_best| {
+            Nodes::Cwbvh(b) => traverse_cwbvh(&b.nodes, &WideRay::new(&slab), ray.t_max, |slot, t_best| {
                 self.offer(slot, ray, &rd, &mut best, t_best);
                 false
             }),
@@ -401,15 +408,82 @@ impl<I: TriangleIntersector> RayAccelerator for BvhAccelerator<I> {
         let slab = SlabRay::new(ray, self.magnitude);
         let mut hit = false;
         match &self.nodes {
-            Nodes::Bvh2(nodes) => traverse_bvh2(nodes, &slab, ray.t_max, |first, count, _| {
+            Nodes::Bvh2(b) => traverse_bvh2(&b.nodes, &slab, ray.t_max, |first, count, _| {
                 hit = (first..first + count).any(|slot| self.test_slot(slot, ray, &rd, ray.t_max).is_some());
                 hit
             }),
-            Nodes::Cwbvh(nodes) => traverse_cwbvh(nodes, &WideRay::new(&slab), ray.t_max, |slot, _| {
+            Nodes::Cwbvh(b) => traverse_cwbvh(&b.nodes, &WideRay::new(&slab), ray.t_max, |slot, _| {
                 hit = self.test_slot(slot, ray, &rd, ray.t_max).is_some();
                 hit
             }),
         }
         hit
+    }
+}
+
+/// A [`BvhAccelerator`] queried through obvhs's own traversal (`ray_traverse`, `ray_traverse_miss`)
+/// with our intersector in the callback — `--accel bvh-obvhs`, for comparison only.
+///
+/// It does **not** keep the identical-hits contract for every ray: obvhs's slab test clamps 1/0
+/// (`safe_inverse`), so axis-parallel rays can be culled at shared axis-aligned faces; its CWBVH
+/// node test picks planes by `d < 0` (−0.0 rays are lost, mended here by adding +0.0) and ignores
+/// boxes entered before t = 1e-4; it accepts candidates only when `t < tmax` (the equal-t tie rule
+/// is applied by our callback among the candidates it offers). Rendering uses [`BvhAccelerator`].
+pub struct ObvhsTraversal<I: TriangleIntersector>(pub BvhAccelerator<I>);
+
+impl<I: TriangleIntersector> ObvhsTraversal<I> {
+    fn obvhs_ray(ray: &Ray) -> ObvhsRay {
+        // "+ 0.0" turns −0.0 into +0.0 (the notes' gotcha G1); tmin is applied by our intersector.
+        ObvhsRay::new(ray.origin, ray.dir + Vec3A::ZERO, ray.t_min, ray.t_max)
+    }
+}
+
+impl<I: TriangleIntersector> RayAccelerator for ObvhsTraversal<I> {
+    fn closest_hit(&self, ray: &Ray) -> Option<Hit> {
+        if !(ray.origin.is_finite() && ray.dir.is_finite()) || ray.t_min.is_nan() || ray.t_max.is_nan() {
+            return None;
+        }
+        let a = &self.0;
+        let rd = I::prepare_ray(ray);
+        let mut best: Option<Hit> = None;
+        let mut callback = |r: &ObvhsRay, slot: usize| match a.test_slot(slot as u32, ray, &rd, r.tmax) {
+            Some(h) => {
+                if best.is_none_or(|b| h.is_closer_than(&b)) {
+                    best = Some(h);
+                }
+                h.t
+            }
+            None => f32::INFINITY,
+        };
+        let mut hit = RayHit::none();
+        match &a.nodes {
+            Nodes::Bvh2(b) if !b.nodes.is_empty() => {
+                b.ray_traverse(Self::obvhs_ray(ray), &mut hit, &mut callback);
+            }
+            Nodes::Cwbvh(b) if !b.nodes.is_empty() => {
+                b.ray_traverse(Self::obvhs_ray(ray), &mut hit, &mut callback);
+            }
+            _ => {}
+        }
+        best
+    }
+
+    fn occluded(&self, ray: &Ray) -> bool {
+        if !(ray.origin.is_finite() && ray.dir.is_finite()) || ray.t_min.is_nan() || ray.t_max.is_nan() {
+            return false;
+        }
+        let a = &self.0;
+        let rd = I::prepare_ray(ray);
+        // ray_traverse_miss stops at the first candidate with t < tmax: our callback applies the
+        // inclusive range itself and answers −inf on a hit, so a hit at exactly t_max stops it too.
+        let callback = |_: &ObvhsRay, slot: usize| match a.test_slot(slot as u32, ray, &rd, ray.t_max) {
+            Some(_) => f32::NEG_INFINITY,
+            None => f32::INFINITY,
+        };
+        match &a.nodes {
+            Nodes::Bvh2(b) if !b.nodes.is_empty() => !b.ray_traverse_miss(Self::obvhs_ray(ray), callback),
+            Nodes::Cwbvh(b) if !b.nodes.is_empty() => !b.ray_traverse_miss(Self::obvhs_ray(ray), callback),
+            _ => false,
+        }
     }
 }

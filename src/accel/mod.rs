@@ -11,7 +11,7 @@ mod list;
 pub mod raysets;
 pub mod traverse;
 
-pub use bvh::{BvhAccelerator, BvhBuildError, BvhLayout, BvhOptions, BvhQuality, BvhStats};
+pub use bvh::{BvhAccelerator, BvhBuildError, BvhLayout, BvhOptions, BvhQuality, BvhStats, ObvhsTraversal};
 pub use list::ListAccelerator;
 
 use crate::geometry::Geometry;
@@ -39,6 +39,9 @@ pub enum AccelKind {
     List,
     /// A [`BvhAccelerator`].
     Bvh,
+    /// The same tree queried through obvhs's own traversal ([`ObvhsTraversal`]); for comparison
+    /// only, it does not keep the identical-hits contract for every ray.
+    BvhObvhs,
     /// Decide from the scene's size (see [`AccelKind::resolve`]).
     #[default]
     Auto,
@@ -69,6 +72,7 @@ impl AccelKind {
         match self {
             AccelKind::List => "list",
             AccelKind::Bvh => "bvh",
+            AccelKind::BvhObvhs => "bvh-obvhs",
             AccelKind::Auto => "auto",
         }
     }
@@ -80,8 +84,9 @@ impl std::str::FromStr for AccelKind {
         match s {
             "list" => Ok(AccelKind::List),
             "bvh" => Ok(AccelKind::Bvh),
+            "bvh-obvhs" => Ok(AccelKind::BvhObvhs),
             "auto" => Ok(AccelKind::Auto),
-            _ => Err(format!("unknown accelerator '{s}' (expected list, bvh or auto)")),
+            _ => Err(format!("unknown accelerator '{s}' (expected list, bvh, bvh-obvhs or auto)")),
         }
     }
 }
@@ -103,6 +108,8 @@ pub enum AccelFor<I: TriangleIntersector> {
     List(ListAccelerator<I>),
     /// [`BvhAccelerator`].
     Bvh(BvhAccelerator<I>),
+    /// [`ObvhsTraversal`].
+    BvhObvhs(ObvhsTraversal<I>),
 }
 
 impl<I: TriangleIntersector> AccelFor<I> {
@@ -111,8 +118,9 @@ impl<I: TriangleIntersector> AccelFor<I> {
     pub fn build(geometry: &Geometry, config: &AccelConfig) -> Self {
         match config.kind.resolve(geometry.len()) {
             AccelKind::List | AccelKind::Auto => AccelFor::List(ListAccelerator::build(geometry)),
-            AccelKind::Bvh => match BvhAccelerator::build(geometry, config.bvh) {
-                Ok(b) => AccelFor::Bvh(b),
+            kind @ (AccelKind::Bvh | AccelKind::BvhObvhs) => match BvhAccelerator::build(geometry, config.bvh) {
+                Ok(b) if kind == AccelKind::Bvh => AccelFor::Bvh(b),
+                Ok(b) => AccelFor::BvhObvhs(ObvhsTraversal(b)),
                 Err(e) => {
                     eprintln!("warning: {e}; using the list accelerator");
                     AccelFor::List(ListAccelerator::build(geometry))
@@ -126,6 +134,7 @@ impl<I: TriangleIntersector> AccelFor<I> {
         match self {
             AccelFor::List(_) => AccelKind::List,
             AccelFor::Bvh(_) => AccelKind::Bvh,
+            AccelFor::BvhObvhs(_) => AccelKind::BvhObvhs,
         }
     }
 
@@ -134,6 +143,7 @@ impl<I: TriangleIntersector> AccelFor<I> {
         match self {
             AccelFor::List(_) => None,
             AccelFor::Bvh(b) => Some(b),
+            AccelFor::BvhObvhs(b) => Some(&b.0),
         }
     }
 }
@@ -144,6 +154,7 @@ impl<I: TriangleIntersector> RayAccelerator for AccelFor<I> {
         match self {
             AccelFor::List(a) => a.closest_hit(ray),
             AccelFor::Bvh(a) => a.closest_hit(ray),
+            AccelFor::BvhObvhs(a) => a.closest_hit(ray),
         }
     }
     #[inline]
@@ -151,6 +162,7 @@ impl<I: TriangleIntersector> RayAccelerator for AccelFor<I> {
         match self {
             AccelFor::List(a) => a.occluded(ray),
             AccelFor::Bvh(a) => a.occluded(ray),
+            AccelFor::BvhObvhs(a) => a.occluded(ray),
         }
     }
 }
@@ -196,7 +208,7 @@ impl Accelerator {
     /// `list`, or `bvh` with its layout and preset (e.g. `bvh (bvh2 medium)`).
     pub fn describe(&self) -> String {
         match self.bvh_info() {
-            Some((o, _)) => format!("bvh ({o})"),
+            Some((o, _)) => format!("{} ({o})", self.kind().name()),
             None => self.kind().name().to_string(),
         }
     }
