@@ -15,7 +15,7 @@ use obvhs::ploc::PlocBuilder;
 use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
 
-use super::traverse::{traverse_bvh2, traverse_cwbvh, SlabRay, WideRay, STACK_SIZE};
+use super::traverse::{traverse_cwbvh, traverse_pairs, Link, PairNode, SlabRay, WideRay, STACK_SIZE};
 use super::RayAccelerator;
 use crate::geometry::{Geometry, Sphere};
 use crate::intersect::TriangleIntersector;
@@ -145,7 +145,8 @@ impl std::fmt::Display for BvhBuildError {
 impl std::error::Error for BvhBuildError {}
 
 enum Nodes {
-    Bvh2(Bvh2),
+    /// obvhs's tree (kept for `--accel bvh-obvhs`) and our cache-line pair layout of it.
+    Bvh2(Bvh2, Vec<PairNode>, Link),
     Cwbvh(obvhs::cwbvh::CwBvh),
 }
 
@@ -182,6 +183,10 @@ pub struct BvhAccelerator<I: TriangleIntersector> {
     magnitude: f32,
     options: BvhOptions,
     stats: BvhStats,
+}
+
+fn root_box(b: &Bvh2) -> (Vec3A, Vec3A) {
+    b.nodes.first().map_or((Vec3A::ZERO, Vec3A::ZERO), |n| (n.aabb.min, n.aabb.max))
 }
 
 fn aabb_of_triangle(v: &[glam::Vec3A; 3]) -> Aabb {
@@ -270,7 +275,7 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
         let magnitude = aabbs.iter().fold(0f32, |m, b| m.max(b.min.abs().max(b.max.abs()).max_element()));
 
         let (nodes, primitive_indices, depth) = if aabbs.is_empty() {
-            (Nodes::Bvh2(Bvh2::default()), Vec::new(), 0)
+            (Nodes::Bvh2(Bvh2::default(), Vec::new(), Link::default()), Vec::new(), 0)
         } else {
             let mut bvh2: Bvh2 = PlocBuilder::with_capacity(aabbs.len()).build(
                 params.ploc_search_distance,
@@ -300,7 +305,8 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
                     core_build += start.elapsed();
                     let depth = bvh2_depth(&bvh2.nodes);
                     let slots = bvh2.primitive_indices.clone();
-                    (Nodes::Bvh2(bvh2), slots, depth)
+                    let (pairs, root) = PairNode::from_bvh2(&bvh2.nodes);
+                    (Nodes::Bvh2(bvh2, pairs, root), slots, depth)
                 }
                 BvhLayout::Cwbvh => {
                     let cw = bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), true, false);
@@ -327,7 +333,7 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
             })
             .collect();
         let node_count = match &nodes {
-            Nodes::Bvh2(b) => b.nodes.len(),
+            Nodes::Bvh2(b, _, _) => b.nodes.len(),
             Nodes::Cwbvh(b) => b.nodes.len(),
         };
         let stats = BvhStats { nodes: node_count, slots: slot_prims.len(), depth, core_build };
@@ -386,7 +392,7 @@ impl<I: TriangleIntersector> RayAccelerator for BvhAccelerator<I> {
         let slab = SlabRay::new(ray, self.magnitude);
         let mut best = None;
         match &self.nodes {
-            Nodes::Bvh2(b) => traverse_bvh2(&b.nodes, &slab, ray.t_max, |first, count, t_best| {
+            Nodes::Bvh2(b, pairs, root) => traverse_pairs(pairs, *root, root_box(b), &slab, ray.t_max, |first, count, t_best| {
                 for slot in first..first + count {
                     self.offer(slot, ray, &rd, &mut best, t_best);
                 }
@@ -408,7 +414,7 @@ impl<I: TriangleIntersector> RayAccelerator for BvhAccelerator<I> {
         let slab = SlabRay::new(ray, self.magnitude);
         let mut hit = false;
         match &self.nodes {
-            Nodes::Bvh2(b) => traverse_bvh2(&b.nodes, &slab, ray.t_max, |first, count, _| {
+            Nodes::Bvh2(b, pairs, root) => traverse_pairs(pairs, *root, root_box(b), &slab, ray.t_max, |first, count, _| {
                 hit = (first..first + count).any(|slot| self.test_slot(slot, ray, &rd, ray.t_max).is_some());
                 hit
             }),
@@ -457,7 +463,7 @@ impl<I: TriangleIntersector> RayAccelerator for ObvhsTraversal<I> {
         };
         let mut hit = RayHit::none();
         match &a.nodes {
-            Nodes::Bvh2(b) if !b.nodes.is_empty() => {
+            Nodes::Bvh2(b, _, _) if !b.nodes.is_empty() => {
                 b.ray_traverse(Self::obvhs_ray(ray), &mut hit, &mut callback);
             }
             Nodes::Cwbvh(b) if !b.nodes.is_empty() => {
@@ -481,7 +487,7 @@ impl<I: TriangleIntersector> RayAccelerator for ObvhsTraversal<I> {
             None => f32::INFINITY,
         };
         match &a.nodes {
-            Nodes::Bvh2(b) if !b.nodes.is_empty() => !b.ray_traverse_miss(Self::obvhs_ray(ray), callback),
+            Nodes::Bvh2(b, _, _) if !b.nodes.is_empty() => !b.ray_traverse_miss(Self::obvhs_ray(ray), callback),
             Nodes::Cwbvh(b) if !b.nodes.is_empty() => !b.ray_traverse_miss(Self::obvhs_ray(ray), callback),
             _ => false,
         }

@@ -254,3 +254,123 @@ pub fn traverse_cwbvh(
         }
     }
 }
+
+/// A BVH2 inner node in one 64-byte cache line: the boxes of both children, with each child's
+/// link in the spare `w` lanes (`min.w` = node index of an inner child or first slot of a leaf,
+/// `max.w` = primitive count, 0 for an inner child; both as raw bits). obvhs's own layout keeps
+/// the two children in two 48-byte nodes (two or three cache lines per traversal step).
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
+pub struct PairNode {
+    boxes: [Vec4; 4],
+}
+
+/// A child reference of a [`PairNode`] tree.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Link {
+    /// Pair index (inner) or first slot (leaf).
+    pub index: u32,
+    /// Primitive count; 0 for an inner child.
+    pub count: u32,
+}
+
+impl PairNode {
+    fn pack(min: Vec3A, max: Vec3A, link: Link) -> [Vec4; 2] {
+        [min.extend(f32::from_bits(link.index)), max.extend(f32::from_bits(link.count))]
+    }
+
+    #[inline(always)]
+    fn link(&self, child: usize) -> Link {
+        Link { index: self.boxes[2 * child].w.to_bits(), count: self.boxes[2 * child + 1].w.to_bits() }
+    }
+
+    /// Converts obvhs's BVH2 (`nodes[0]` the root) into pair nodes in depth-first order. Returns
+    /// the pairs and the root's link (a leaf link when the whole tree is one leaf).
+    pub fn from_bvh2(nodes: &[Bvh2Node]) -> (Vec<PairNode>, Link) {
+        let Some(root) = nodes.first() else { return (Vec::new(), Link::default()) };
+        if root.prim_count != 0 {
+            return (Vec::new(), Link { index: root.first_index, count: root.prim_count });
+        }
+        let mut pairs: Vec<PairNode> = Vec::with_capacity(nodes.len() / 2);
+        // (obvhs inner node, pair slot to fill)
+        pairs.push(PairNode { boxes: [Vec4::ZERO; 4] });
+        let mut todo = vec![(0usize, 0usize)];
+        while let Some((n, slot)) = todo.pop() {
+            let first = nodes[n].first_index as usize;
+            let mut boxes = [Vec4::ZERO; 4];
+            for c in 0..2 {
+                let child = &nodes[first + c];
+                let link = if child.prim_count == 0 {
+                    pairs.push(PairNode { boxes: [Vec4::ZERO; 4] });
+                    let p = pairs.len() - 1;
+                    todo.push((first + c, p));
+                    Link { index: p as u32, count: 0 }
+                } else {
+                    Link { index: child.first_index, count: child.prim_count }
+                };
+                let [lo, hi] = Self::pack(child.aabb.min, child.aabb.max, link);
+                boxes[2 * c] = lo;
+                boxes[2 * c + 1] = hi;
+            }
+            pairs[slot] = PairNode { boxes };
+        }
+        (pairs, Link { index: 0, count: 0 })
+    }
+}
+
+/// Walks a [`PairNode`] tree from `root` (whose box `root_box` the ray must enter first), nearer
+/// child first; `leaf` as in [`traverse_bvh2`].
+#[inline(always)]
+pub fn traverse_pairs(
+    pairs: &[PairNode],
+    root: Link,
+    root_box: (Vec3A, Vec3A),
+    ray: &SlabRay,
+    mut t_best: f32,
+    mut leaf: impl FnMut(u32, u32, &mut f32) -> bool,
+) {
+    if ray.enter(root_box.0, root_box.1, t_best).is_none() || (root.count == 0 && pairs.is_empty()) {
+        return;
+    }
+    let mut stack = [(Link::default(), 0f32); STACK_SIZE];
+    let mut sp = 0usize;
+    let mut current = root;
+    loop {
+        if current.count == 0 {
+            let p = &pairs[current.index as usize];
+            let hl = ray.enter(Vec3A::from_vec4(p.boxes[0]), Vec3A::from_vec4(p.boxes[1]), t_best);
+            let hr = ray.enter(Vec3A::from_vec4(p.boxes[2]), Vec3A::from_vec4(p.boxes[3]), t_best);
+            match (hl, hr) {
+                (Some(tl), Some(tr)) => {
+                    let (near, far, t_far) = if tl <= tr { (0, 1, tr) } else { (1, 0, tl) };
+                    stack[sp] = (p.link(far), t_far);
+                    sp += 1;
+                    current = p.link(near);
+                    continue;
+                }
+                (Some(_), None) => {
+                    current = p.link(0);
+                    continue;
+                }
+                (None, Some(_)) => {
+                    current = p.link(1);
+                    continue;
+                }
+                (None, None) => {}
+            }
+        } else if leaf(current.index, current.count, &mut t_best) {
+            return;
+        }
+        loop {
+            if sp == 0 {
+                return;
+            }
+            sp -= 1;
+            let (link, t) = stack[sp];
+            if t <= t_best {
+                current = link;
+                break;
+            }
+        }
+    }
+}
