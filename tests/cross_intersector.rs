@@ -75,10 +75,16 @@ fn only_the_watertight_test_never_leaks() {
     let mut rng = Rng(11);
     let g = closed_bumpy_sphere(&mut rng, 60, 120);
     let rays = interior_rays(&mut rng, &g, 100_000);
-    let (plane, moller, water) =
-        (escapes::<PlaneBarycentric>(&g, &rays), escapes::<MollerTrumbore>(&g, &rays), escapes::<Watertight>(&g, &rays));
-    println!("rays escaping a closed mesh of {} triangles, of {}: plane {plane}, moller {moller}, watertight {water}",
-        g.triangles.len(), rays.len());
+    let (plane, moller, water) = (
+        escapes::<PlaneBarycentric>(&g, &rays),
+        escapes::<MollerTrumbore>(&g, &rays),
+        escapes::<Watertight>(&g, &rays),
+    );
+    println!(
+        "rays escaping a closed mesh of {} triangles, of {}: plane {plane}, moller {moller}, watertight {water}",
+        g.triangles.len(),
+        rays.len()
+    );
     assert_eq!(water, 0, "the watertight test must not leak");
     // The non-watertight tests do leak at vertices (a third of the vertex-aimed rays and more:
     // the figure is printed above); bound them so that a regression to a much leakier test shows.

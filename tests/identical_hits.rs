@@ -194,7 +194,10 @@ fn same(a: Option<Hit>, b: Option<Hit>) -> bool {
     match (a, b) {
         (None, None) => true,
         (Some(a), Some(b)) => {
-            a.prim == b.prim && a.t.to_bits() == b.t.to_bits() && a.u.to_bits() == b.u.to_bits() && a.v.to_bits() == b.v.to_bits()
+            a.prim == b.prim
+                && a.t.to_bits() == b.t.to_bits()
+                && a.u.to_bits() == b.u.to_bits()
+                && a.v.to_bits() == b.v.to_bits()
         }
         _ => false,
     }
@@ -327,7 +330,8 @@ fn auto_picks_the_list_for_tiny_scenes_and_the_bvh_for_large_ones() {
 /// on a real model (skipped when ../shared/models is absent). Small image: the list is O(n).
 #[test]
 fn render_aovs_are_byte_identical_between_list_and_bvh() {
-    let model = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/models/stanford-bunny/stanford-bunny.obj");
+    let model =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/models/stanford-bunny/stanford-bunny.obj");
     if !model.exists() {
         eprintln!("note: {} not found; skipping", model.display());
         return;
@@ -354,10 +358,8 @@ fn render_aovs_are_byte_identical_between_list_and_bvh() {
             assert!(list == bvh, "{aov}: list and {layout} differ");
         }
         // The AOV is not trivially empty: some pixels hit the bunny, some miss.
-        let v: Vec<f32> = list[list.len() - 64 * 48 * 4..]
-            .chunks(4)
-            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-            .collect();
+        let v: Vec<f32> =
+            list[list.len() - 64 * 48 * 4..].chunks(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
         assert!(v.iter().any(|x| x.is_finite() && *x >= 0.0) && v.iter().any(|x| !x.is_finite() || *x < 0.0), "{aov}");
     }
     std::fs::remove_dir_all(&dir).ok();

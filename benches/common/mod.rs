@@ -20,7 +20,8 @@ pub fn torus_knot(segments: usize, sides: usize) -> Geometry {
         let l = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
         [a[0] / l, a[1] / l, a[2] / l]
     };
-    let cross = |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+    let cross =
+        |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
     let mut pts = Vec::with_capacity(segments * sides);
     for i in 0..segments {
         let t = i as f64 * (2.0 * std::f64::consts::PI / segments as f64);
@@ -67,9 +68,7 @@ pub fn framing_light(g: &Geometry) -> Vec3A {
 pub fn meshes() -> Vec<(String, Geometry)> {
     let mut v = vec![("knot1m".to_string(), torus_knot(2000, 250))];
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/models");
-    for (name, rel) in
-        [("bunny", "stanford-bunny/stanford-bunny.obj"), ("sponza", "sponza-dabrovic/sponza.obj")]
-    {
+    for (name, rel) in [("bunny", "stanford-bunny/stanford-bunny.obj"), ("sponza", "sponza-dabrovic/sponza.obj")] {
         let path = root.join(rel);
         if !path.exists() {
             eprintln!("note: {} not found; skipping", path.display());

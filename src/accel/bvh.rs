@@ -3,15 +3,15 @@
 
 use std::time::Duration;
 
+use glam::Vec3A;
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::node::Bvh2Node;
-use obvhs::ray::{Ray as ObvhsRay, RayHit};
 use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
 use obvhs::bvh2::{leaf_collapser, Bvh2};
 use obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh;
 use obvhs::cwbvh::node::CwBvhNode;
-use glam::Vec3A;
 use obvhs::ploc::PlocBuilder;
+use obvhs::ray::{Ray as ObvhsRay, RayHit};
 use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
 
@@ -163,19 +163,26 @@ pub struct BvhStats {
     pub core_build: Duration,
 }
 
+/// One primitive slot of the tree: the triangle data (a placeholder for a sphere) and the
+/// scene-wide primitive index.
+#[derive(Clone, Copy)]
+struct Slot<I: TriangleIntersector> {
+    tri: I::Triangle,
+    prim: u32,
+}
+
 /// A BVH over all primitives (triangles and spheres), built by obvhs.
 ///
-/// Primitive data is reordered once into the tree's slot order (`slot_tris[slot]`, with the
+/// Primitive data is reordered once into the tree's slot order (`slots[slot]`, with the
 /// intersector's precomputed per-triangle data), so a leaf reads contiguous memory. Traversal is
 /// ours ([`super::traverse`]): conservative boxes, inclusive culling, and the one ordering rule
 /// [`Hit::is_closer_than`] — so it returns bitwise the hits of [`super::ListAccelerator`] with the
 /// same intersector, for every ray.
 pub struct BvhAccelerator<I: TriangleIntersector> {
     nodes: Nodes,
-    /// Per slot: the intersector's triangle data (a placeholder for sphere slots).
-    slot_tris: Vec<I::Triangle>,
-    /// Per slot: the scene-wide primitive index.
-    slot_prims: Vec<u32>,
+    /// Per slot (tree order): the intersector's data and the primitive index, side by side so
+    /// that a leaf's test reads one contiguous run of memory.
+    slots: Vec<Slot<I>>,
     /// Spheres by `prim - first_sphere`.
     spheres: Vec<Sphere>,
     first_sphere: u32,
@@ -236,8 +243,7 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
         let first_sphere = geometry.triangles.len() as u32;
         // Primitive k of the build: triangles first, then spheres.
         let prim_of = |k: u32| if (k as usize) < n_tri { tri_ids[k as usize] } else { sphere_ids[k as usize - n_tri] };
-        let mut aabbs: Vec<Aabb> =
-            tri_ids.iter().map(|&i| aabb_of_triangle(&geometry.triangles[i as usize])).collect();
+        let mut aabbs: Vec<Aabb> = tri_ids.iter().map(|&i| aabb_of_triangle(&geometry.triangles[i as usize])).collect();
         let mut indices: Vec<u32> = (0..n_tri as u32).collect();
         let params = options.quality.params();
         let mut core_build = Duration::ZERO;
@@ -321,32 +327,23 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
             return Err(BvhBuildError::TooDeep { depth });
         }
         let placeholder = I::prepare_triangle(&[Vec3A::ZERO; 3]);
-        let slot_prims: Vec<u32> = primitive_indices.iter().map(|&k| prim_of(k)).collect();
-        let slot_tris = primitive_indices
+        let slots: Vec<Slot<I>> = primitive_indices
             .iter()
-            .map(|&k| {
-                if (k as usize) < n_tri {
+            .map(|&k| Slot {
+                tri: if (k as usize) < n_tri {
                     I::prepare_triangle(&geometry.triangles[tri_ids[k as usize] as usize])
                 } else {
                     placeholder
-                }
+                },
+                prim: prim_of(k),
             })
             .collect();
         let node_count = match &nodes {
             Nodes::Bvh2(b, _, _) => b.nodes.len(),
             Nodes::Cwbvh(b) => b.nodes.len(),
         };
-        let stats = BvhStats { nodes: node_count, slots: slot_prims.len(), depth, core_build };
-        Ok(BvhAccelerator {
-            nodes,
-            slot_tris,
-            slot_prims,
-            spheres: geometry.spheres.clone(),
-            first_sphere,
-            magnitude,
-            options,
-            stats,
-        })
+        let stats = BvhStats { nodes: node_count, slots: slots.len(), depth, core_build };
+        Ok(BvhAccelerator { nodes, slots, spheres: geometry.spheres.clone(), first_sphere, magnitude, options, stats })
     }
 
     /// What was built.
@@ -362,9 +359,10 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
     /// Tests slot `slot` against `ray` up to `t_max`.
     #[inline(always)]
     fn test_slot(&self, slot: u32, ray: &Ray, rd: &I::RayData, t_max: f32) -> Option<Hit> {
-        let prim = self.slot_prims[slot as usize];
+        let s = &self.slots[slot as usize];
+        let prim = s.prim;
         if prim < self.first_sphere {
-            I::intersect(&self.slot_tris[slot as usize], ray, rd, t_max).map(|(t, u, v)| Hit { t, u, v, prim })
+            I::intersect(&s.tri, ray, rd, t_max).map(|(t, u, v)| Hit { t, u, v, prim })
         } else {
             self.spheres[(prim - self.first_sphere) as usize].intersect(ray, t_max, prim)
         }
@@ -392,12 +390,14 @@ impl<I: TriangleIntersector> RayAccelerator for BvhAccelerator<I> {
         let slab = SlabRay::new(ray, self.magnitude);
         let mut best = None;
         match &self.nodes {
-            Nodes::Bvh2(b, pairs, root) => traverse_pairs(pairs, *root, root_box(b), &slab, ray.t_max, |first, count, t_best| {
-                for slot in first..first + count {
-                    self.offer(slot, ray, &rd, &mut best, t_best);
-                }
-                false
-            }),
+            Nodes::Bvh2(b, pairs, root) => {
+                traverse_pairs(pairs, *root, root_box(b), &slab, ray.t_max, |first, count, t_best| {
+                    for slot in first..first + count {
+                        self.offer(slot, ray, &rd, &mut best, t_best);
+                    }
+                    false
+                })
+            }
             Nodes::Cwbvh(b) => traverse_cwbvh(&b.nodes, &WideRay::new(&slab), ray.t_max, |slot, t_best| {
                 self.offer(slot, ray, &rd, &mut best, t_best);
                 false
@@ -414,10 +414,12 @@ impl<I: TriangleIntersector> RayAccelerator for BvhAccelerator<I> {
         let slab = SlabRay::new(ray, self.magnitude);
         let mut hit = false;
         match &self.nodes {
-            Nodes::Bvh2(b, pairs, root) => traverse_pairs(pairs, *root, root_box(b), &slab, ray.t_max, |first, count, _| {
-                hit = (first..first + count).any(|slot| self.test_slot(slot, ray, &rd, ray.t_max).is_some());
-                hit
-            }),
+            Nodes::Bvh2(b, pairs, root) => {
+                traverse_pairs(pairs, *root, root_box(b), &slab, ray.t_max, |first, count, _| {
+                    hit = (first..first + count).any(|slot| self.test_slot(slot, ray, &rd, ray.t_max).is_some());
+                    hit
+                })
+            }
             Nodes::Cwbvh(b) => traverse_cwbvh(&b.nodes, &WideRay::new(&slab), ray.t_max, |slot, _| {
                 hit = self.test_slot(slot, ray, &rd, ray.t_max).is_some();
                 hit

@@ -17,7 +17,7 @@ pub struct SplitMix64(pub u64);
 
 impl SplitMix64 {
     /// The next 64 bits.
-    pub fn next(&mut self) -> u64 {
+    pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -26,7 +26,7 @@ impl SplitMix64 {
     }
     /// `(next >> 40) · 2⁻²⁴` ∈ [0, 1).
     pub fn uniform(&mut self) -> f32 {
-        (self.next() >> 40) as f32 * (1.0 / 16_777_216.0)
+        (self.next_u64() >> 40) as f32 * (1.0 / 16_777_216.0)
     }
 }
 
@@ -79,4 +79,3 @@ pub fn shadow_rays(geometry: &Geometry, accel: &impl RayAccelerator, primary: &[
         })
         .collect()
 }
-

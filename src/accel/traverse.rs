@@ -149,8 +149,9 @@ impl WideRay {
         let mask = glam::BVec3A::new(neg[0], neg[1], neg[2]);
         let o_near = Vec3A::select(mask, s.o_max, s.o_min);
         let o_far = Vec3A::select(mask, s.o_min, s.o_max);
-        let oct_inv4 =
-            (if neg[0] { 0 } else { 0x04040404 }) | (if neg[1] { 0 } else { 0x02020202 }) | (if neg[2] { 0 } else { 0x01010101 });
+        let oct_inv4 = (if neg[0] { 0 } else { 0x04040404 })
+            | (if neg[1] { 0 } else { 0x02020202 })
+            | (if neg[2] { 0 } else { 0x01010101 });
         WideRay { o_near, o_far, inv: s.inv, neg, t_min: s.t_min, oct_inv4 }
     }
 

@@ -163,7 +163,10 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
         if let Some((_, s)) = accel.bvh_info() {
             println!("  tree: {} nodes, {} primitive slots, depth {}", s.nodes, s.slots, s.depth);
         }
-        println!("  {:<11} {:>10} {:>10} {:>7} {:>8} {:>10}", "rays", "per pass", "hits", "passes", "seconds", "Mrays/s");
+        println!(
+            "  {:<11} {:>10} {:>10} {:>7} {:>8} {:>10}",
+            "rays", "per pass", "hits", "passes", "seconds", "Mrays/s"
+        );
         for f in &figures {
             println!(
                 "  {:<11} {:>10} {:>10} {:>7} {:>8.2} {:>10.3}",

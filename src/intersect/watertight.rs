@@ -146,8 +146,7 @@ mod tests {
         if !(t >= ray.t_min && t <= t_max) {
             return None;
         }
-        if !crate::intersect::hit_is_plausible(tri[0].min(tri[1]).min(tri[2]), tri[0].max(tri[1]).max(tri[2]), ray, t)
-        {
+        if !crate::intersect::hit_is_plausible(tri[0].min(tri[1]).min(tri[2]), tri[0].max(tri[1]).max(tri[2]), ray, t) {
             return None;
         }
         Some((t, v * (1.0 / det), w * (1.0 / det)))
