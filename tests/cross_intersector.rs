@@ -94,14 +94,13 @@ fn only_the_watertight_test_never_leaks() {
 
 #[derive(Default, Debug)]
 struct Disagreement {
-    rays: usize,
     hit_miss: usize,
     prim: usize,
     t_over_1e4: usize,
 }
 
 fn compare<A: RayAccelerator, B: RayAccelerator>(a: &A, b: &B, rays: &[Ray]) -> Disagreement {
-    let mut d = Disagreement { rays: rays.len(), ..Default::default() };
+    let mut d = Disagreement::default();
     for r in rays {
         match (a.closest_hit(r), b.closest_hit(r)) {
             (Some(x), Some(y)) => {
@@ -141,7 +140,7 @@ fn intersectors_agree_except_on_a_tiny_set() {
         ("moller vs watertight", compare(&moller, &water, &rays)),
         ("plane vs moller", compare(&plane, &moller, &rays)),
     ] {
-        println!("{name}: {d:?}");
+        println!("{name}, of {} rays: {d:?}", rays.len());
         // Measured on this mesh: at most a few dozen of 131,072 rays per figure (see BENCHMARKS.md).
         let bound = rays.len() / 1000;
         assert!(d.hit_miss <= bound && d.prim <= bound && d.t_over_1e4 <= bound, "{name}: {d:?}");
