@@ -14,6 +14,7 @@ fn main() {
         Some(Command::Gallery(args)) => cli::gallery::run(args),
         Some(Command::Converge(args)) => cli::converge::run(args),
         Some(Command::Stress(args)) => cli::stress::run(args),
+        Some(Command::Bench(args)) => cli::bench::run(args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -246,7 +246,7 @@ fn hit_is_nan(h: &crate::ray::Hit) -> bool {
 fn watertight_cell<I: TriangleIntersector>(mesh: &TestMesh, accel_kind: AccelKind, cfg: &StressConfig) -> StressRow {
     let start = Instant::now();
     let geometry = mesh.geometry();
-    let accel = Accelerator::build(&geometry, &AccelConfig { kind: accel_kind, intersector: kind_of::<I>() });
+    let accel = Accelerator::build(&geometry, &AccelConfig { kind: accel_kind, intersector: kind_of::<I>(), ..Default::default() });
     let tris = prepare::<I>(&geometry.triangles);
     // Adjacency: shared edges and vertex fans.
     let mut edges: HashMap<(u32, u32), Vec<u32>> = HashMap::new();
@@ -437,7 +437,7 @@ fn probe(scene: &PreparedScene, cam: &Camera, (w, h): (u32, u32), row: &mut Stre
 }
 
 fn far_cells<I: TriangleIntersector>(accel: AccelKind, cfg: &StressConfig) -> Vec<StressRow> {
-    let config = AccelConfig { kind: accel, intersector: kind_of::<I>() };
+    let config = AccelConfig { kind: accel, intersector: kind_of::<I>(), ..Default::default() };
     let settings = RenderSettings { width: cfg.image.0, height: cfg.image.1, samples: 1, jitter: false, ..Default::default() };
     let render = |offset: f32, row: &mut StressRow| {
         let scene = far_scene(Vec3::splat(offset)).prepare(&config).expect("the far scene is valid");
@@ -568,7 +568,7 @@ fn reintersect_cell<I: TriangleIntersector>(offset: Offset, cfg: &StressConfig) 
 /// `tiny 1e-6`, `huge 1e6`, `degenerate`, `nan/inf`.
 fn edge_case_cells<I: TriangleIntersector>(accel_kind: AccelKind, cfg: &StressConfig) -> Vec<StressRow> {
     let build = |tris: Vec<[Vec3A; 3]>, spheres: Vec<Sphere>| {
-        Accelerator::build(&Geometry { triangles: tris, spheres }, &AccelConfig { kind: accel_kind, intersector: kind_of::<I>() })
+        Accelerator::build(&Geometry { triangles: tris, spheres }, &AccelConfig { kind: accel_kind, intersector: kind_of::<I>(), ..Default::default() })
     };
     let mut rng = Rng::new(0xED6E);
     let n = (cfg.rays / 20).max(1000);
@@ -727,7 +727,7 @@ fn edge_case_cells<I: TriangleIntersector>(accel_kind: AccelKind, cfg: &StressCo
     junk.indices = vec![[0, 1, 2], [3, 1, 2], [4, 5, 1], [4, 6, 7], [4, 4, 4], [8, 10, 9]];
     scene.meshes.push(junk);
     let settings = RenderSettings { width: cfg.image.0 / 2, height: cfg.image.1 / 2, samples: 2, ..Default::default() };
-    match scene.prepare(&AccelConfig { kind: accel_kind, intersector: kind_of::<I>() }) {
+    match scene.prepare(&AccelConfig { kind: accel_kind, intersector: kind_of::<I>(), ..Default::default() }) {
         Ok(prepared) => {
             let (film, rays) = WhittedTracer::new(&prepared, prepared.scene.cameras[0], settings).compute_image(None);
             row.rays += rays.total();

@@ -3,6 +3,7 @@
 
 pub mod gallery;
 pub mod converge;
+pub mod bench;
 pub mod info;
 pub mod parse;
 pub mod render;
@@ -10,6 +11,7 @@ pub mod stress;
 
 use clap::{Args, Parser, Subcommand};
 use glam::Vec3;
+use prtracer::accel::{BvhLayout, BvhOptions, BvhQuality};
 use prtracer::{AccelKind, Aov, Brdf, Color, IntersectorKind};
 use std::path::PathBuf;
 
@@ -35,6 +37,8 @@ pub enum Command {
     Converge(converge::ConvergeArgs),
     /// Numerical stability stress suite: leaks, false hits, self-intersection, acne, NaN.
     Stress(stress::StressArgs),
+    /// Time the accelerator build and primary, shadow and incoherent ray queries.
+    Bench(BenchArgs),
 }
 
 /// Options shared by every command that loads a scene.
@@ -122,6 +126,8 @@ pub struct RenderArgs {
     /// ashikhmin-shirley, lafortune (keys and defaults: README, "BRDFs").
     #[arg(long, value_parser = |s: &str| s.parse::<Brdf>().map(Box::new), value_name = "NAME[:KEY=VALUE,...]")]
     pub brdf: Option<Box<Brdf>>,
+    #[command(flatten)]
+    pub bvh: BvhArgs,
     /// Write the render summary as JSON.
     #[arg(long, value_name = "FILE.json")]
     pub stats: Option<PathBuf>,
@@ -137,6 +143,25 @@ impl Default for RenderArgs {
             Some(Command::Render(r)) => r,
             _ => unreachable!("'render' parses as the render command"),
         }
+    }
+}
+
+/// BVH layout and build preset (used when the accelerator is, or `auto` picks, a BVH).
+#[derive(Args, Debug, Clone, Copy, Default)]
+pub struct BvhArgs {
+    /// BVH node layout: bvh2 or cwbvh (default: the measured fastest, see BENCHMARKS.md).
+    #[arg(long = "bvh-layout", value_parser = |s: &str| s.parse::<BvhLayout>(), value_name = "LAYOUT")]
+    pub layout: Option<BvhLayout>,
+    /// BVH build preset: fastest, fast, medium or slow (default: medium).
+    #[arg(long = "bvh-quality", value_parser = |s: &str| s.parse::<BvhQuality>(), value_name = "PRESET")]
+    pub quality: Option<BvhQuality>,
+}
+
+impl BvhArgs {
+    /// The options, defaults filled in.
+    pub fn options(&self) -> BvhOptions {
+        let d = BvhOptions::default();
+        BvhOptions { layout: self.layout.unwrap_or(d.layout), quality: self.quality.unwrap_or(d.quality) }
     }
 }
 
@@ -162,4 +187,50 @@ pub struct GalleryArgs {
     /// No summary line.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// `bench` options.
+#[derive(Args, Debug, Clone)]
+pub struct BenchArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Camera overrides; the first `--light` is the shadow rays' point light (default: the
+    /// scene's default light position).
+    #[command(flatten)]
+    pub view: ViewArgs,
+    /// Primary-ray image size.
+    #[arg(long, value_parser = parse::size, default_value = "1024x768", value_name = "WxH")]
+    pub size: (u32, u32),
+    /// Accelerator.
+    #[arg(long, default_value = "auto", value_parser = |s: &str| s.parse::<AccelKind>())]
+    pub accel: AccelKind,
+    /// Ray–triangle intersector.
+    #[arg(long, default_value = "watertight", value_parser = |s: &str| s.parse::<IntersectorKind>())]
+    pub intersector: IntersectorKind,
+    #[command(flatten)]
+    pub bvh: BvhArgs,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024), value_name = "N")]
+    pub threads: Option<u32>,
+    /// Number of incoherent rays.
+    #[arg(long, default_value_t = 1_000_000, value_name = "N")]
+    pub incoherent: usize,
+    /// Seed of the incoherent rays (splitmix64).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Each ray set repeats whole passes until at least this many seconds.
+    #[arg(long, default_value_t = 1.0, value_name = "S")]
+    pub min_time: f64,
+    /// Builds to take the median build time of.
+    #[arg(long, default_value_t = 3, value_name = "N")]
+    pub build_repeats: usize,
+    /// Use at most N rays of each set, evenly spread (for the O(n) list on large scenes).
+    #[arg(long, value_name = "N")]
+    pub ray_limit: Option<usize>,
+    /// Ray sets to time.
+    #[arg(long, value_delimiter = ',', default_value = "primary,shadow,incoherent", value_name = "LIST")]
+    pub rays: Vec<String>,
+    /// One JSON object per ray set and line instead of the table.
+    #[arg(long)]
+    pub json: bool,
 }

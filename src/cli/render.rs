@@ -114,7 +114,7 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
         }
     }
     let camera = camera_and_lights(&mut scene, &args.view)?;
-    let config = AccelConfig { kind: args.accel, intersector: args.intersector };
+    let config = AccelConfig { kind: args.accel, intersector: args.intersector, bvh: args.bvh.options() };
     let prepared = scene.prepare(&config)?;
     let c = prepared.counts;
     if !args.quiet {
@@ -154,7 +154,7 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
         seconds,
         rays,
         mrays_per_s: rays.total() as f64 / seconds.max(1e-9) / 1e6,
-        accel: prepared.accel.kind().name().to_string(),
+        accel: prepared.accel.describe(),
         intersector: prepared.accel.intersector().name().to_string(),
         build_ms: prepared.build_time.as_secs_f64() * 1e3,
         triangles: c.triangles,
