@@ -824,3 +824,45 @@ fn material_eval_takes_local_x_from_the_intersection_tangent() {
     let tilted = m.eval_brdf(&at(Some(Vec3A::new(1.0, 0.7, 0.0))), light).r;
     assert!((tilted - along).abs() <= 1e-5 * along, "{tilted} vs {along}");
 }
+
+proptest::proptest! {
+    #[test]
+    fn the_parser_never_panics(spec in "\\PC{0,48}") {
+        let _ = spec.parse::<Brdf>();
+    }
+
+    #[test]
+    fn any_spec_built_from_valid_keys_parses_and_round_trips(
+        name in proptest::sample::select(BRDF_NAMES.to_vec()),
+        picks in proptest::collection::vec((0usize..8, 0.0f32..=1.0), 0..4),
+    ) {
+        // Numeric keys with a value in [0, 1] scaled into each key's range.
+        let keys: Vec<&str> = Brdf::keys(name).unwrap().iter().map(|k| k.key).collect();
+        let mut items = Vec::new();
+        for (i, x) in picks {
+            if keys.is_empty() {
+                break;
+            }
+            let key = keys[i % keys.len()];
+            let value = match (name, key) {
+                (_, "normalized" | "fresnel" | "reemit") => (if x < 0.5 { "false" } else { "true" }).to_string(),
+                (_, "d") => (if x < 0.5 { "ggx" } else { "beckmann" }).to_string(),
+                (_, "g") => (if x < 0.5 { "v-cavity" } else { "smith" }).to_string(),
+                (_, "diffuse") => (if x < 0.5 { "gltf" } else { "coupled" }).to_string(),
+                (_, "norm") => (if x < 0.5 { "gmd" } else { "ward" }).to_string(),
+                (_, "layers") => (if x < 0.5 { "1" } else { "2" }).to_string(),
+                (_, "r2" | "p2") => continue, // need layers=2
+                (_, "n" | "nu" | "nv") => format!("{}", x * 1000.0),
+                (_, "cx" | "cy" | "cz") => format!("{}", 2.0 * x - 1.0),
+                (_, "sigma") => format!("{}", x * 1.5),
+                (_, "p" | "alpha" | "ax" | "ay") => format!("{}", 0.001 + 0.999 * x),
+                _ => format!("{x}"),
+            };
+            items.push(format!("{key}={value}"));
+        }
+        let spec = format!("{name}:{}", items.join(","));
+        let b: Brdf = spec.parse().map_err(|e| proptest::test_runner::TestCaseError::fail(format!("{spec}: {e}")))?;
+        proptest::prop_assert_eq!(b.name(), name);
+        proptest::prop_assert_eq!(b.to_string().parse::<Brdf>().unwrap(), b);
+    }
+}
