@@ -116,7 +116,7 @@ pub const SCHLICK_TWO_LAYER_MAX_ALBEDO: f32 = 1.025;
 /// See [`SchlickLayer`] for the factors. Reciprocal (every factor is symmetric in wi, wo).
 ///
 /// Energy (measured by the tests in `brdf/tests.rs`, `C = 1`): one layer conserves it, and
-/// loses much — its directional albedo is at most about 0.5 for `0.1 ≤ r ≤ 0.75`, because the
+/// loses much — its directional albedo is at most 0.45–0.56 for `0.1 ≤ r ≤ 0.75`, because the
 /// Dirac part `c` is not in `eval`, there is no re-emission, and `G(v) = v/(r − rv + v)` masks
 /// more than Smith's function of the GGX distribution `Z` stands for; `r = 1` is exactly
 /// Lambertian (albedo `C`). Two layers over a white bottom layer slightly exceed 1 at grazing view
