@@ -120,7 +120,13 @@ impl SweepPoint {
 }
 
 /// Renders `sampling` once with seed `seed`: the film, the tracing time and the ray counts.
-pub fn render(scene: &PreparedScene, camera: Camera, base: &RenderSettings, sampling: Sampling, seed: u64) -> (Film, f64, RayCounts) {
+pub fn render(
+    scene: &PreparedScene,
+    camera: Camera,
+    base: &RenderSettings,
+    sampling: Sampling,
+    seed: u64,
+) -> (Film, f64, RayCounts) {
     let settings = RenderSettings { seed, ..sampling.settings(base) };
     let tracer = WhittedTracer::new(scene, camera, settings);
     let start = Instant::now();
@@ -134,6 +140,7 @@ pub const REFERENCE_SEED: u64 = 0x5EED_0000_0F0F_F00D;
 /// Runs the sweep: `repeats` rounds, each rendering every setting once (interleaved, so that slow
 /// drifts of a shared machine affect all settings alike), each render compared with `reference`.
 /// `progress(done, total, sampling, run)` is called after each render.
+#[allow(clippy::too_many_arguments)] // one call site (the command); a struct would only rename them
 pub fn sweep(
     scene: &PreparedScene,
     camera: Camera,
@@ -293,7 +300,15 @@ pub fn write_plot(path: &Path, title: &str, points: &[SweepPoint]) -> Result<()>
                             Sampling::Uniform(n) => format!("{n}"),
                             Sampling::Adaptive(a) => format!("{}", a.threshold),
                         };
-                        Some(PlotPoint { x: t.median, x_lo: t.min, x_hi: t.max, y: e.median, y_lo: e.min, y_hi: e.max, label })
+                        Some(PlotPoint {
+                            x: t.median,
+                            x_lo: t.min,
+                            x_hi: t.max,
+                            y: e.median,
+                            y_lo: e.min,
+                            y_hi: e.max,
+                            label,
+                        })
                     })
                     .collect(),
             })
@@ -321,9 +336,8 @@ pub fn write_plot(path: &Path, title: &str, points: &[SweepPoint]) -> Result<()>
             series: series(&|p| p.flip()),
         });
     }
-    let mut caption = vec![
-        "median of the repeats, bars: min..max; labels: N of NxN (blue), contrast threshold (red)".to_string(),
-    ];
+    let mut caption =
+        vec!["median of the repeats, bars: min..max; labels: N of NxN (blue), contrast threshold (red)".to_string()];
     caption.extend(match_lines(points));
     write_loglog_png(path, &panels, (520, 420), &caption)
 }

@@ -88,14 +88,14 @@ fn draw_panel(area: &Area<'_>, panel: &PlotPanel) -> DrawResult {
     let positive = |v: f64| v.is_finite() && v > 0.0;
     let pts = || panel.series.iter().flat_map(|s| s.points.iter()).filter(|p| positive(p.x) && positive(p.y));
     let fold = |f: &dyn Fn(&PlotPoint) -> [f64; 3]| {
-        pts().flat_map(|p| f(p)).filter(|&v| positive(v)).fold((f64::INFINITY, 0.0f64), |(lo, hi), v| (lo.min(v), hi.max(v)))
+        pts().flat_map(f).filter(|&v| positive(v)).fold((f64::INFINITY, 0.0f64), |(lo, hi), v| (lo.min(v), hi.max(v)))
     };
     let (mut x0, mut x1) = fold(&|p| [p.x, p.x_lo, p.x_hi]);
     let (mut y0, mut y1) = fold(&|p| [p.y, p.y_lo, p.y_hi]);
-    if !(x0 < x1) {
+    if x0.partial_cmp(&x1) != Some(std::cmp::Ordering::Less) {
         (x0, x1) = (if x0.is_finite() { x0 * 0.5 } else { 0.1 }, if x1 > 0.0 { x1 * 2.0 } else { 10.0 });
     }
-    if !(y0 < y1) {
+    if y0.partial_cmp(&y1) != Some(std::cmp::Ordering::Less) {
         (y0, y1) = (if y0.is_finite() { y0 * 0.5 } else { 0.1 }, if y1 > 0.0 { y1 * 2.0 } else { 10.0 });
     }
     let (x0, x1, y0, y1) = (x0 / 1.3, x1 * 1.3, y0 / 1.3, y1 * 1.3);
@@ -119,15 +119,22 @@ fn draw_panel(area: &Area<'_>, panel: &PlotPanel) -> DrawResult {
         let color = RGBColor(s.color.0, s.color.1, s.color.2);
         let pts: Vec<&PlotPoint> = s.points.iter().filter(|p| positive(p.x) && positive(p.y)).collect();
         chart
-            .draw_series(LineSeries::new(pts.iter().map(|p| (p.x, p.y)), plotters::style::Color::stroke_width(&color, 2)))?
+            .draw_series(LineSeries::new(
+                pts.iter().map(|p| (p.x, p.y)),
+                plotters::style::Color::stroke_width(&color, 2),
+            ))?
             .label(s.name.as_str())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], plotters::style::Color::stroke_width(&color, 2)));
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], plotters::style::Color::stroke_width(&color, 2))
+            });
         for p in &pts {
             let bars = [
                 vec![(p.x_lo.max(x0), p.y), (p.x_hi.max(x0), p.y)],
                 vec![(p.x, p.y_lo.max(y0)), (p.x, p.y_hi.max(y0))],
             ];
-            chart.draw_series(bars.into_iter().map(|b| PathElement::new(b, plotters::style::Color::stroke_width(&color, 1))))?;
+            chart.draw_series(
+                bars.into_iter().map(|b| PathElement::new(b, plotters::style::Color::stroke_width(&color, 1))),
+            )?;
             chart.draw_series(std::iter::once(Circle::new((p.x, p.y), 4, color.filled())))?;
             chart.draw_series(std::iter::once(
                 EmptyElement::at((p.x, p.y)) + Text::new(p.label.clone(), (6, 4), ("sans-serif", 8).into_font()),
@@ -289,12 +296,24 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("prtracer-plot-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("p.png");
-        let pt = |x: f64, y: f64| PlotPoint { x, x_lo: x * 0.9, x_hi: x * 1.1, y, y_lo: y * 0.8, y_hi: y * 1.2, label: "a".into() };
+        let pt = |x: f64, y: f64| PlotPoint {
+            x,
+            x_lo: x * 0.9,
+            x_hi: x * 1.1,
+            y,
+            y_lo: y * 0.8,
+            y_hi: y * 1.2,
+            label: "a".into(),
+        };
         let panel = PlotPanel {
             title: "T".into(),
             x_label: "seconds".into(),
             y_label: "rmse".into(),
-            series: vec![PlotSeries { name: "s".into(), color: (200, 0, 0), points: vec![pt(0.1, 0.1), pt(1.0, 0.01)] }],
+            series: vec![PlotSeries {
+                name: "s".into(),
+                color: (200, 0, 0),
+                points: vec![pt(0.1, 0.1), pt(1.0, 0.01)],
+            }],
         };
         write_loglog_png(&path, &[panel.clone(), panel], (300, 240), &["caption".into()]).unwrap();
         let img = image::open(&path).unwrap().into_rgb8();

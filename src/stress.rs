@@ -205,7 +205,13 @@ impl TestMesh {
     /// The cube [−1, 1]³ as 12 triangles sharing 8 vertices.
     pub fn cube() -> TestMesh {
         let positions = (0..8)
-            .map(|i| Vec3A::new(if i & 1 == 0 { -1.0 } else { 1.0 }, if i & 2 == 0 { -1.0 } else { 1.0 }, if i & 4 == 0 { -1.0 } else { 1.0 }))
+            .map(|i| {
+                Vec3A::new(
+                    if i & 1 == 0 { -1.0 } else { 1.0 },
+                    if i & 2 == 0 { -1.0 } else { 1.0 },
+                    if i & 4 == 0 { -1.0 } else { 1.0 },
+                )
+            })
             .collect();
         let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
         let indices = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
@@ -270,14 +276,22 @@ fn watertight_cell<I: TriangleIntersector>(mesh: &TestMesh, accel_kind: AccelKin
             note = format!("list accelerator: {rays} rays to bound the run time");
         }
     }
-    let (lo, hi) = mesh.positions.iter().fold((Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY)), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+    let (lo, hi) = mesh
+        .positions
+        .iter()
+        .fold((Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY)), |(lo, hi), &p| (lo.min(p), hi.max(p)));
     let size = (hi - lo).length();
     let centre = if mesh.star_shaped { mesh.centre } else { (lo + hi) * 0.5 };
     let mut rng = Rng::new(0x57E55 ^ mesh.indices.len() as u64);
     let mut row = StressRow { rays, note, ..Default::default() };
     // Area-weighted face normals (outward for the consistently wound test meshes; for other
     // meshes only their sum around a vertex or edge is used, as the direction to come from).
-    let face_n: Vec<Vec3A> = (0..mesh.indices.len()).map(|t| { let [a, b, c] = mesh.triangle(t); (b - a).cross(c - a) }).collect();
+    let face_n: Vec<Vec3A> = (0..mesh.indices.len())
+        .map(|t| {
+            let [a, b, c] = mesh.triangle(t);
+            (b - a).cross(c - a)
+        })
+        .collect();
     for i in 0..rays {
         let category = i % 4;
         if category == 3 && mesh.star_shaped {
@@ -327,18 +341,31 @@ fn watertight_cell<I: TriangleIntersector>(mesh: &TestMesh, accel_kind: AccelKin
         let to = target - o;
         let dist = to.length();
         let r = Ray::new(o, to / dist);
-        let fan_desc = || fan.iter().map(|&t| format!("{}: {:?}", t, mesh.triangle(t as usize))).collect::<Vec<_>>().join(", ");
+        let fan_desc =
+            || fan.iter().map(|&t| format!("{}: {:?}", t, mesh.triangle(t as usize))).collect::<Vec<_>>().join(", ");
         match accel.closest_hit(&r) {
             None => {
                 row.leaks += 1;
-                row.record(|| format!("{} ray aimed at {target} missed: {r}; triangles there {}", if inside { "inside" } else { "outside" }, fan_desc()));
+                row.record(|| {
+                    format!(
+                        "{} ray aimed at {target} missed: {r}; triangles there {}",
+                        if inside { "inside" } else { "outside" },
+                        fan_desc()
+                    )
+                });
             }
             Some(h) if hit_is_nan(&h) => row.nan += 1,
             Some(h) => {
                 // 1e-4 relative: far above the rounding of the aim, far below any real gap.
                 if h.t > dist * (1.0 + 1e-4) {
                     row.leaks += 1;
-                    row.record(|| format!("{} ray aimed at {target} (t {dist}) went through to {h}: {r}; triangles there {}", if inside { "inside" } else { "outside" }, fan_desc()));
+                    row.record(|| {
+                        format!(
+                            "{} ray aimed at {target} (t {dist}) went through to {h}: {r}; triangles there {}",
+                            if inside { "inside" } else { "outside" },
+                            fan_desc()
+                        )
+                    });
                 } else if inside && h.t < dist * (1.0 - 1e-4) {
                     row.false_hits += 1;
                     row.record(|| format!("inside ray aimed at {target} (t {dist}) hit earlier: {h}: {r}"));
@@ -377,7 +404,8 @@ pub fn far_scene(offset: Vec3) -> Scene {
     let box_m = scene.add_material(Material::diffuse("box", Color::new(0.8, 0.3, 0.2)));
     let mirror = scene.add_material(Material::mirror("mirror", Color::splat(0.1), 0.8));
     let mut floor = Mesh::new("floor", floor_m);
-    let (a, b, c, d) = (Vec3::new(-8.0, 0.0, -8.0), Vec3::new(-8.0, 0.0, 8.0), Vec3::new(8.0, 0.0, 8.0), Vec3::new(8.0, 0.0, -8.0));
+    let (a, b, c, d) =
+        (Vec3::new(-8.0, 0.0, -8.0), Vec3::new(-8.0, 0.0, 8.0), Vec3::new(8.0, 0.0, 8.0), Vec3::new(8.0, 0.0, -8.0));
     floor.positions = vec![a, b, c, d];
     floor.indices = vec![[0, 1, 2], [0, 2, 3]];
     let cube = TestMesh::cube();
@@ -398,7 +426,12 @@ pub fn far_scene(offset: Vec3) -> Scene {
 }
 
 /// Per pixel centre: primary hit (primitive) and, for each light, whether the hit is lit.
-fn probe(scene: &PreparedScene, cam: &Camera, (w, h): (u32, u32), row: &mut StressRow) -> Vec<Option<(u32, Vec<bool>)>> {
+fn probe(
+    scene: &PreparedScene,
+    cam: &Camera,
+    (w, h): (u32, u32),
+    row: &mut StressRow,
+) -> Vec<Option<(u32, Vec<bool>)>> {
     let mut out = Vec::with_capacity((w * h) as usize);
     for y in 0..h {
         for x in 0..w {
@@ -438,7 +471,8 @@ fn probe(scene: &PreparedScene, cam: &Camera, (w, h): (u32, u32), row: &mut Stre
 
 fn far_cells<I: TriangleIntersector>(accel: AccelKind, cfg: &StressConfig) -> Vec<StressRow> {
     let config = AccelConfig { kind: accel, intersector: kind_of::<I>() };
-    let settings = RenderSettings { width: cfg.image.0, height: cfg.image.1, samples: 1, jitter: false, ..Default::default() };
+    let settings =
+        RenderSettings { width: cfg.image.0, height: cfg.image.1, samples: 1, jitter: false, ..Default::default() };
     let render = |offset: f32, row: &mut StressRow| {
         let scene = far_scene(Vec3::splat(offset)).prepare(&config).expect("the far scene is valid");
         let cam = scene.scene.cameras[0];
@@ -568,7 +602,10 @@ fn reintersect_cell<I: TriangleIntersector>(offset: Offset, cfg: &StressConfig) 
 /// `tiny 1e-6`, `huge 1e6`, `degenerate`, `nan/inf`.
 fn edge_case_cells<I: TriangleIntersector>(accel_kind: AccelKind, cfg: &StressConfig) -> Vec<StressRow> {
     let build = |tris: Vec<[Vec3A; 3]>, spheres: Vec<Sphere>| {
-        Accelerator::build(&Geometry { triangles: tris, spheres }, &AccelConfig { kind: accel_kind, intersector: kind_of::<I>() })
+        Accelerator::build(
+            &Geometry { triangles: tris, spheres },
+            &AccelConfig { kind: accel_kind, intersector: kind_of::<I>() },
+        )
     };
     let mut rng = Rng::new(0xED6E);
     let n = (cfg.rays / 20).max(1000);
@@ -619,7 +656,9 @@ fn edge_case_cells<I: TriangleIntersector>(accel_kind: AccelKind, cfg: &StressCo
     // Tiny and huge: the unit triangle scaled by 1e-6 (at the origin and at (1, 1, 1), where
     // 1e-6 is ~8 units in the last place) and by 1e6; rays at interior points must hit, rays at
     // points 10 % outside must miss.
-    for (name, scale, at) in [("tiny 1e-6", 1e-6f32, Vec3A::ZERO), ("tiny 1e-6 at 1", 1e-6, Vec3A::ONE), ("huge 1e6", 1e6, Vec3A::ZERO)] {
+    for (name, scale, at) in
+        [("tiny 1e-6", 1e-6f32, Vec3A::ZERO), ("tiny 1e-6 at 1", 1e-6, Vec3A::ONE), ("huge 1e6", 1e6, Vec3A::ZERO)]
+    {
         let start = Instant::now();
         let tri = [unit[0].map(|p| at + p * scale)];
         let accel = build(tri.to_vec(), vec![]);
@@ -657,23 +696,30 @@ fn edge_case_cells<I: TriangleIntersector>(accel_kind: AccelKind, cfg: &StressCo
     // because its f32 area is zero.
     let direct = prepare::<I>(&degenerate[..3]);
     let mut row = StressRow { test: "degenerate".into(), ..Default::default() };
+    let mut direct_row =
+        StressRow { test: "degenerate direct".into(), note: "the intersector alone".into(), ..Default::default() };
     for _ in 0..n {
         let target = Vec3A::new(2.0 * rng.f32(), 0.0, 0.0) + Vec3A::ONE * (rng.below(3) as f32 * 0.5 * rng.f32());
         let o = target + rng.direction() * 3.0;
         let r = Ray::new(o, (target - o).normalize());
         check(&mut row, &accel, &r, false);
         let rd = I::prepare_ray(&r);
-        for t in &direct {
-            row.rays += 1;
+        for (k, t) in direct.iter().enumerate() {
+            direct_row.rays += 1;
             match I::intersect(t, &r, &rd, f32::INFINITY) {
-                Some((t, u, v)) if t.is_nan() || u.is_nan() || v.is_nan() => row.nan += 1,
-                Some(_) => row.false_hits += 1,
+                Some((t, u, v)) if t.is_nan() || u.is_nan() || v.is_nan() => direct_row.nan += 1,
+                Some(h) => {
+                    direct_row.false_hits += 1;
+                    direct_row.record(|| format!("{r} hit degenerate triangle {:?} at {h:?}", degenerate[k]));
+                }
                 None => {}
             }
         }
     }
     row.seconds = start.elapsed().as_secs_f64();
+    direct_row.seconds = row.seconds;
     rows.push(row);
+    rows.push(direct_row);
 
     // NaN/Inf: rays with NaN or infinite origins, directions or ranges, zero directions, against a
     // scene whose vertex data also holds NaN and Inf; and a render of such a scene.
@@ -790,7 +836,19 @@ pub fn table(rows: &[StressRow]) -> String {
     for r in rows {
         s.push_str(&format!(
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.2} | {} |\n",
-            r.test, r.intersector, r.accel, r.rays, r.leaks, r.false_hits, r.double_hits, r.self_hits, r.acne, r.nan, r.far_offsets, r.seconds, r.note
+            r.test,
+            r.intersector,
+            r.accel,
+            r.rays,
+            r.leaks,
+            r.false_hits,
+            r.double_hits,
+            r.self_hits,
+            r.acne,
+            r.nan,
+            r.far_offsets,
+            r.seconds,
+            r.note
         ));
     }
     s
@@ -815,7 +873,12 @@ mod tests {
                 assert_eq!(edges.get(&(b, a)), Some(&1), "{}: edge {a}-{b} has no twin", m.name);
             }
             // Outward winding: the signed volume (divergence theorem) is positive.
-            let vol: f32 = (0..m.indices.len()).map(|t| { let [a, b, c] = m.triangle(t); a.dot(b.cross(c)) / 6.0 }).sum();
+            let vol: f32 = (0..m.indices.len())
+                .map(|t| {
+                    let [a, b, c] = m.triangle(t);
+                    a.dot(b.cross(c)) / 6.0
+                })
+                .sum();
             assert!(vol > 0.0, "{}: volume {vol}", m.name);
         }
         assert_eq!(TestMesh::cube().indices.len(), 12);
@@ -825,7 +888,12 @@ mod tests {
     #[test]
     fn cube_volume_is_eight() {
         let m = TestMesh::cube();
-        let vol: f32 = (0..12).map(|t| { let [a, b, c] = m.triangle(t); a.dot(b.cross(c)) / 6.0 }).sum();
+        let vol: f32 = (0..12)
+            .map(|t| {
+                let [a, b, c] = m.triangle(t);
+                a.dot(b.cross(c)) / 6.0
+            })
+            .sum();
         assert!((vol - 8.0).abs() < 1e-5, "{vol}");
     }
 }

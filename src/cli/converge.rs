@@ -16,29 +16,29 @@ pub struct ConvergeArgs {
     #[command(flatten)]
     pub view: ViewArgs,
     /// Image size (kept small: every setting is rendered `--repeats` times).
-    #[arg(long, value_parser = parse::size, default_value = "160x120", value_name = "WxH")]
+    #[arg(long, value_parser = parse::size, default_value = "128x96", value_name = "WxH")]
     pub size: (u32, u32),
     /// Read the reference image (linear .pfm or .exr of the same size) instead of rendering it.
     #[arg(long, value_name = "FILE")]
     pub reference: Option<PathBuf>,
     /// N for the N×N uniform reference render.
-    #[arg(long, default_value_t = 24, value_parser = clap::value_parser!(u32).range(1..=256), value_name = "N")]
+    #[arg(long, default_value_t = 32, value_parser = clap::value_parser!(u32).range(1..=256), value_name = "N")]
     pub reference_samples: u32,
     /// Uniform N×N settings to sweep.
     #[arg(long, value_delimiter = ',', default_value = "1,2,3,4,6,8", value_name = "N,..")]
     pub uniform: Vec<u32>,
     /// Adaptive contrast thresholds to sweep.
-    #[arg(long, value_delimiter = ',', default_value = "0.1,0.05,0.02,0.01", value_parser = parse::threshold, value_name = "T,..")]
+    #[arg(long, value_delimiter = ',', default_value = "0.1,0.02", value_parser = parse::threshold, value_name = "T,..")]
     pub thresholds: Vec<f32>,
     /// Adaptive: N for the N×N coarse pass.
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=64), value_name = "N")]
     pub adaptive_base: u32,
     /// Adaptive: M for at most M×M samples in refined pixels (multiples of the base); each M is
     /// swept with each threshold.
-    #[arg(long, value_delimiter = ',', default_value = "8", value_name = "M,..")]
+    #[arg(long, value_delimiter = ',', default_value = "4,8,16", value_name = "M,..")]
     pub adaptive_max: Vec<u32>,
     /// Renders per setting (median and min..max are reported).
-    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=100), value_name = "K")]
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100), value_name = "K")]
     pub repeats: u32,
     /// Leave out the FLIP metric.
     #[arg(long)]
@@ -74,11 +74,13 @@ pub fn run(args: &ConvergeArgs) -> Result<()> {
             }
             Ok(Sampling::Uniform(n))
         })
-        .chain(args.adaptive_max.iter().flat_map(|&max| args.thresholds.iter().map(move |&t| (max, t))).map(|(max, threshold)| {
-            let a = AdaptiveSettings { base: args.adaptive_base, max, threshold };
-            a.validate().map_err(|e| anyhow::anyhow!("--adaptive-base/--adaptive-max: {e}"))?;
-            Ok(Sampling::Adaptive(a))
-        }))
+        .chain(args.adaptive_max.iter().flat_map(|&max| args.thresholds.iter().map(move |&t| (max, t))).map(
+            |(max, threshold)| {
+                let a = AdaptiveSettings { base: args.adaptive_base, max, threshold };
+                a.validate().map_err(|e| anyhow::anyhow!("--adaptive-base/--adaptive-max: {e}"))?;
+                Ok(Sampling::Adaptive(a))
+            },
+        ))
         .collect::<Result<_>>()?;
     std::fs::create_dir_all(&args.out_dir)
         .with_context(|| format!("{}: cannot create the output folder", args.out_dir.display()))?;

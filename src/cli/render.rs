@@ -5,7 +5,9 @@ use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use prtracer::load::{load_scene, LoadOptions};
 use prtracer::output::{write_aov, write_film, ImageFormat};
-use prtracer::{builtin_scene, AccelConfig, AdaptiveSettings, Aov, Camera, Light, RenderSettings, RenderStats, Scene, WhittedTracer};
+use prtracer::{
+    builtin_scene, AccelConfig, AdaptiveSettings, Aov, Camera, Light, RenderSettings, RenderStats, Scene, WhittedTracer,
+};
 use std::io::IsTerminal;
 use std::time::Instant;
 

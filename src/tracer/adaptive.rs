@@ -67,7 +67,7 @@ impl AdaptiveSettings {
                 b = self.base
             ));
         }
-        if !(self.threshold >= 0.0) {
+        if self.threshold.is_nan() || self.threshold < 0.0 {
             return Err(format!("adaptive sampling: threshold {} must be ≥ 0", self.threshold));
         }
         Ok(())
@@ -101,7 +101,6 @@ impl PixelPattern {
     pub fn new(a: &AdaptiveSettings, jitter: bool, rng: PixelRng) -> Self {
         PixelPattern { max: a.max, n: 0, jitter, rng, occupied: [0; (MAX_N * MAX_N / 64) as usize] }
     }
-
 
     #[inline]
     fn is_set(&self, i: u32, j: u32) -> bool {
@@ -161,9 +160,9 @@ impl Range {
     const EMPTY: Range = Range { lo: [f32::INFINITY; 3], hi: [f32::NEG_INFINITY; 3] };
     #[inline]
     fn add(&mut self, d: [f32; 3]) {
-        for k in 0..3 {
-            self.lo[k] = self.lo[k].min(d[k]);
-            self.hi[k] = self.hi[k].max(d[k]);
+        for ((lo, hi), v) in self.lo.iter_mut().zip(self.hi.iter_mut()).zip(d) {
+            *lo = lo.min(v);
+            *hi = hi.max(v);
         }
     }
     #[inline]
@@ -188,7 +187,11 @@ struct Coarse {
 impl<'s> WhittedTracer<'s> {
     /// Renders with adaptive supersampling (see the module docs). The returned counts have
     /// `camera` = all samples, so `camera / pixels` is the mean sample count per pixel.
-    pub fn compute_image_adaptive(&self, a: &AdaptiveSettings, on_row: Option<&(dyn Fn() + Sync)>) -> (Film, RayCounts) {
+    pub fn compute_image_adaptive(
+        &self,
+        a: &AdaptiveSettings,
+        on_row: Option<&(dyn Fn() + Sync)>,
+    ) -> (Film, RayCounts) {
         let s = *self.settings();
         let (w, h) = (s.width, s.height);
         let nb = (a.base * a.base) as f32;
@@ -225,7 +228,8 @@ impl<'s> WhittedTracer<'s> {
             }
             let (x0, x1, y0, y1) = (x.saturating_sub(1), (x + 1).min(w - 1), y.saturating_sub(1), (y + 1).min(h - 1));
             (y0..=y1).any(|ny| {
-                (x0..=x1).any(|nx| contrast(&c.mean_display, &coarse[(ny * w + nx) as usize].mean_display) > a.threshold)
+                (x0..=x1)
+                    .any(|nx| contrast(&c.mean_display, &coarse[(ny * w + nx) as usize].mean_display) > a.threshold)
             })
         };
         // Pass 2: refine flagged pixels level by level while their samples disagree.
