@@ -99,12 +99,11 @@ fn obj_objects_counts_and_material_mapping() {
     let t = material(s, "textured");
     assert_eq!(t.brdf.name(), "lambert");
     assert_eq!(t.base_color_texture.as_ref().map(|t| (t.width, t.height)), Some((32, 32)));
-    // Pr 0.4, no Pm: dielectric, Blinn-Phong exponent 2/α² − 2 with α = 0.4² (Walter et al. 2007).
+    // Pr 0.4, no Pm: a dielectric Cook-Torrance (glTF's GGX/Smith) of roughness 0.4 and F0 0.04.
     match &material(s, "pbr").brdf {
-        Brdf::BlinnPhong(b) => {
-            let alpha = 0.4f32 * 0.4;
-            assert!((b.shininess - (2.0 / (alpha * alpha) - 2.0)).abs() < 1e-2, "{}", b.shininess);
-            assert!((b.specular.r - 0.04).abs() < 1e-6);
+        Brdf::CookTorrance(b) => {
+            assert_eq!((b.roughness, b.metallic), (0.4, 0.0));
+            assert!((b.f0 - 0.04).abs() < 1e-6);
         }
         other => panic!("{other:?}"),
     }

@@ -539,7 +539,7 @@ impl Loader<'_> {
         if let Some(info) = m.emissive_texture() {
             let t = self.color_texture(&info.texture()).map_err(|e| format!("{what}: {e}"))?;
             let mean = t.texels.iter().fold(Color::BLACK, |a, &c| a + c) / t.texels.len().max(1) as f32;
-            g.emissive = g.emissive * mean;
+            g.emissive *= mean;
             self.counter.add("emissive textures averaged into the emissive factor", || what.clone());
         }
         if let Some(tr) = m.transmission() {

@@ -14,6 +14,7 @@
 
 use crate::color::Color;
 use crate::geometry::Mesh;
+use crate::material::brdf::{CookTorrance, DiffuseMix, Masking, MicrofacetDistribution};
 use crate::material::{BlinnPhong, Brdf, Lambert, Material, Texture};
 use std::sync::Arc;
 
@@ -298,7 +299,7 @@ impl Surface {
             None | Some(2) => {}
             Some(0) => {
                 s.lobe = SurfaceLobe::Unlit;
-                s.emission = s.emission + kd;
+                s.emission += kd;
             }
             Some(1) => {
                 if !has_pbr {
@@ -377,15 +378,20 @@ impl Surface {
         }
     }
 
-    /// Metallic-roughness as the available BRDFs express it: a normalized Blinn-Phong lobe of
-    /// exponent `2/α² − 2` and specular colour `F0 = lerp(F0_dielectric, base, metallic)` over a
-    /// diffuse base `base·(1 − metallic)` (glTF 2.0 Appendix B's mix, with Blinn-Phong standing in
-    /// for the GGX lobe). A microfacet BRDF takes `roughness`, `metallic` and the plain base
-    /// colour instead: returning it here switches glTF PBR and MTL Pr/Pm materials to it.
+    /// Metallic-roughness on the microfacet BRDF glTF 2.0 itself specifies (Appendix B): Cook-Torrance
+    /// with the GGX distribution and Smith's height-correlated masking, `α = roughness²`,
+    /// `F0 = lerp(F0_dielectric, base, metallic)` and the diffuse part `(1 − F)(1 − metallic)·base/π`
+    /// ([`DiffuseMix::Gltf`]); the base colour is passed through unchanged.
     fn metallic_roughness_brdf(&self) -> (Brdf, Color) {
-        let f0 = self.specular * (1.0 - self.metallic) + self.base_color * self.metallic;
-        let lobe = BlinnPhong { specular: f0, shininess: self.shininess, normalized: true };
-        (Brdf::BlinnPhong(lobe), self.base_color * (1.0 - self.metallic))
+        let ct = CookTorrance {
+            roughness: self.roughness,
+            metallic: self.metallic,
+            f0: self.specular.g,
+            distribution: MicrofacetDistribution::Ggx,
+            masking: Masking::Smith,
+            diffuse: DiffuseMix::Gltf,
+        };
+        (Brdf::CookTorrance(ct), self.base_color)
     }
 
     /// The renderer's material.
@@ -472,11 +478,11 @@ mod tests {
     #[test]
     fn mtl_pbr_extension_and_bad_values() {
         let (m, _) = mtl(MtlMaterial { kd: Some(Color::WHITE), pr: Some(0.5), pm: Some(0.0), ..Default::default() });
-        // Dielectric PBR: F0 = 0.04 for index 1.5, exponent 30 for r = 0.5.
+        // Dielectric PBR: Cook-Torrance with F0 = 0.04 for index 1.5 and the roughness as written.
         match m.brdf {
-            Brdf::BlinnPhong(b) => {
-                assert!((b.shininess - 30.0).abs() < 1e-4);
-                assert!((b.specular.g - 0.04).abs() < 1e-6);
+            Brdf::CookTorrance(b) => {
+                assert_eq!((b.roughness, b.metallic), (0.5, 0.0));
+                assert!((b.f0 - 0.04).abs() < 1e-6);
             }
             other => panic!("{other:?}"),
         }
@@ -495,10 +501,12 @@ mod tests {
     fn gltf_metallic_roughness_transmission_unlit() {
         let red = Color::new(1.0, 0.0, 0.0);
         let (m, _) = gltf(GltfMaterial { base_color: red, metallic: 1.0, roughness: 0.0, ..Default::default() });
-        // Smooth metal: no diffuse, specular = base colour, all mirror.
-        assert_eq!((m.base_color, m.reflectivity), (Color::BLACK, 1.0));
+        // Smooth metal: all mirror; the lobe is glTF's GGX/Smith Cook-Torrance on the base colour.
+        assert_eq!((m.base_color, m.reflectivity), (red, 1.0));
         match m.brdf {
-            Brdf::BlinnPhong(b) => assert_eq!(b.specular, red),
+            Brdf::CookTorrance(b) => {
+                assert_eq!((b.metallic, b.distribution, b.masking), (1.0, MicrofacetDistribution::Ggx, Masking::Smith))
+            }
             other => panic!("{other:?}"),
         }
         let (m, _) =
