@@ -333,7 +333,7 @@ impl Loader<'_> {
                     return Err(format!("node {i}: translation, rotation or scale is not finite"));
                 }
                 let len = q.length();
-                if !(len > 1e-12) {
+                if len.is_nan() || len <= 1e-12 {
                     return Err(format!("node {i}: rotation quaternion {rotation:?} has zero length"));
                 }
                 if (len - 1.0).abs() > 1e-4 {
@@ -539,7 +539,7 @@ impl Loader<'_> {
         if let Some(info) = m.emissive_texture() {
             let t = self.color_texture(&info.texture()).map_err(|e| format!("{what}: {e}"))?;
             let mean = t.texels.iter().fold(Color::BLACK, |a, &c| a + c) / t.texels.len().max(1) as f32;
-            g.emissive = g.emissive * mean;
+            g.emissive *= mean;
             self.counter.add("emissive textures averaged into the emissive factor", || what.clone());
         }
         if let Some(tr) = m.transmission() {
@@ -617,7 +617,11 @@ impl Loader<'_> {
             ),
             Kind::Directional => (Light::Directional(DirectionalLight { direction, irradiance: radiometric }), "lux"),
         };
-        if !l.is_valid() || (l.position().is_none() && direction == Vec3A::ZERO) || !(intensity >= 0.0) {
+        if !l.is_valid()
+            || (l.position().is_none() && direction == Vec3A::ZERO)
+            || intensity.is_nan()
+            || intensity < 0.0
+        {
             self.report
                 .warnings
                 .push(format!("glTF {name} on {node_name} is not valid (intensity {intensity}); skipped"));
@@ -689,6 +693,9 @@ mod tests {
         assert!(parse(br#"{"asset":{"version":"1.0"}}"#).unwrap_err().contains("version 1.0"));
         assert!(parse(br#"{"asset":{"version":"2.0"},"meshes":[{"primitives":[{"attributes":{"POSITION":7}}]}]}"#)
             .unwrap_err()
-            .contains("invalid glTF"));
+            .contains("POSITION refers to accessor 7, but the file has 0"));
+        assert!(parse(br#"{"asset":{"version":"2.0"},"nodes":[{"mesh":3}]}"#)
+            .unwrap_err()
+            .contains("invalid glTF: nodes[0].mesh"));
     }
 }

@@ -298,7 +298,7 @@ impl Surface {
             None | Some(2) => {}
             Some(0) => {
                 s.lobe = SurfaceLobe::Unlit;
-                s.emission = s.emission + kd;
+                s.emission += kd;
             }
             Some(1) => {
                 if !has_pbr {
@@ -464,7 +464,7 @@ mod tests {
         assert!(notes[0].contains("illum 10"));
         // Plain dissolve: see-through without refraction.
         let (m, _) = mtl(MtlMaterial { tr: Some(0.4), illum: Some(2), ..Default::default() });
-        assert_eq!((m.transparency, m.ior), (0.4, 1.0));
+        assert!((m.transparency - 0.4).abs() < 1e-6 && m.ior == 1.0, "{} {}", m.transparency, m.ior);
         let (m, _) = mtl(MtlMaterial { ke: Some(Color::splat(4.0)), ..Default::default() });
         assert_eq!((m.emission, m.base_color), (Color::splat(4.0), Color::splat(0.8)));
     }

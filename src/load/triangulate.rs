@@ -48,7 +48,7 @@ pub fn triangulate_polygon(points: &[Vec3]) -> (Vec<[usize; 3]>, PolygonKind) {
         normal += DVec3::new((a.y - b.y) * (a.z + b.z), (a.z - b.z) * (a.x + b.x), (a.x - b.x) * (a.y + b.y));
     }
     let abs = normal.abs();
-    if !(abs.max_element() > 0.0) {
+    if abs.max_element().is_nan() || abs.max_element() <= 0.0 {
         return (fan(), PolygonKind::Degenerate);
     }
     // Project by dropping the dominant axis; order the remaining two so that the projected
