@@ -331,11 +331,15 @@ fn gltf_errors_name_the_file_and_the_problem() {
     let e = load_err(&write_gltf(&dir, "bad-index.gltf", triangle_doc(5126, false, 36, Some((5123, 36))), &bin));
     assert!(e.contains("index 2 is 7") && e.contains("3 vertices"), "{e}");
 
-    // An accessor whose elements run past its buffer view.
+    // An accessor whose elements run past its buffer view; with a billion, the triangle cap
+    // refuses it before anything is read.
     let mut doc = triangle_doc(5126, false, 36, None);
+    doc["accessors"][0]["count"] = Value::from(999);
+    let e = load_err(&write_gltf(&dir, "long-count.gltf", doc.clone(), &tri));
+    assert!(e.contains("999 elements") && e.contains("do not fit"), "{e}");
     doc["accessors"][0]["count"] = Value::from(1_000_000_000u64);
     let e = load_err(&write_gltf(&dir, "huge-count.gltf", doc, &tri));
-    assert!(e.contains("do not fit"), "{e}");
+    assert!(e.contains("333333333 triangles"), "{e}");
 
     // A buffer view past its buffer.
     let mut doc = triangle_doc(5126, false, 36, None);
@@ -375,12 +379,14 @@ fn gltf_errors_name_the_file_and_the_problem() {
     std::fs::write(&p, &text).unwrap();
     let e = load_err(&p);
     assert!(e.contains("hierarchy.bin"), "{e}");
-    let e = load(&assets().join("hierarchy.gltf"), &LoadOptions { scene_index: Some(3) }).unwrap_err().to_string();
+    let e = load(&assets().join("hierarchy.gltf"), &LoadOptions { scene_index: Some(3), ..Default::default() })
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("--scene-index 3") && e.contains("1 scene"), "{e}");
     std::fs::copy(assets().join("hierarchy.bin"), dir.join("hierarchy.bin")).unwrap();
     std::fs::write(dir.join("quadrants.png"), b"\x89PNG\r\n\x1a\n but not really").unwrap();
     let e = load_err(&p);
-    assert!(e.contains("image 0") && e.contains("decode"), "{e}");
+    assert!(e.contains("image 0 (quadrants.png)") && e.contains("cannot read the image header"), "{e}");
 }
 
 #[test]
@@ -423,6 +429,45 @@ fn obj_problems_are_warnings_or_errors_as_documented() {
     // Line elements are skipped, not turned into triangles (tobj would).
     let l = load_ok(&write("lines.obj", &format!("{quad}l 1 2 3\nf 1 2 3\n")));
     assert_eq!(l.scene.counts().triangles, 1);
+}
+
+#[test]
+fn references_outside_the_folder_and_limits() {
+    let dir = scratch("confine");
+    let inner = dir.join("model");
+    std::fs::create_dir_all(&inner).unwrap();
+    std::fs::copy(assets().join("hierarchy.bin"), dir.join("hierarchy.bin")).unwrap();
+    std::fs::copy(assets().join("quadrants.png"), inner.join("quadrants.png")).unwrap();
+    let mut doc: Value =
+        serde_json::from_str(&std::fs::read_to_string(assets().join("hierarchy.gltf")).unwrap()).unwrap();
+    doc["buffers"][0]["uri"] = Value::from("../hierarchy.bin");
+    let p = inner.join("escape.gltf");
+    std::fs::write(&p, serde_json::to_string(&doc).unwrap()).unwrap();
+    let e = load_err(&p);
+    assert!(e.contains("outside the asset's folder"), "{e}");
+    let opts = LoadOptions { allow_external_files: true, ..Default::default() };
+    check_hierarchy(&load(&p, &opts).unwrap().scene);
+    // An MTL outside the folder is refused like a missing one: a warning and the default material.
+    std::fs::write(dir.join("outside.mtl"), "newmtl m\nKd 1 0 0\n").unwrap();
+    let o = inner.join("escape.obj");
+    std::fs::write(&o, "mtllib ../outside.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl m\nf 1 2 3\n").unwrap();
+    let l = load_ok(&o);
+    assert_eq!(l.scene.materials[0].name, "default");
+    assert!(l.report.warnings.iter().any(|w| w.contains("outside the asset's folder")), "{:?}", l.report.warnings);
+    // Triangle and texture caps.
+    let mut limits = prtracer::load::limits::LoadLimits::default();
+    limits.max_triangles = 10;
+    let e =
+        load(&assets().join("materials.obj"), &LoadOptions { limits, ..Default::default() }).unwrap_err().to_string();
+    assert!(e.contains("34 triangles") && e.contains("limit of 10"), "{e}");
+    let e =
+        load(&assets().join("hierarchy.glb"), &LoadOptions { limits, ..Default::default() }).unwrap_err().to_string();
+    assert!(e.contains("18 triangles"), "{e}");
+    let mut limits = prtracer::load::limits::LoadLimits::default();
+    limits.max_texture_pixels = 100;
+    let e =
+        load(&assets().join("hierarchy.gltf"), &LoadOptions { limits, ..Default::default() }).unwrap_err().to_string();
+    assert!(e.contains("32 × 32 = 1024 pixels"), "{e}");
 }
 
 #[test]
