@@ -455,16 +455,14 @@ fn references_outside_the_folder_and_limits() {
     assert_eq!(l.scene.materials[0].name, "default");
     assert!(l.report.warnings.iter().any(|w| w.contains("outside the asset's folder")), "{:?}", l.report.warnings);
     // Triangle and texture caps.
-    let mut limits = prtracer::load::limits::LoadLimits::default();
-    limits.max_triangles = 10;
+    let limits = prtracer::load::limits::LoadLimits { max_triangles: 10, ..Default::default() };
     let e =
         load(&assets().join("materials.obj"), &LoadOptions { limits, ..Default::default() }).unwrap_err().to_string();
     assert!(e.contains("34 triangles") && e.contains("limit of 10"), "{e}");
     let e =
         load(&assets().join("hierarchy.glb"), &LoadOptions { limits, ..Default::default() }).unwrap_err().to_string();
     assert!(e.contains("18 triangles"), "{e}");
-    let mut limits = prtracer::load::limits::LoadLimits::default();
-    limits.max_texture_pixels = 100;
+    let limits = prtracer::load::limits::LoadLimits { max_texture_pixels: 100, ..Default::default() };
     let e =
         load(&assets().join("hierarchy.gltf"), &LoadOptions { limits, ..Default::default() }).unwrap_err().to_string();
     assert!(e.contains("32 × 32 = 1024 pixels"), "{e}");
