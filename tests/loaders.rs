@@ -248,6 +248,28 @@ fn gltf_uvs_are_flipped_to_the_bottom_left_origin() {
 }
 
 #[test]
+fn texture_transform_is_applied_before_the_flip() {
+    // KHR_texture_transform scale (0.5, 1), offset (0.5, 0): u' = 0.5·u + 0.5, so the quad shows
+    // only the texture's right half: green on top, white below, on both sides of the quad.
+    let dir = scratch("transform");
+    let mut doc: Value =
+        serde_json::from_str(&std::fs::read_to_string(assets().join("hierarchy.gltf")).unwrap()).unwrap();
+    doc["extensionsUsed"].as_array_mut().unwrap().push(Value::from("KHR_texture_transform"));
+    doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] =
+        serde_json::json!({"KHR_texture_transform": {"offset": [0.5, 0.0], "scale": [0.5, 1.0]}});
+    for f in ["hierarchy.bin", "quadrants.png"] {
+        std::fs::copy(assets().join(f), dir.join(f)).unwrap();
+    }
+    let p = dir.join("transformed.gltf");
+    std::fs::write(&p, serde_json::to_string(&doc).unwrap()).unwrap();
+    let s = load_ok(&p).scene.prepare(&AccelConfig::default()).unwrap();
+    let towards = -Vec3::X;
+    assert_eq!(colour_seen(&s, Vec3::new(10.0, 2.0, 1.5), towards).1, GREEN);
+    assert_eq!(colour_seen(&s, Vec3::new(10.0, 2.0, -1.5), towards).1, GREEN);
+    assert_eq!(colour_seen(&s, Vec3::new(10.0, 0.0, 1.5), towards).1, Color::WHITE);
+}
+
+#[test]
 fn rendered_textured_quad_shows_each_quadrant_in_place() {
     // Through the file's own camera the quad spans the middle 47% of a square image
     // (half-size 2 at distance 10 with tan(0.4) = 0.4228); its quadrant centres sit at 38% and 62%.
