@@ -184,6 +184,16 @@ proptest! {
         }
     }
 
+    /// GLB container fields (total length, chunk lengths and types) set to nasty values.
+    #[test]
+    fn glb_header_fields(field in 0usize..6, value in prop_oneof![Just(0u32), Just(1), Just(3), Just(u32::MAX), Just(u32::MAX - 15), any::<u32>()]) {
+        let mut g = asset("hierarchy.glb");
+        let jlen = u32::from_le_bytes(g[12..16].try_into().unwrap()) as usize;
+        let at = [4, 8, 12, 16, 20 + jlen, 24 + jlen][field];
+        g[at..at + 4].copy_from_slice(&value.to_le_bytes());
+        load_mutated("hierarchy.glb", &g)?;
+    }
+
     #[test]
     fn obj_and_mtl_tokens_replaced(mtl in any::<bool>(), picks in proptest::collection::vec((0.0f64..1.0, nasty_token()), 1..6)) {
         let name = if mtl { "materials.mtl" } else { "materials.obj" };

@@ -381,7 +381,10 @@ impl Surface {
     /// exponent `2/α² − 2` and specular colour `F0 = lerp(F0_dielectric, base, metallic)` over a
     /// diffuse base `base·(1 − metallic)` (glTF 2.0 Appendix B's mix, with Blinn-Phong standing in
     /// for the GGX lobe). A microfacet BRDF takes `roughness`, `metallic` and the plain base
-    /// colour instead: returning it here switches glTF PBR and MTL Pr/Pm materials to it.
+    /// colour instead: returning it here switches glTF PBR and MTL Pr/Pm materials to it — with
+    /// the BRDF library's `CookTorrance`, the body becomes
+    /// `(Brdf::CookTorrance(CookTorrance { roughness: self.roughness, metallic: self.metallic,
+    /// f0: self.specular.g, ..Default::default() }), self.base_color)`.
     fn metallic_roughness_brdf(&self) -> (Brdf, Color) {
         let f0 = self.specular * (1.0 - self.metallic) + self.base_color * self.metallic;
         let lobe = BlinnPhong { specular: f0, shininess: self.shininess, normalized: true };
