@@ -76,7 +76,9 @@ pub(super) fn load_obj(path: &Path, bytes: &[u8], options: &LoadOptions) -> Resu
     }
     let mut counter = notes.counter;
     for model in models {
-        let Some(mesh) = build_mesh(&model, &mut counter)? else { continue };
+        let Some(mesh) = build_mesh(&model, &mut counter).map_err(|e| Error::load(path, e.to_string()))? else {
+            continue;
+        };
         let mut mesh = mesh;
         mesh.material = builder.material(model.mesh.material_id, &mut scene, &mut report, path)?;
         scene.meshes.push(mesh);
