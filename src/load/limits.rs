@@ -63,7 +63,7 @@ impl LoadLimits {
             .with_guessed_format()
             .map_err(|e| format!("cannot read the image: {e}"))?;
         if reader.format().is_none() {
-            return Err("not an image in a known format (PNG, JPEG)".into());
+            return Err("not an image in a known format (PNG, JPEG, TGA, BMP, HDR, EXR)".into());
         }
         let (w, h) = reader.into_dimensions().map_err(|e| format!("cannot read the image header: {e}"))?;
         self.check_texture(w, h)?;

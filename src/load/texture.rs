@@ -1,4 +1,5 @@
-//! Decoding texture images (PNG, JPEG, TGA, BMP, HDR, EXR) into linear-RGB [`Texture`]s.
+//! Turning decoded images (PNG, JPEG, TGA, BMP, HDR, EXR; decoded under the caps of
+//! [`LoadLimits`](super::limits::LoadLimits)) into linear-RGB [`Texture`]s.
 //!
 //! The format is recognised from the content, not the file name. Colour textures with integer
 //! texels are sRGB-encoded by convention (glTF 2.0 §3.9.2 requires it for baseColor and emissive;
@@ -8,8 +9,7 @@
 
 use crate::color::Color;
 use crate::material::{srgb_to_linear, Texture};
-use image::{DynamicImage, ImageReader, Limits};
-use std::io::Cursor;
+use image::DynamicImage;
 
 /// How a decoded image's texels are to be read.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -19,29 +19,6 @@ pub(crate) enum TexelSpace {
     /// Linear data, read as stored (data textures are only averaged so far, by `channel_means`).
     #[allow(dead_code)]
     Data,
-}
-
-/// Largest texture accepted, in texels per side; more is a corrupt header or not worth the memory.
-const MAX_SIDE: u32 = 16384;
-
-/// Decodes `bytes` into an image, refusing absurd sizes before allocating.
-pub(crate) fn decode_image(bytes: &[u8]) -> Result<DynamicImage, String> {
-    let mut reader = ImageReader::new(Cursor::new(bytes))
-        .with_guessed_format()
-        .map_err(|e| format!("cannot read the image: {e}"))?;
-    if reader.format().is_none() {
-        return Err("not an image in a supported format (PNG, JPEG, TGA, BMP, HDR, EXR)".into());
-    }
-    let mut limits = Limits::default();
-    limits.max_image_width = Some(MAX_SIDE);
-    limits.max_image_height = Some(MAX_SIDE);
-    limits.max_alloc = Some(1 << 30);
-    reader.limits(limits);
-    let img = reader.decode().map_err(|e| format!("cannot decode the image: {e}"))?;
-    if img.width() == 0 || img.height() == 0 {
-        return Err("the image has no texels".into());
-    }
-    Ok(img)
 }
 
 /// Converts a decoded image into a texture (alpha dropped).
@@ -92,6 +69,11 @@ fn unreachable_texture(name: &str) -> Texture {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::io::Cursor;
+
+    fn decode_image(bytes: &[u8]) -> Result<DynamicImage, String> {
+        crate::load::limits::LoadLimits::default().decode_image(bytes)
+    }
 
     fn png(pixels: &[[u8; 3]], w: u32, h: u32) -> Vec<u8> {
         let img = image::RgbImage::from_raw(w, h, pixels.iter().flatten().copied().collect()).unwrap();
@@ -117,7 +99,7 @@ mod tests {
 
     #[test]
     fn garbage_is_refused_with_a_reason() {
-        assert!(decode_image(b"not an image at all").unwrap_err().contains("supported format"));
+        assert!(decode_image(b"not an image at all").unwrap_err().contains("known format"));
         let mut bytes = png(&[[1, 2, 3]; 4], 2, 2);
         bytes.truncate(bytes.len() / 2);
         assert!(decode_image(&bytes).unwrap_err().contains("decode"));
