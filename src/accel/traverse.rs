@@ -62,8 +62,11 @@ impl SlabRay {
     pub fn enter(&self, min: Vec3A, max: Vec3A, t_best: f32) -> Option<f32> {
         let ta = (min - self.o_min) * self.inv;
         let tb = (max - self.o_max) * self.inv;
-        let t_near = ta.min(tb).max_element().max(self.t_min);
-        let t_far = ta.max(tb).min_element().min(t_best);
+        // Plain comparisons rather than f32::max/min: no NaN can reach here (finite 1/d, δ-shifted
+        // origins, non-NaN t range), so the NaN-propagating forms' extra instructions are not needed.
+        let (n, f) = (ta.min(tb).max_element(), ta.max(tb).min_element());
+        let t_near = if n > self.t_min { n } else { self.t_min };
+        let t_far = if f < t_best { f } else { t_best };
         (t_near <= t_far).then_some(t_near)
     }
 }
@@ -319,6 +322,22 @@ impl PairNode {
     }
 }
 
+/// Asks the cache for the pair node of an inner child that will be visited later.
+#[inline(always)]
+fn prefetch(pairs: &[PairNode], link: Link) {
+    #[cfg(target_arch = "x86_64")]
+    if link.count == 0 {
+        if let Some(p) = pairs.get(link.index as usize) {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            // SAFETY: SSE is part of the x86_64 baseline, and a prefetch is only a hint: it never
+            // faults and does not dereference (the pointer is valid anyway).
+            unsafe { _mm_prefetch::<_MM_HINT_T0>((p as *const PairNode).cast::<i8>()) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (pairs, link);
+}
+
 /// Walks a [`PairNode`] tree from `root` (whose box `root_box` the ray must enter first), nearer
 /// child first; `leaf` as in [`traverse_bvh2`].
 #[inline(always)]
@@ -333,7 +352,8 @@ pub fn traverse_pairs(
     if ray.enter(root_box.0, root_box.1, t_best).is_none() || (root.count == 0 && pairs.is_empty()) {
         return;
     }
-    let mut stack = [(Link::default(), 0f32); STACK_SIZE];
+    // Not zero-initialised (768 bytes per ray): only entries below `sp` are ever read.
+    let mut stack = [std::mem::MaybeUninit::<(Link, f32)>::uninit(); STACK_SIZE];
     let mut sp = 0usize;
     let mut current = root;
     loop {
@@ -344,7 +364,9 @@ pub fn traverse_pairs(
             match (hl, hr) {
                 (Some(tl), Some(tr)) => {
                     let (near, far, t_far) = if tl <= tr { (0, 1, tr) } else { (1, 0, tl) };
-                    stack[sp] = (p.link(far), t_far);
+                    let far = p.link(far);
+                    prefetch(pairs, far);
+                    stack[sp].write((far, t_far));
                     sp += 1;
                     current = p.link(near);
                     continue;
@@ -367,7 +389,8 @@ pub fn traverse_pairs(
                 return;
             }
             sp -= 1;
-            let (link, t) = stack[sp];
+            // SAFETY: entries 0..sp were written by the push above before sp was raised past them.
+            let (link, t) = unsafe { stack[sp].assume_init() };
             if t <= t_best {
                 current = link;
                 break;
