@@ -318,7 +318,10 @@ fn empty_and_single_primitive_scenes() {
 #[test]
 fn auto_picks_the_list_for_tiny_scenes_and_the_bvh_for_large_ones() {
     let mut rng = Rng(3);
-    let tiny = make_geometry(&mut rng, 0, 3, 1, 1.0, Vec3A::ZERO);
+    let tiny = Geometry {
+        triangles: vec![[Vec3A::ZERO, Vec3A::X, Vec3A::Y]],
+        spheres: vec![Sphere::new(Vec3::new(3.0, 0.0, 0.0), 1.0, 0)],
+    };
     let large = make_geometry(&mut rng, 0, 500, 0, 1.0, Vec3A::ZERO);
     let cfg = AccelConfig::default();
     assert_eq!(cfg.kind, AccelKind::Auto);

@@ -49,11 +49,23 @@ pub enum AccelKind {
 
 /// `auto` uses the list up to this many primitives and the BVH above.
 ///
-/// Measured (`prtracer bench`, 2 threads, primary rays, see BENCHMARKS.md): on the built-in scene
-/// and small test scenes the list is faster only while a ray's O(n) tests cost less than the
-/// BVH's per-ray setup and root/child box tests, i.e. for a handful of primitives; from about a
-/// dozen primitives on the BVH wins, and by orders of magnitude on real models.
-pub const AUTO_LIST_MAX_PRIMITIVES: usize = 8;
+/// Measured (`prtracer bench SOUP.obj --accel list|bvh --threads 1 --size 256x256 --incoherent
+/// 100000 --min-time 0.2`, random triangle soups, watertight, Mrays/s primary / shadow / incoherent;
+/// shared machine under load, ±30 %):
+///
+/// | triangles | list | bvh (bvh2 medium) |
+/// |---:|---|---|
+/// | 1 | 34.7 / 37.2 / 18.7 | 45.0 / 31.1 / 11.8 |
+/// | 2 | 24.1 / 22.0 / 11.8 | 31.6 / 21.5 / 14.9 |
+/// | 4 | 16.0 / 15.5 / 7.8 | 31.0 / 19.1 / 12.2 |
+/// | 16 | 6.3 / 6.3 / 2.6 | 16.0 / 10.3 / 5.1 |
+/// | 64 | 1.6 / 1.6 / 0.6 | 10.8 / 4.0 / 2.3 |
+/// | 517 (built-in scene) | — / 0.3 / 0.25 | 16 / 16–24 / 6–8 |
+///
+/// The list wins only while a ray's O(n) tests cost less than the BVH's setup and root box test:
+/// for one or two primitives. The BVH layout and preset `auto` uses are [`BvhOptions`]' defaults,
+/// the measured fastest (BENCHMARKS.md).
+pub const AUTO_LIST_MAX_PRIMITIVES: usize = 2;
 
 impl AccelKind {
     /// The concrete structure for a scene of `primitives` primitives: `auto` picks the list
