@@ -22,6 +22,12 @@ use crate::intersect::TriangleIntersector;
 use crate::ray::{Hit, Ray};
 
 /// The node layout of a [`BvhAccelerator`].
+///
+/// The default is BVH2, the measured fastest on primary rays (BENCHMARKS.md, "Layout and preset";
+/// `prtracer bench`, 1 thread, best of 3 interleaved runs, primary / shadow / incoherent Mrays/s):
+/// knot1m BVH2 2.83 / 0.50 / 0.21 vs CWBVH 2.33 / 0.54 / 0.25; bunny 5.06 / 0.80 / 0.74 vs
+/// 4.48 / 0.95 / 0.83. CWBVH is 10–20 % faster on shadow and incoherent rays, BVH2 15–20 % faster on
+/// camera rays (the rays a render shoots most) and builds faster on the small models.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum BvhLayout {
@@ -106,7 +112,9 @@ impl std::str::FromStr for BvhQuality {
     }
 }
 
-/// How to build a [`BvhAccelerator`].
+/// How to build a [`BvhAccelerator`]. Default: BVH2 with obvhs's medium preset — `fast` and `slow`
+/// traced within ±10 % of it (noise level) while `slow` builds 2.2× longer, and `fastest` traces
+/// 10–20 % slower (BENCHMARKS.md).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, serde::Serialize)]
 pub struct BvhOptions {
     /// Node layout.
