@@ -267,9 +267,20 @@ fn watertight_cell<I: TriangleIntersector>(mesh: &TestMesh, accel_kind: AccelKin
             fans[tri[k] as usize].push(t as u32);
         }
     }
-    let mut shared: Vec<((u32, u32), Vec<u32>)> = edges.into_iter().filter(|(_, ts)| ts.len() >= 2).collect();
+    // Target vertices are those with a closed fan: every edge at the vertex is shared by two of
+    // its triangles. A vertex on a boundary (the holes in a scanned model's base) has an open fan,
+    // and a ray aimed at it may pass through the hole beside it without any leak.
+    let edge_count = |a: u32, b: u32| edges.get(&(a.min(b), a.max(b))).map_or(0, |ts| ts.len());
+    let closed_fan = |v: u32| {
+        fans[v as usize].len() >= 3
+            && fans[v as usize].iter().all(|&t| {
+                let tri = mesh.indices[t as usize];
+                tri.iter().filter(|&&w| w != v).all(|&w| edge_count(v, w) == 2)
+            })
+    };
+    let used: Vec<u32> = (0..mesh.positions.len() as u32).filter(|&v| closed_fan(v)).collect();
+    let mut shared: Vec<((u32, u32), Vec<u32>)> = edges.into_iter().filter(|(_, ts)| ts.len() == 2).collect();
     shared.sort();
-    let used: Vec<u32> = (0..mesh.positions.len() as u32).filter(|&v| fans[v as usize].len() >= 2).collect();
     let mut rays = cfg.rays;
     let mut note = String::new();
     if accel_kind == AccelKind::List {
