@@ -246,6 +246,49 @@ pub fn write_runs_csv(path: &Path, points: &[SweepPoint]) -> Result<()> {
     write().map_err(|e| Error::io(path, e))
 }
 
+/// Reads a file written by [`write_runs_csv`] back into sweep points (to redraw the plot and
+/// the summary without rendering again). Ray counts other than `camera` are not stored there.
+pub fn read_runs_csv(path: &Path) -> Result<Vec<SweepPoint>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let bad = |line: usize, m: &str| Error::load(path, format!("line {line}: {m}"));
+    let mut points: Vec<SweepPoint> = Vec::new();
+    for (i, line) in text.lines().enumerate().skip(1).filter(|(_, l)| !l.trim().is_empty()) {
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != 11 {
+            return Err(bad(i + 1, "expected 11 comma-separated fields"));
+        }
+        let num = |k: usize| f[k].parse::<f64>().map_err(|_| bad(i + 1, &format!("'{}' is not a number", f[k])));
+        let sampling = match f[0] {
+            "uniform" => {
+                let n = f[1].split('x').next().and_then(|n| n.parse().ok()).ok_or_else(|| bad(i + 1, "bad label"))?;
+                Sampling::Uniform(n)
+            }
+            "adaptive" => {
+                let parse = || -> Option<AdaptiveSettings> {
+                    let (levels, t) = f[1].split_once(" t=")?;
+                    let (b, m) = levels.split_once('-')?;
+                    Some(AdaptiveSettings { base: b.parse().ok()?, max: m.parse().ok()?, threshold: t.parse().ok()? })
+                };
+                Sampling::Adaptive(parse().ok_or_else(|| bad(i + 1, "bad adaptive label"))?)
+            }
+            m => return Err(bad(i + 1, &format!("unknown method '{m}'"))),
+        };
+        let flip = if f[8].is_empty() { None } else { Some(num(8)?) };
+        let run = Run {
+            repeat: num(2)? as u32,
+            seconds: num(5)?,
+            samples_per_pixel: num(4)?,
+            error: ImageError { rmse: num(6)?, rel_mse: num(7)?, flip },
+            rays: RayCounts { camera: num(9)? as u64, ..Default::default() },
+        };
+        match points.iter_mut().find(|p| p.sampling == sampling) {
+            Some(p) => p.runs.push(run),
+            None => points.push(SweepPoint { sampling, runs: vec![run] }),
+        }
+    }
+    Ok(points)
+}
+
 /// For each uniform setting above 1×1: the fastest adaptive setting whose median RMSE is at most
 /// the uniform one's, as `(uniform, adaptive, time ratio adaptive/uniform)` on median times.
 pub fn adaptive_matches(points: &[SweepPoint]) -> Vec<(&SweepPoint, &SweepPoint, f64)> {
@@ -282,37 +325,93 @@ pub fn match_lines(points: &[SweepPoint]) -> Vec<String> {
         .collect()
 }
 
-/// Draws the time-versus-error plot (RMSE, relative MSE and, when computed, FLIP; log-log,
-/// median with min–max bars on both axes) to `path`.
-pub fn write_plot(path: &Path, title: &str, points: &[SweepPoint]) -> Result<()> {
-    let series = |metric: &dyn Fn(&SweepPoint) -> Option<Spread>| -> Vec<PlotSeries> {
-        [("uniform NxN", "uniform", (31, 119, 180)), ("adaptive", "adaptive", (214, 39, 40))]
-            .into_iter()
-            .map(|(name, method, color)| PlotSeries {
-                name: name.to_string(),
-                color,
-                points: points
-                    .iter()
-                    .filter(|p| p.sampling.method() == method)
-                    .filter_map(|p| {
-                        let (t, e) = (p.seconds(), metric(p)?);
-                        let label = match p.sampling {
-                            Sampling::Uniform(n) => format!("{n}"),
-                            Sampling::Adaptive(a) => format!("{}", a.threshold),
-                        };
-                        Some(PlotPoint {
-                            x: t.median,
-                            x_lo: t.min,
-                            x_hi: t.max,
-                            y: e.median,
-                            y_lo: e.min,
-                            y_hi: e.max,
-                            label,
-                        })
-                    })
-                    .collect(),
+/// The median time uniform sampling would need for a median RMSE of `rmse`: log-log
+/// interpolation between the two measured uniform settings whose errors bracket it (`None`
+/// outside the measured range: no extrapolation).
+pub fn uniform_time_at(points: &[SweepPoint], rmse: f64) -> Option<f64> {
+    let mut u: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|p| matches!(p.sampling, Sampling::Uniform(_)))
+        .map(|p| (p.rmse().median, p.seconds().median))
+        .filter(|(e, t)| *e > 0.0 && *t > 0.0)
+        .collect();
+    u.sort_by(|a, b| b.0.total_cmp(&a.0));
+    u.windows(2).find(|w| w[0].0 >= rmse && rmse >= w[1].0).map(|w| {
+        let ((e0, t0), (e1, t1)) = (w[0], w[1]);
+        if e0 == e1 {
+            return t0.min(t1);
+        }
+        let f = (rmse.ln() - e0.ln()) / (e1.ln() - e0.ln());
+        (t0.ln() + f * (t1.ln() - t0.ln())).exp()
+    })
+}
+
+/// For each adaptive setting within the uniform settings' error range: its median time over the
+/// (interpolated) time uniform sampling needs for the same median RMSE.
+pub fn equal_error_lines(points: &[SweepPoint]) -> Vec<String> {
+    points
+        .iter()
+        .filter(|p| matches!(p.sampling, Sampling::Adaptive(_)))
+        .filter_map(|a| {
+            let (e, t) = (a.rmse().median, a.seconds().median);
+            uniform_time_at(points, e).map(|tu| {
+                format!(
+                    "adaptive {}: rmse {e:.3e} in {t:.2} s ({:.1} spp); uniform, interpolated: {tu:.2} s -> {:.2}x the time",
+                    a.sampling.label(),
+                    a.spp().median,
+                    t / tu
+                )
             })
-            .collect()
+        })
+        .collect()
+}
+
+/// Draws the time-versus-error plot (RMSE, relative MSE and, when computed, FLIP; log-log,
+/// median with min–max bars on both axes) to `path`: uniform N×N as one curve (labels N),
+/// adaptive sampling as one curve per threshold (labels: the maximum M of M×M).
+pub fn write_plot(path: &Path, title: &str, points: &[SweepPoint]) -> Result<()> {
+    let mut thresholds: Vec<f32> = points
+        .iter()
+        .filter_map(|p| match p.sampling {
+            Sampling::Adaptive(a) => Some(a.threshold),
+            Sampling::Uniform(_) => None,
+        })
+        .collect();
+    thresholds.sort_by(|a, b| b.total_cmp(a));
+    thresholds.dedup();
+    const REDS: [(u8, u8, u8); 4] = [(214, 39, 40), (255, 127, 14), (148, 103, 189), (140, 86, 75)];
+    let series = |metric: &dyn Fn(&SweepPoint) -> Option<Spread>| -> Vec<PlotSeries> {
+        let to_point = |p: &SweepPoint, label: String| {
+            let (t, e) = (p.seconds(), metric(p)?);
+            Some(PlotPoint { x: t.median, x_lo: t.min, x_hi: t.max, y: e.median, y_lo: e.min, y_hi: e.max, label })
+        };
+        let mut out = vec![PlotSeries {
+            name: "uniform NxN (N)".into(),
+            color: (31, 119, 180),
+            points: points
+                .iter()
+                .filter_map(|p| match p.sampling {
+                    Sampling::Uniform(n) => to_point(p, format!("{n}")),
+                    Sampling::Adaptive(_) => None,
+                })
+                .collect(),
+        }];
+        for (k, &th) in thresholds.iter().enumerate() {
+            let mut pts: Vec<(u32, PlotPoint)> = points
+                .iter()
+                .filter_map(|p| match p.sampling {
+                    Sampling::Adaptive(a) if a.threshold == th => to_point(p, format!("{}", a.max)).map(|q| (a.max, q)),
+                    _ => None,
+                })
+                .collect();
+            pts.sort_by_key(|(m, _)| *m);
+            out.push(PlotSeries {
+                name: format!("adaptive t={th} (max M)"),
+                color: REDS[k % REDS.len()],
+                points: pts.into_iter().map(|(_, q)| q).collect(),
+            });
+        }
+        out
     };
     let mut panels = vec![
         PlotPanel {
@@ -336,9 +435,13 @@ pub fn write_plot(path: &Path, title: &str, points: &[SweepPoint]) -> Result<()>
             series: series(&|p| p.flip()),
         });
     }
-    let mut caption =
-        vec!["median of the repeats, bars: min..max; labels: N of NxN (blue), contrast threshold (red)".to_string()];
-    caption.extend(match_lines(points));
+    let mut caption = vec![
+        "median of the repeats, bars: min..max. Adaptive 2-M: 2x2 everywhere, up to MxM where needed.".to_string(),
+    ];
+    caption.push("At equal error (uniform time interpolated log-log between its measured settings):".into());
+    caption.extend(equal_error_lines(points).into_iter().map(|l| format!("  {l}")));
+    caption.push("Fastest adaptive setting at most as far from the reference as a measured uniform one:".into());
+    caption.extend(match_lines(points).into_iter().map(|l| format!("  {l}")));
     write_loglog_png(path, &panels, (520, 420), &caption)
 }
 
@@ -374,5 +477,25 @@ mod tests {
         assert_eq!(m.len(), 1);
         assert_eq!(m[0].1.sampling, a(0.02));
         assert!((m[0].2 - 0.4).abs() < 1e-12);
+        // Interpolation between 1x1 (0.1, 1 s) and 8x8 (0.01, 10 s): log-log linear, so the
+        // geometric middle 0.0316 of the errors takes the geometric middle 3.16 s.
+        let t = uniform_time_at(&pts, 0.1f64.sqrt() * 0.1).unwrap();
+        assert!((t - 10f64.sqrt()).abs() < 1e-9, "{t}");
+        assert_eq!(uniform_time_at(&pts, 0.001), None);
+        assert_eq!(uniform_time_at(&pts, 0.01), Some(10.0));
+    }
+
+    #[test]
+    fn runs_round_trip_through_the_csv() {
+        let a = Sampling::Adaptive(AdaptiveSettings { base: 2, max: 8, threshold: 0.03 });
+        let pts = vec![point(Sampling::Uniform(4), 1.5, 0.01), point(a, 0.5, 0.02)];
+        let path = std::env::temp_dir().join(format!("prtracer-runs-{}.csv", std::process::id()));
+        write_runs_csv(&path, &pts).unwrap();
+        let back = read_runs_csv(&path).unwrap();
+        std::fs::remove_file(&path).ok();
+        assert_eq!(back.len(), 2);
+        assert_eq!(back[1].sampling, a);
+        assert_eq!(back[0].runs[0].seconds, 1.5);
+        assert_eq!(back[1].runs[0].error.rmse, 0.02);
     }
 }

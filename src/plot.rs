@@ -59,7 +59,7 @@ pub struct PlotPanel {
 /// writes the PNG to `path`. Non-positive values cannot be drawn on log axes and are left out.
 pub fn write_loglog_png(path: &Path, panels: &[PlotPanel], panel_size: (u32, u32), caption: &[String]) -> Result<()> {
     let (pw, ph) = panel_size;
-    let caption_h = 16 * caption.len() as u32 + 12;
+    let caption_h = 12 * caption.len() as u32 + 12;
     let (w, h) = (pw * panels.len().max(1) as u32, ph + caption_h);
     let mut buf = vec![255u8; (w * h * 3) as usize];
     let plot_err = |e: String| Error::Image { path: path.to_path_buf(), message: format!("cannot draw the plot: {e}") };
@@ -72,7 +72,7 @@ pub fn write_loglog_png(path: &Path, panels: &[PlotPanel], panel_size: (u32, u32
         }
         for (i, line) in caption.iter().enumerate() {
             bottom
-                .draw(&Text::new(line.clone(), (12, 6 + 16 * i as i32), ("sans-serif", 16).into_font()))
+                .draw(&Text::new(line.clone(), (12, 6 + 12 * i as i32), ("sans-serif", 8).into_font()))
                 .map_err(|e| plot_err(e.to_string()))?;
         }
         root.present().map_err(|e| plot_err(e.to_string()))?;
@@ -112,7 +112,9 @@ fn draw_panel(area: &Area<'_>, panel: &PlotPanel) -> DrawResult {
         .x_label_formatter(&|v| short_number(*v))
         .y_label_formatter(&|v| short_number(*v))
         .label_style(("sans-serif", 8))
-        .light_line_style(RGBColor(235, 235, 235))
+        .x_labels(8)
+        .y_labels(8)
+        .light_line_style(WHITE)
         .bold_line_style(RGBColor(200, 200, 200))
         .draw()?;
     for s in &panel.series {
@@ -143,7 +145,7 @@ fn draw_panel(area: &Area<'_>, panel: &PlotPanel) -> DrawResult {
     }
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
+        .position(SeriesLabelPosition::LowerLeft)
         .background_style(WHITE.mix(0.9))
         .border_style(BLACK)
         .label_font(("sans-serif", 8))
@@ -317,7 +319,7 @@ mod tests {
         };
         write_loglog_png(&path, &[panel.clone(), panel], (300, 240), &["caption".into()]).unwrap();
         let img = image::open(&path).unwrap().into_rgb8();
-        assert_eq!(img.dimensions(), (600, 240 + 16 + 12));
+        assert_eq!(img.dimensions(), (600, 240 + 12 + 12));
         // Something red (the series) and something black (text, axes) was drawn.
         assert!(img.pixels().any(|p| p.0 == [200, 0, 0]));
         assert!(img.pixels().any(|p| p.0 == [0, 0, 0]));

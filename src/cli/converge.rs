@@ -25,17 +25,17 @@ pub struct ConvergeArgs {
     #[arg(long, default_value_t = 32, value_parser = clap::value_parser!(u32).range(1..=256), value_name = "N")]
     pub reference_samples: u32,
     /// Uniform N×N settings to sweep.
-    #[arg(long, value_delimiter = ',', default_value = "1,2,3,4,6,8", value_name = "N,..")]
+    #[arg(long, value_delimiter = ',', default_value = "1,2,3,4,6,8,12", value_name = "N,..")]
     pub uniform: Vec<u32>,
     /// Adaptive contrast thresholds to sweep.
-    #[arg(long, value_delimiter = ',', default_value = "0.1,0.02", value_parser = parse::threshold, value_name = "T,..")]
+    #[arg(long, value_delimiter = ',', default_value = "0.1,0.03", value_parser = parse::threshold, value_name = "T,..")]
     pub thresholds: Vec<f32>,
     /// Adaptive: N for the N×N coarse pass.
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=64), value_name = "N")]
     pub adaptive_base: u32,
     /// Adaptive: M for at most M×M samples in refined pixels (multiples of the base); each M is
     /// swept with each threshold.
-    #[arg(long, value_delimiter = ',', default_value = "4,8,16", value_name = "M,..")]
+    #[arg(long, value_delimiter = ',', default_value = "4,8,12,16", value_name = "M,..")]
     pub adaptive_max: Vec<u32>,
     /// Renders per setting (median and min..max are reported).
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100), value_name = "K")]
@@ -61,6 +61,9 @@ pub struct ConvergeArgs {
     /// Plot title (default: the scene's name).
     #[arg(long)]
     pub title: Option<String>,
+    /// Render nothing: redraw converge.csv and converge.png from a converge_runs.csv.
+    #[arg(long, value_name = "FILE")]
+    pub from_runs: Option<PathBuf>,
 }
 
 /// Runs `converge`.
@@ -84,6 +87,11 @@ pub fn run(args: &ConvergeArgs) -> Result<()> {
         .collect::<Result<_>>()?;
     std::fs::create_dir_all(&args.out_dir)
         .with_context(|| format!("{}: cannot create the output folder", args.out_dir.display()))?;
+    if let Some(runs) = &args.from_runs {
+        let points = converge::read_runs_csv(runs)?;
+        let title = args.title.clone().unwrap_or_else(|| "built-in".into());
+        return write_outputs(args, &title, &points);
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads.unwrap_or(0) as usize)
         .build()
@@ -131,25 +139,34 @@ fn converge_in_pool(args: &ConvergeArgs, sweep: &[Sampling]) -> Result<()> {
             )
         },
     )?;
-    let csv = args.out_dir.join("converge.csv");
-    converge::write_summary_csv(&csv, &points)?;
     converge::write_runs_csv(&args.out_dir.join("converge_runs.csv"), &points)?;
-    let png = args.out_dir.join("converge.png");
     let title = args.title.clone().unwrap_or_else(|| prepared.scene.name.clone());
-    converge::write_plot(&png, &title, &points)?;
-    for line in converge::match_lines(&points) {
-        println!("{line}");
-    }
     println!(
-        "{}: {} settings x {} repeats, {} + {}; wrote {} and {}",
+        "{}: {} settings x {} repeats, {} + {}",
         title,
         sweep.len(),
         args.repeats,
         prepared.accel.kind().name(),
-        prepared.accel.intersector().name(),
-        csv.display(),
-        png.display()
+        prepared.accel.intersector().name()
     );
+    write_outputs(args, &title, &points)
+}
+
+/// Writes converge.csv and converge.png and prints the comparisons.
+fn write_outputs(args: &ConvergeArgs, title: &str, points: &[converge::SweepPoint]) -> Result<()> {
+    let csv = args.out_dir.join("converge.csv");
+    converge::write_summary_csv(&csv, points)?;
+    let png = args.out_dir.join("converge.png");
+    converge::write_plot(&png, title, points)?;
+    println!("fastest adaptive setting at most as far from the reference as each uniform one:");
+    for line in converge::match_lines(points) {
+        println!("  {line}");
+    }
+    println!("at equal error (uniform time interpolated log-log between measured settings):");
+    for line in converge::equal_error_lines(points) {
+        println!("  {line}");
+    }
+    println!("wrote {} and {}", csv.display(), png.display());
     Ok(())
 }
 

@@ -88,11 +88,14 @@ pub struct RenderArgs {
     #[arg(long)]
     pub adaptive: bool,
     /// Adaptive: display-space contrast (0..1, sRGB) above which a pixel is refined.
-    #[arg(long, default_value_t = 0.02, value_parser = parse::threshold, value_name = "T")]
+    #[arg(long, default_value_t = 0.03, value_parser = parse::threshold, value_name = "T")]
     pub adaptive_threshold: f32,
     /// Adaptive: M for M×M samples in refined pixels (a multiple of `--samples`).
     #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=64), value_name = "M")]
     pub adaptive_max: u32,
+    /// Adaptive: also write where the samples went (grey level = final N of N×N / maximum) as PNG.
+    #[arg(long, value_name = "FILE.png", requires = "adaptive")]
+    pub adaptive_map: Option<PathBuf>,
     /// Put each sample at its stratum's centre instead of jittering it.
     #[arg(long)]
     pub no_jitter: bool,

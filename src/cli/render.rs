@@ -8,6 +8,7 @@ use prtracer::output::{write_aov, write_film, ImageFormat};
 use prtracer::{
     builtin_scene, AccelConfig, AdaptiveSettings, Aov, Camera, Light, RenderSettings, RenderStats, Scene, WhittedTracer,
 };
+use prtracer::{Color, Film};
 use std::io::IsTerminal;
 use std::time::Instant;
 
@@ -120,7 +121,20 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
         };
         let bar = progress_bar(height as u64, args.quiet);
         let tick = || bar.inc(1);
-        let (film, rays) = WhittedTracer::new(&prepared, camera, settings).compute_image(Some(&tick));
+        let tracer = WhittedTracer::new(&prepared, camera, settings);
+        let (film, rays) = match (&args.adaptive_map, &settings.adaptive) {
+            (Some(path), Some(a)) => {
+                let (film, rays, levels) = tracer.compute_image_adaptive_with_map(a, Some(&tick));
+                let map = Film {
+                    width,
+                    height,
+                    pixels: levels.iter().map(|&n| Color::splat((n as f32 / a.max as f32).powf(2.2))).collect(),
+                };
+                write_film(&map, path)?;
+                (film, rays)
+            }
+            _ => tracer.compute_image(Some(&tick)),
+        };
         bar.finish_and_clear();
         write_film(&film, &args.output)?;
         let spp = (rays.camera as f64 / (width as f64 * height as f64)).round() as u32;

@@ -14,18 +14,26 @@
 //! level the pixel holds exactly one sample per stratum of that level's grid — a true `n × n`
 //! stratified pattern at the cost of only the new samples (see [`PixelPattern`]).
 //!
-//! **Which pixels.** After the coarse pass a pixel is refined when (a) its own samples differ by
-//! more than the threshold, or (b) its coarse mean differs by more than the threshold from that of
-//! one of its 8 neighbours — an edge that fell between the coarse samples usually shows as a step
-//! between neighbours. A refined pixel goes on to the next level only while its samples still
-//! differ by more than the threshold, so the band of neighbours that (b) flags beside an edge costs
-//! one level, and only the pixels the edge crosses go to `max`. Contrast is measured on what the
-//! display shows: the largest channel difference after clamping to [0, 1] and sRGB encoding, so a
-//! threshold of 0.02 means about 5 of 255 display levels.
+//! **Which pixels.** Three passes, each reading only results of the passes before it:
+//! 1. every pixel gets the coarse level;
+//! 2. a pixel whose own coarse samples differ by more than the threshold (display units, see
+//!    below) holds an edge: it is refined level by level while its samples differ, which they keep
+//!    doing, so it reaches `max`;
+//! 3. a calm pixel (coarse samples agree) is refined straight to `max` when an edge reaches it:
+//!    the samples of a busy neighbour in the border strip (1/8 of a pixel wide) or corner next to
+//!    it differ from its own mean — the edge crosses into it but its coarse samples missed the
+//!    sliver — or when its mean differs from a calm neighbour's (an edge between two pixels that
+//!    both coarse passes missed).
+//!
+//! Without step 3's border test, refining every calm pixel that merely *differs* from a busy
+//! neighbour flagged a band of three pixels around each edge, and refining that band less
+//! deeply left the slivers it missed as the largest error (measured with `prtracer converge`).
+//! Contrast is measured on what the display shows: the largest channel difference after clamping
+//! to [0, 1] and sRGB encoding, so that a threshold of 0.03 means about 8 of 255 display levels.
 //!
 //! **Determinism.** Every pixel's samples come from its own random stream (the same stream
-//! continues from the coarse pass into the refinement), and the decision to refine reads only
-//! coarse-pass results, which are complete before refinement starts, and the pixel's own samples.
+//! continues from the coarse pass into the refinement), and each pass decides from results of
+//! earlier passes only, which are complete before it starts.
 //! The image does not depend on the thread count.
 
 use super::film::Film;
@@ -49,7 +57,7 @@ pub struct AdaptiveSettings {
 
 impl Default for AdaptiveSettings {
     fn default() -> Self {
-        AdaptiveSettings { base: 2, max: 8, threshold: 0.02 }
+        AdaptiveSettings { base: 2, max: 8, threshold: 0.03 }
     }
 }
 
@@ -176,12 +184,70 @@ fn contrast(a: &[f32; 3], b: &[f32; 3]) -> f32 {
     (a[0] - b[0]).abs().max((a[1] - b[1]).abs()).max((a[2] - b[2]).abs())
 }
 
+/// Width of the border strips of a pixel (as a fraction of the pixel) whose samples tell a calm
+/// neighbour whether an edge reaches it.
+const STRIP: f32 = 0.125;
+
+/// Display-space ranges of the samples in a pixel's border strips and corner squares: what an
+/// edge leaving the pixel looks like where it crosses into a neighbour.
+#[derive(Clone, Copy)]
+struct Borders {
+    /// Left, right, top, bottom strips.
+    sides: [Range; 4],
+    /// Top-left, top-right, bottom-left, bottom-right squares.
+    corners: [Range; 4],
+}
+
+impl Borders {
+    const EMPTY: Borders = Borders { sides: [Range::EMPTY; 4], corners: [Range::EMPTY; 4] };
+
+    #[inline]
+    fn add(&mut self, sx: f32, sy: f32, d: [f32; 3]) {
+        let (l, r, t, b) = (sx < STRIP, sx >= 1.0 - STRIP, sy < STRIP, sy >= 1.0 - STRIP);
+        for (inside, side) in [l, r, t, b].into_iter().zip(self.sides.iter_mut()) {
+            if inside {
+                side.add(d);
+            }
+        }
+        for (inside, corner) in [l && t, r && t, l && b, r && b].into_iter().zip(self.corners.iter_mut()) {
+            if inside {
+                corner.add(d);
+            }
+        }
+    }
+
+    /// The samples of this pixel next to its neighbour at offset `(dx, dy)` from it (the side
+    /// or corner that faces that neighbour).
+    #[inline]
+    fn facing(&self, dx: i32, dy: i32) -> &Range {
+        match (dx, dy) {
+            (-1, 0) => &self.sides[0],
+            (1, 0) => &self.sides[1],
+            (0, -1) => &self.sides[2],
+            (0, 1) => &self.sides[3],
+            (-1, -1) => &self.corners[0],
+            (1, -1) => &self.corners[1],
+            (-1, 1) => &self.corners[2],
+            _ => &self.corners[3],
+        }
+    }
+}
+
+impl Range {
+    /// True when a sample in the range differs from `m` by more than `t` in some channel.
+    #[inline]
+    fn departs_from(&self, m: &[f32; 3], t: f32) -> bool {
+        (0..3).any(|k| self.hi[k] >= self.lo[k] && ((self.hi[k] - m[k]).abs() > t || (self.lo[k] - m[k]).abs() > t))
+    }
+}
+
 /// Coarse-pass result of one pixel.
 #[derive(Clone, Copy)]
 struct Coarse {
     sum: Color,
     mean_display: [f32; 3],
     range: Range,
+    borders: Borders,
 }
 
 impl<'s> WhittedTracer<'s> {
@@ -192,9 +258,65 @@ impl<'s> WhittedTracer<'s> {
         a: &AdaptiveSettings,
         on_row: Option<&(dyn Fn() + Sync)>,
     ) -> (Film, RayCounts) {
+        let (film, counts, _) = self.compute_image_adaptive_with_map(a, on_row);
+        (film, counts)
+    }
+
+    /// Draws the levels after the coarse one for pixel `(x, y)`: all of them when `to_max`, else
+    /// while the samples' range exceeds the threshold. Returns the pixel value, its final grid
+    /// size and its border ranges.
+    fn refine_pixel(
+        &self,
+        a: &AdaptiveSettings,
+        x: u32,
+        y: u32,
+        c: &Coarse,
+        to_max: bool,
+        counts: &mut RayCounts,
+    ) -> (Color, u32, Borders) {
+        let s = self.settings();
+        let Some(mut n) = a.next_level(a.base) else {
+            return (c.sum / (a.base * a.base) as f32, a.base, c.borders);
+        };
+        // Replay the coarse level (no tracing) to restore the stream and the occupancy.
+        let mut pattern = PixelPattern::new(a, s.jitter, PixelRng::new(s.seed, x, y));
+        pattern.draw_level(a.base, |_, _| {});
+        let (mut sum, mut range, mut borders) = (c.sum, c.range, c.borders);
+        loop {
+            pattern.draw_level(n, |sx, sy| {
+                let v = self.trace_sample(x, y, sx, sy, counts);
+                sum += v;
+                let d = display(v);
+                range.add(d);
+                borders.add(sx, sy, d);
+            });
+            match a.next_level(n) {
+                Some(next) if to_max || range.exceeds(a.threshold) => n = next,
+                _ => break,
+            }
+        }
+        (sum / (n * n) as f32, n, borders)
+    }
+
+    /// [`Self::compute_image_adaptive`], also returning each pixel's final grid size `n` (it
+    /// holds `n × n` samples), row-major: where the sampler spent its samples.
+    pub fn compute_image_adaptive_with_map(
+        &self,
+        a: &AdaptiveSettings,
+        on_row: Option<&(dyn Fn() + Sync)>,
+    ) -> (Film, RayCounts, Vec<u32>) {
         let s = *self.settings();
         let (w, h) = (s.width, s.height);
         let nb = (a.base * a.base) as f32;
+        let t = a.threshold;
+        let index = |x: u32, y: u32| (y * w + x) as usize;
+        let neighbours = move |x: u32, y: u32| {
+            (-1i32..=1).flat_map(move |dy| (-1i32..=1).map(move |dx| (dx, dy))).filter_map(move |(dx, dy)| {
+                let (nx, ny) = (x as i32 + dx, y as i32 + dy);
+                ((dx, dy) != (0, 0) && nx >= 0 && ny >= 0 && nx < w as i32 && ny < h as i32)
+                    .then_some((dx, dy, nx as u32, ny as u32))
+            })
+        };
         // Pass 1: the coarse level everywhere.
         let rows: Vec<(Vec<Coarse>, RayCounts)> = (0..h)
             .into_par_iter()
@@ -203,13 +325,15 @@ impl<'s> WhittedTracer<'s> {
                 let row = (0..w)
                     .map(|x| {
                         let mut pattern = PixelPattern::new(a, s.jitter, PixelRng::new(s.seed, x, y));
-                        let (mut sum, mut range) = (Color::BLACK, Range::EMPTY);
+                        let (mut sum, mut range, mut borders) = (Color::BLACK, Range::EMPTY, Borders::EMPTY);
                         pattern.draw_level(a.base, |sx, sy| {
                             let c = self.trace_sample(x, y, sx, sy, &mut counts);
                             sum += c;
-                            range.add(display(c));
+                            let d = display(c);
+                            range.add(d);
+                            borders.add(sx, sy, d);
                         });
-                        Coarse { sum, mean_display: display(sum / nb), range }
+                        Coarse { sum, mean_display: display(sum / nb), range, borders }
                     })
                     .collect();
                 (row, counts)
@@ -221,44 +345,46 @@ impl<'s> WhittedTracer<'s> {
             coarse.extend(row);
             counts += c;
         }
-        let flagged = |x: u32, y: u32| -> bool {
-            let c = &coarse[(y * w + x) as usize];
-            if c.range.exceeds(a.threshold) {
-                return true;
-            }
-            let (x0, x1, y0, y1) = (x.saturating_sub(1), (x + 1).min(w - 1), y.saturating_sub(1), (y + 1).min(h - 1));
-            (y0..=y1).any(|ny| {
-                (x0..=x1)
-                    .any(|nx| contrast(&c.mean_display, &coarse[(ny * w + nx) as usize].mean_display) > a.threshold)
-            })
-        };
-        // Pass 2: refine flagged pixels level by level while their samples disagree.
-        let rows: Vec<(Vec<Color>, RayCounts)> = (0..h)
+        let busy = |x: u32, y: u32| coarse[index(x, y)].range.exceeds(t);
+        // Pass 2: pixels whose own coarse samples disagree hold an edge: refine them level by level
+        // while their samples disagree (they always do, so they go to the maximum).
+        let rows: Vec<(Vec<Option<(Color, u32, Borders)>>, RayCounts)> = (0..h)
             .into_par_iter()
             .map(|y| {
                 let mut counts = RayCounts::default();
                 let row = (0..w)
-                    .map(|x| {
-                        let c = &coarse[(y * w + x) as usize];
-                        let Some(mut n) = a.next_level(a.base).filter(|_| flagged(x, y)) else {
-                            return c.sum / nb;
-                        };
-                        // Replay the coarse level (no tracing) to restore the stream and occupancy.
-                        let mut pattern = PixelPattern::new(a, s.jitter, PixelRng::new(s.seed, x, y));
-                        pattern.draw_level(a.base, |_, _| {});
-                        let (mut sum, mut range) = (c.sum, c.range);
-                        loop {
-                            pattern.draw_level(n, |sx, sy| {
-                                let v = self.trace_sample(x, y, sx, sy, &mut counts);
-                                sum += v;
-                                range.add(display(v));
-                            });
-                            match a.next_level(n) {
-                                Some(next) if range.exceeds(a.threshold) => n = next,
-                                _ => break,
-                            }
+                    .map(|x| busy(x, y).then(|| self.refine_pixel(a, x, y, &coarse[index(x, y)], false, &mut counts)))
+                    .collect();
+                (row, counts)
+            })
+            .collect();
+        let mut refined = Vec::with_capacity((w * h) as usize);
+        for (row, c) in rows {
+            refined.extend(row);
+            counts += c;
+        }
+        // Pass 3: a calm pixel is refined (to the maximum: what its samples missed is small) when
+        // an edge reaches it — a busy neighbour's samples next to it differ from its mean — or when
+        // it differs from a calm neighbour (an edge between them that both coarse passes missed).
+        let reached = |x: u32, y: u32| -> bool {
+            let m = &coarse[index(x, y)].mean_display;
+            neighbours(x, y).any(|(dx, dy, nx, ny)| match &refined[index(nx, ny)] {
+                Some((_, _, b)) => b.facing(-dx, -dy).departs_from(m, t),
+                None => contrast(m, &coarse[index(nx, ny)].mean_display) > t,
+            })
+        };
+        let rows: Vec<(Vec<(Color, u32)>, RayCounts)> = (0..h)
+            .into_par_iter()
+            .map(|y| {
+                let mut counts = RayCounts::default();
+                let row = (0..w)
+                    .map(|x| match &refined[index(x, y)] {
+                        Some((v, n, _)) => (*v, *n),
+                        None if reached(x, y) => {
+                            let (v, n, _) = self.refine_pixel(a, x, y, &coarse[index(x, y)], true, &mut counts);
+                            (v, n)
                         }
-                        sum / (n * n) as f32
+                        None => (coarse[index(x, y)].sum / nb, a.base),
                     })
                     .collect();
                 if let Some(f) = on_row {
@@ -268,11 +394,13 @@ impl<'s> WhittedTracer<'s> {
             })
             .collect();
         let mut film = Film { width: w, height: h, pixels: Vec::with_capacity((w * h) as usize) };
+        let mut levels = Vec::with_capacity((w * h) as usize);
         for (row, c) in rows {
-            film.pixels.extend(row);
+            film.pixels.extend(row.iter().map(|p| p.0));
+            levels.extend(row.iter().map(|p| p.1));
             counts += c;
         }
-        (film, counts)
+        (film, counts, levels)
     }
 }
 
