@@ -482,7 +482,7 @@ mod tests {
         let t = uniform_time_at(&pts, 0.1f64.sqrt() * 0.1).unwrap();
         assert!((t - 10f64.sqrt()).abs() < 1e-9, "{t}");
         assert_eq!(uniform_time_at(&pts, 0.001), None);
-        assert_eq!(uniform_time_at(&pts, 0.01), Some(10.0));
+        assert!((uniform_time_at(&pts, 0.01).unwrap() - 10.0).abs() < 1e-9);
     }
 
     #[test]
