@@ -264,9 +264,20 @@ fn watertight_cell<I: TriangleIntersector>(mesh: &TestMesh, accel_kind: AccelKin
             fans[tri[k] as usize].push(t as u32);
         }
     }
+    // Vertices on a hole's rim (an edge used by one triangle only) are left out: a ray aimed at
+    // one may pass through the hole.
+    let mut rim = vec![false; mesh.positions.len()];
+    for (&(a, b), ts) in &edges {
+        if ts.len() < 2 {
+            rim[a as usize] = true;
+            rim[b as usize] = true;
+        }
+    }
+    let used: Vec<u32> =
+        (0..mesh.positions.len() as u32).filter(|&v| fans[v as usize].len() >= 2 && !rim[v as usize]).collect();
     let mut shared: Vec<((u32, u32), Vec<u32>)> = edges.into_iter().filter(|(_, ts)| ts.len() >= 2).collect();
     shared.sort();
-    let used: Vec<u32> = (0..mesh.positions.len() as u32).filter(|&v| fans[v as usize].len() >= 2).collect();
+
     let mut rays = cfg.rays;
     let mut note = String::new();
     if accel_kind == AccelKind::List {

@@ -17,6 +17,9 @@ pub struct StressArgs {
     /// The small configuration the test suite uses.
     #[arg(long)]
     pub quick: bool,
+    /// Intersectors to cover (default: all).
+    #[arg(long, value_delimiter = ',', value_parser = |s: &str| s.parse::<prtracer::IntersectorKind>(), value_name = "NAME,..")]
+    pub intersectors: Vec<prtracer::IntersectorKind>,
     /// Also write the rows as JSON.
     #[arg(long, value_name = "FILE.json")]
     pub json: Option<PathBuf>,
@@ -33,6 +36,9 @@ pub fn run(args: &StressArgs) -> Result<()> {
     let mut cfg = if args.quick { StressConfig::quick(model) } else { StressConfig::full(model) };
     if !args.quick {
         cfg.rays = args.rays;
+    }
+    if !args.intersectors.is_empty() {
+        cfg.intersectors = args.intersectors.clone();
     }
     let rows = stress::run(&cfg, |r| {
         eprintln!(
