@@ -241,6 +241,9 @@ impl Range {
     }
 }
 
+/// A refined pixel: its value, final grid size and border ranges.
+type Refined = (Color, u32, Borders);
+
 /// Coarse-pass result of one pixel.
 #[derive(Clone, Copy)]
 struct Coarse {
@@ -273,7 +276,7 @@ impl<'s> WhittedTracer<'s> {
         c: &Coarse,
         to_max: bool,
         counts: &mut RayCounts,
-    ) -> (Color, u32, Borders) {
+    ) -> Refined {
         let s = self.settings();
         let Some(mut n) = a.next_level(a.base) else {
             return (c.sum / (a.base * a.base) as f32, a.base, c.borders);
@@ -348,7 +351,7 @@ impl<'s> WhittedTracer<'s> {
         let busy = |x: u32, y: u32| coarse[index(x, y)].range.exceeds(t);
         // Pass 2: pixels whose own coarse samples disagree hold an edge: refine them level by level
         // while their samples disagree (they always do, so they go to the maximum).
-        let rows: Vec<(Vec<Option<(Color, u32, Borders)>>, RayCounts)> = (0..h)
+        let rows: Vec<(Vec<Option<Refined>>, RayCounts)> = (0..h)
             .into_par_iter()
             .map(|y| {
                 let mut counts = RayCounts::default();
