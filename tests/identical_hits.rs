@@ -5,7 +5,7 @@
 
 use glam::{Vec3, Vec3A};
 use proptest::prelude::*;
-use prtracer::accel::{AccelFor, BvhAccelerator, BvhLayout, BvhOptions, BvhQuality};
+use prtracer::accel::{AccelFor, BvhAccelerator, BvhLayout, BvhOptions, BvhQuality, WideBvh, WideIsa};
 use prtracer::{
     AccelConfig, AccelKind, Geometry, Hit, ListAccelerator, MollerTrumbore, PlaneBarycentric, Ray, RayAccelerator,
     Sphere, TriangleIntersector, Watertight,
@@ -210,22 +210,47 @@ fn all_options() -> Vec<BvhOptions> {
         .collect()
 }
 
-/// Every BVH variant against the list, for intersector `I`. Returns the first mismatch.
+/// The wide BVH variants the contract is checked for: every instruction set (those this machine
+/// lacks fall back to the scalar loop of the same width) with the medium preset, and every preset
+/// with this machine's own choice.
+fn wide_variants() -> Vec<(BvhQuality, WideIsa)> {
+    let mut v: Vec<_> = WideIsa::ALL.into_iter().map(|isa| (BvhQuality::Medium, isa)).collect();
+    v.extend(BvhQuality::ALL.into_iter().filter(|&q| q != BvhQuality::Medium).map(|q| (q, WideIsa::detect())));
+    v
+}
+
+/// `accel` against the list's answers; `name` labels a mismatch.
+fn compare(
+    accel: &dyn RayAccelerator,
+    name: &str,
+    rays: &[Ray],
+    expected: &[(Option<Hit>, bool)],
+) -> Result<(), String> {
+    for (r, &(hit, occ)) in rays.iter().zip(expected) {
+        let got = accel.closest_hit(r);
+        if !same(hit, got) {
+            return Err(format!("{name}: {r}: list {hit:?}, accelerator {got:?}"));
+        }
+        let got_occ = accel.occluded(r);
+        if got_occ != occ {
+            return Err(format!("{name}: {r}: list occluded {occ}, accelerator {got_occ}"));
+        }
+    }
+    Ok(())
+}
+
+/// Every BVH variant (and every wide BVH variant) against the list, for intersector `I`.
+/// Returns the first mismatch.
 fn check<I: TriangleIntersector>(g: &Geometry, rays: &[Ray]) -> Result<(), String> {
     let list = ListAccelerator::<I>::build(g);
     let expected: Vec<(Option<Hit>, bool)> = rays.iter().map(|r| (list.closest_hit(r), list.occluded(r))).collect();
     for opt in all_options() {
         let bvh = BvhAccelerator::<I>::build(g, opt).map_err(|e| e.to_string())?;
-        for (r, &(hit, occ)) in rays.iter().zip(&expected) {
-            let got = bvh.closest_hit(r);
-            if !same(hit, got) {
-                return Err(format!("{} {opt}: {r}: list {hit:?}, bvh {got:?}", I::NAME));
-            }
-            let got_occ = bvh.occluded(r);
-            if got_occ != occ {
-                return Err(format!("{} {opt}: {r}: list occluded {occ}, bvh {got_occ}", I::NAME));
-            }
-        }
+        compare(&bvh, &format!("{} {opt}", I::NAME), rays, &expected)?;
+    }
+    for (quality, isa) in wide_variants() {
+        let wide = WideBvh::<I>::build_with(g, quality, isa).map_err(|e| e.to_string())?;
+        compare(&wide, &format!("{} wide {} {}", I::NAME, isa.name(), quality.name()), rays, &expected)?;
     }
     Ok(())
 }
@@ -299,6 +324,15 @@ fn obvhs_gotchas_are_mended() {
         // On the shared edge both triangles are hit at t = 5: the tie goes to primitive 0.
         assert_eq!(bvh.closest_hit(&rays[0]).unwrap().prim, 0, "{opt}");
     }
+    for (quality, isa) in wide_variants() {
+        let wide = WideBvh::<Watertight>::build_with(&g, quality, isa).unwrap();
+        for r in &rays {
+            let h = wide.closest_hit(r).unwrap_or_else(|| panic!("wide {isa:?}: {r} must hit"));
+            assert!(h.t == 5.0 || h.t == 5e-5, "wide {isa:?}: {r}: {h}");
+            assert!(wide.occluded(r), "wide {isa:?}: {r}");
+        }
+        assert_eq!(wide.closest_hit(&rays[0]).unwrap().prim, 0, "wide {isa:?}");
+    }
 }
 
 #[test]
@@ -312,6 +346,14 @@ fn empty_and_single_primitive_scenes() {
         let bvh = BvhAccelerator::<Watertight>::build(&one, opt).unwrap();
         let h = bvh.closest_hit(&r).unwrap();
         assert_eq!((h.t, h.prim), (2.0, 0), "{opt}");
+    }
+    for (quality, isa) in wide_variants() {
+        let wide = WideBvh::<Watertight>::build_with(&empty, quality, isa).unwrap();
+        assert!(wide.closest_hit(&r).is_none() && !wide.occluded(&r));
+        let one = Geometry { triangles: vec![], spheres: vec![Sphere::new(Vec3::new(3.0, 0.0, 0.0), 1.0, 0)] };
+        let wide = WideBvh::<Watertight>::build_with(&one, quality, isa).unwrap();
+        let h = wide.closest_hit(&r).unwrap();
+        assert_eq!((h.t, h.prim), (2.0, 0), "wide {isa:?}");
     }
 }
 
@@ -357,6 +399,8 @@ fn render_aovs_are_byte_identical_between_list_and_bvh() {
             let bvh = render(aov, &["--accel", "bvh", "--bvh-layout", layout], layout);
             assert!(list == bvh, "{aov}: list and {layout} differ");
         }
+        let wide = render(aov, &["--accel", "bvh-wide"], "wide");
+        assert!(list == wide, "{aov}: list and bvh-wide differ");
         // The AOV is not trivially empty: some pixels hit the bunny, some miss.
         let v: Vec<f32> =
             list[list.len() - 64 * 48 * 4..].chunks(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();

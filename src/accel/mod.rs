@@ -10,9 +10,11 @@ mod bvh;
 mod list;
 pub mod raysets;
 pub mod traverse;
+pub mod wide;
 
 pub use bvh::{BvhAccelerator, BvhBuildError, BvhLayout, BvhOptions, BvhQuality, BvhStats, ObvhsTraversal};
 pub use list::ListAccelerator;
+pub use wide::{WideBvh, WideIsa};
 
 use crate::geometry::Geometry;
 use crate::intersect::{IntersectorKind, MollerTrumbore, PlaneBarycentric, TriangleIntersector, Watertight};
@@ -42,6 +44,8 @@ pub enum AccelKind {
     /// The same tree queried through obvhs's own traversal ([`ObvhsTraversal`]); for comparison
     /// only, it does not keep the identical-hits contract for every ray.
     BvhObvhs,
+    /// A [`WideBvh`]: the same obvhs tree collapsed into 4/8-wide nodes with SIMD box tests.
+    BvhWide,
     /// Decide from the scene's size (see [`AccelKind::resolve`]).
     #[default]
     Auto,
@@ -57,7 +61,7 @@ pub const AUTO_LIST_MAX_PRIMITIVES: usize = 8;
 
 impl AccelKind {
     /// Every concrete structure (not `Auto`), for tests and stress runs that cover them all.
-    pub const ALL: &'static [AccelKind] = &[AccelKind::List, AccelKind::Bvh];
+    pub const ALL: &'static [AccelKind] = &[AccelKind::List, AccelKind::Bvh, AccelKind::BvhWide];
 
     /// The concrete structure for a scene of `primitives` primitives: `auto` picks the list
     /// up to [`AUTO_LIST_MAX_PRIMITIVES`], else the BVH (with the configured layout and preset,
@@ -76,6 +80,7 @@ impl AccelKind {
             AccelKind::List => "list",
             AccelKind::Bvh => "bvh",
             AccelKind::BvhObvhs => "bvh-obvhs",
+            AccelKind::BvhWide => "bvh-wide",
             AccelKind::Auto => "auto",
         }
     }
@@ -88,8 +93,9 @@ impl std::str::FromStr for AccelKind {
             "list" => Ok(AccelKind::List),
             "bvh" => Ok(AccelKind::Bvh),
             "bvh-obvhs" => Ok(AccelKind::BvhObvhs),
+            "bvh-wide" => Ok(AccelKind::BvhWide),
             "auto" => Ok(AccelKind::Auto),
-            _ => Err(format!("unknown accelerator '{s}' (expected list, bvh, bvh-obvhs or auto)")),
+            _ => Err(format!("unknown accelerator '{s}' (expected list, bvh, bvh-obvhs, bvh-wide or auto)")),
         }
     }
 }
@@ -113,6 +119,8 @@ pub enum AccelFor<I: TriangleIntersector> {
     Bvh(BvhAccelerator<I>),
     /// [`ObvhsTraversal`].
     BvhObvhs(ObvhsTraversal<I>),
+    /// [`WideBvh`].
+    Wide(WideBvh<I>),
 }
 
 impl<I: TriangleIntersector> AccelFor<I> {
@@ -121,6 +129,13 @@ impl<I: TriangleIntersector> AccelFor<I> {
     pub fn build(geometry: &Geometry, config: &AccelConfig) -> Self {
         match config.kind.resolve(geometry.len()) {
             AccelKind::List | AccelKind::Auto => AccelFor::List(ListAccelerator::build(geometry)),
+            AccelKind::BvhWide => match WideBvh::build(geometry, config.bvh.quality) {
+                Ok(w) => AccelFor::Wide(w),
+                Err(e) => {
+                    eprintln!("warning: {e}; using the list accelerator");
+                    AccelFor::List(ListAccelerator::build(geometry))
+                }
+            },
             kind @ (AccelKind::Bvh | AccelKind::BvhObvhs) => match BvhAccelerator::build(geometry, config.bvh) {
                 Ok(b) if kind == AccelKind::Bvh => AccelFor::Bvh(b),
                 Ok(b) => AccelFor::BvhObvhs(ObvhsTraversal(b)),
@@ -138,13 +153,22 @@ impl<I: TriangleIntersector> AccelFor<I> {
             AccelFor::List(_) => AccelKind::List,
             AccelFor::Bvh(_) => AccelKind::Bvh,
             AccelFor::BvhObvhs(_) => AccelKind::BvhObvhs,
+            AccelFor::Wide(_) => AccelKind::BvhWide,
+        }
+    }
+
+    /// The wide BVH, when it is one.
+    pub fn wide(&self) -> Option<&WideBvh<I>> {
+        match self {
+            AccelFor::Wide(w) => Some(w),
+            _ => None,
         }
     }
 
     /// The BVH's options, when it is one.
     pub fn bvh(&self) -> Option<&BvhAccelerator<I>> {
         match self {
-            AccelFor::List(_) => None,
+            AccelFor::List(_) | AccelFor::Wide(_) => None,
             AccelFor::Bvh(b) => Some(b),
             AccelFor::BvhObvhs(b) => Some(&b.0),
         }
@@ -158,6 +182,7 @@ impl<I: TriangleIntersector> RayAccelerator for AccelFor<I> {
             AccelFor::List(a) => a.closest_hit(ray),
             AccelFor::Bvh(a) => a.closest_hit(ray),
             AccelFor::BvhObvhs(a) => a.closest_hit(ray),
+            AccelFor::Wide(a) => a.closest_hit(ray),
         }
     }
     #[inline]
@@ -166,6 +191,7 @@ impl<I: TriangleIntersector> RayAccelerator for AccelFor<I> {
             AccelFor::List(a) => a.occluded(ray),
             AccelFor::Bvh(a) => a.occluded(ray),
             AccelFor::BvhObvhs(a) => a.occluded(ray),
+            AccelFor::Wide(a) => a.occluded(ray),
         }
     }
 }
@@ -208,8 +234,21 @@ impl Accelerator {
         }
     }
 
-    /// `list`, or `bvh` with its layout and preset (e.g. `bvh (bvh2 medium)`).
+    /// The wide BVH's instruction set, preset and build figures, when the structure is one.
+    pub fn wide_info(&self) -> Option<(WideIsa, BvhQuality, BvhStats)> {
+        match self {
+            Accelerator::Plane(a) => a.wide().map(|w| (w.isa(), w.quality(), w.stats())),
+            Accelerator::Moller(a) => a.wide().map(|w| (w.isa(), w.quality(), w.stats())),
+            Accelerator::Watertight(a) => a.wide().map(|w| (w.isa(), w.quality(), w.stats())),
+        }
+    }
+
+    /// `list`, or `bvh` with its layout and preset (e.g. `bvh (bvh2 medium)`), or `bvh-wide` with
+    /// its instruction set and preset (e.g. `bvh-wide (avx8 medium)`).
     pub fn describe(&self) -> String {
+        if let Some((isa, q, _)) = self.wide_info() {
+            return format!("{} ({} {})", self.kind().name(), isa.name(), q.name());
+        }
         match self.bvh_info() {
             Some((o, _)) => format!("{} ({o})", self.kind().name()),
             None => self.kind().name().to_string(),

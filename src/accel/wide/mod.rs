@@ -1,0 +1,290 @@
+//! A wide BVH: obvhs's BVH2 collapsed into 4- or 8-wide nodes with SoA child boxes, traversed
+//! with one SIMD slab test per node (`--accel bvh-wide`).
+//!
+//! Why: a BVH2 step tests two boxes and touches one or two cache lines for one level of the tree;
+//! a wide node tests 4 or 8 boxes in the same few instructions and skips one or two levels
+//! (Wald, Benthin, Boulos 2008, "Getting rid of packets"; Embree's BVH4/BVH8). The tree itself is
+//! still obvhs's ([`build::build_bvh2`]); only the layout and the traversal are ours.
+//!
+//! The identical-hits contract holds as for [`super::BvhAccelerator`]: the node test is the
+//! BVH2 traversal's conservative slab test lane by lane ([`simd`]), culling is inclusive, leaves
+//! call the same intersector on the same per-slot data, and the closest hit is chosen by
+//! [`Hit::is_closer_than`] — so the visiting order (and the SIMD width) cannot change a result.
+//!
+//! The instruction set is chosen once per build ([`WideIsa::detect`]) and stored, so a query costs
+//! one predictable branch; a binary built anywhere runs anywhere (AVX is used only when detected).
+
+pub mod build;
+pub mod simd;
+mod traverse;
+
+use glam::Vec3A;
+
+use self::build::{build_bvh2, collapse, WideBuildError, WideNode};
+use self::simd::{NodeRay, Scalar};
+use super::{BvhQuality, BvhStats, RayAccelerator};
+use crate::geometry::{Geometry, Sphere};
+use crate::intersect::TriangleIntersector;
+use crate::ray::{Hit, Ray};
+
+/// Entries of the traversal's fixed stack: a tree is accepted when depth × (W − 1) fits.
+pub const STACK_SIZE: usize = 256;
+
+/// Node width and box-test instruction set of a [`WideBvh`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WideIsa {
+    /// 4-wide nodes, portable scalar box test.
+    Scalar4,
+    /// 8-wide nodes, portable scalar box test.
+    Scalar8,
+    /// 4-wide nodes, SSE box test (x86-64 only).
+    Sse4,
+    /// 8-wide nodes, AVX box test (x86-64 with AVX only).
+    Avx8,
+}
+
+impl WideIsa {
+    /// Every variant.
+    pub const ALL: [WideIsa; 4] = [WideIsa::Scalar4, WideIsa::Scalar8, WideIsa::Sse4, WideIsa::Avx8];
+
+    /// The name used by `PRT_WIDE_ISA` and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            WideIsa::Scalar4 => "scalar4",
+            WideIsa::Scalar8 => "scalar8",
+            WideIsa::Sse4 => "sse4",
+            WideIsa::Avx8 => "avx8",
+        }
+    }
+
+    /// True when this machine can run it.
+    pub fn is_available(self) -> bool {
+        match self {
+            WideIsa::Scalar4 | WideIsa::Scalar8 => true,
+            #[cfg(target_arch = "x86_64")]
+            WideIsa::Sse4 => true,
+            #[cfg(target_arch = "x86_64")]
+            WideIsa::Avx8 => std::is_x86_feature_detected!("avx"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// The variant for this machine: `PRT_WIDE_ISA` (one of [`WideIsa::name`], for benchmarking)
+    /// when set and available, else the preferred one that is available.
+    pub fn detect() -> WideIsa {
+        if let Some(v) = std::env::var_os("PRT_WIDE_ISA") {
+            match WideIsa::ALL.into_iter().find(|k| v == k.name()) {
+                Some(k) if k.is_available() => return k,
+                _ => eprintln!("warning: PRT_WIDE_ISA={v:?} is unknown or unavailable here; ignored"),
+            }
+        }
+        [WideIsa::Avx8, WideIsa::Sse4, WideIsa::Scalar4]
+            .into_iter()
+            .find(|k| k.is_available())
+            .unwrap_or(WideIsa::Scalar4)
+    }
+
+    fn width(self) -> usize {
+        match self {
+            WideIsa::Scalar4 | WideIsa::Sse4 => 4,
+            WideIsa::Scalar8 | WideIsa::Avx8 => 8,
+        }
+    }
+}
+
+enum Tree {
+    W4(Vec<WideNode<4>>),
+    W8(Vec<WideNode<8>>),
+}
+
+/// One primitive slot: the intersector's data (a placeholder for a sphere) and the scene index.
+#[derive(Clone, Copy)]
+struct Slot<I: TriangleIntersector> {
+    tri: I::Triangle,
+    prim: u32,
+}
+
+/// The wide BVH accelerator (see the module docs).
+pub struct WideBvh<I: TriangleIntersector> {
+    tree: Tree,
+    isa: WideIsa,
+    slots: Vec<Slot<I>>,
+    spheres: Vec<Sphere>,
+    first_sphere: u32,
+    /// Largest coordinate magnitude of all primitive boxes (the `B` of the slab enlargement).
+    magnitude: f32,
+    quality: BvhQuality,
+    stats: BvhStats,
+}
+
+impl<I: TriangleIntersector> WideBvh<I> {
+    /// Builds over `geometry` with obvhs preset `quality` and the instruction set of this machine.
+    pub fn build(geometry: &Geometry, quality: BvhQuality) -> Result<Self, WideBuildError> {
+        Self::build_with(geometry, quality, WideIsa::detect())
+    }
+
+    /// Builds with a given instruction set (falls back to the scalar loop of the same width when
+    /// `isa` is not available here).
+    pub fn build_with(geometry: &Geometry, quality: BvhQuality, isa: WideIsa) -> Result<Self, WideBuildError> {
+        let isa = match isa {
+            k if k.is_available() => k,
+            k if k.width() == 8 => WideIsa::Scalar8,
+            _ => WideIsa::Scalar4,
+        };
+        let b = build_bvh2(geometry, quality);
+        let (tree, depth, nodes) = match isa.width() {
+            4 => {
+                let (n, d) = collapse::<4>(&b.bvh2.nodes)?;
+                let len = n.len();
+                (Tree::W4(n), d, len)
+            }
+            _ => {
+                let (n, d) = collapse::<8>(&b.bvh2.nodes)?;
+                let len = n.len();
+                (Tree::W8(n), d, len)
+            }
+        };
+        if depth * (isa.width() - 1) + 1 > STACK_SIZE {
+            return Err(WideBuildError::TooDeep { depth });
+        }
+        let n_tri = b.tri_ids.len();
+        let placeholder = I::prepare_triangle(&[Vec3A::ZERO; 3]);
+        let slots: Vec<Slot<I>> = b
+            .bvh2
+            .primitive_indices
+            .iter()
+            .map(|&k| {
+                let k = k as usize;
+                if k < n_tri {
+                    let prim = b.tri_ids[k];
+                    Slot { tri: I::prepare_triangle(&geometry.triangles[prim as usize]), prim }
+                } else {
+                    Slot { tri: placeholder, prim: b.sphere_ids[k - n_tri] }
+                }
+            })
+            .collect();
+        let stats = BvhStats { nodes, slots: slots.len(), depth, core_build: b.core_build };
+        Ok(WideBvh {
+            tree,
+            isa,
+            slots,
+            spheres: geometry.spheres.clone(),
+            first_sphere: geometry.triangles.len() as u32,
+            magnitude: b.magnitude,
+            quality,
+            stats,
+        })
+    }
+
+    /// The instruction set in use.
+    pub fn isa(&self) -> WideIsa {
+        self.isa
+    }
+
+    /// The obvhs preset of the underlying BVH2.
+    pub fn quality(&self) -> BvhQuality {
+        self.quality
+    }
+
+    /// Build figures (nodes and depth of the wide tree).
+    pub fn stats(&self) -> BvhStats {
+        self.stats
+    }
+
+    #[inline(always)]
+    fn test_slot(&self, slot: u32, ray: &Ray, rd: &I::RayData, t_max: f32) -> Option<Hit> {
+        let s = &self.slots[slot as usize];
+        let prim = s.prim;
+        if prim < self.first_sphere {
+            I::intersect(&s.tri, ray, rd, t_max).map(|(t, u, v)| Hit { t, u, v, prim })
+        } else {
+            self.spheres[(prim - self.first_sphere) as usize].intersect(ray, t_max, prim)
+        }
+    }
+
+    /// The closest hit with box test `T` over the tree of width `W`.
+    #[inline(always)]
+    fn closest_with<const W: usize, T: simd::BoxTest<W>>(&self, nodes: &[WideNode<W>], ray: &Ray) -> Option<Hit> {
+        let rd = I::prepare_ray(ray);
+        let nr = NodeRay::new(ray, self.magnitude);
+        let mut best: Option<Hit> = None;
+        traverse::traverse::<W, T>(nodes, &nr, ray.t_max, |first, count, t_best| {
+            for slot in first..first + count {
+                if let Some(h) = self.test_slot(slot, ray, &rd, *t_best) {
+                    if best.is_none_or(|b| h.is_closer_than(&b)) {
+                        best = Some(h);
+                        *t_best = h.t;
+                    }
+                }
+            }
+            false
+        });
+        best
+    }
+
+    #[inline(always)]
+    fn occluded_with<const W: usize, T: simd::BoxTest<W>>(&self, nodes: &[WideNode<W>], ray: &Ray) -> bool {
+        let rd = I::prepare_ray(ray);
+        let nr = NodeRay::new(ray, self.magnitude);
+        let mut hit = false;
+        traverse::traverse::<W, T>(nodes, &nr, ray.t_max, |first, count, _| {
+            hit = (first..first + count).any(|slot| self.test_slot(slot, ray, &rd, ray.t_max).is_some());
+            hit
+        });
+        hit
+    }
+
+    /// The AVX path: the whole traversal (box tests and triangle tests) is compiled with AVX
+    /// enabled, so the box test inlines. No FMA is enabled, and Rust never contracts `a*b + c`,
+    /// so the intersector's results are bitwise those of the baseline build.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn closest_avx(&self, nodes: &[WideNode<8>], ray: &Ray) -> Option<Hit> {
+        self.closest_with::<8, simd::Avx>(nodes, ray)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn occluded_avx(&self, nodes: &[WideNode<8>], ray: &Ray) -> bool {
+        self.occluded_with::<8, simd::Avx>(nodes, ray)
+    }
+}
+
+fn ray_is_valid(ray: &Ray) -> bool {
+    // Non-finite rays: every intersector (and the sphere test) misses them, so the list does too.
+    ray.origin.is_finite() && ray.dir.is_finite() && !ray.t_min.is_nan() && !ray.t_max.is_nan()
+}
+
+impl<I: TriangleIntersector> RayAccelerator for WideBvh<I> {
+    fn closest_hit(&self, ray: &Ray) -> Option<Hit> {
+        if !ray_is_valid(ray) {
+            return None;
+        }
+        match (&self.tree, self.isa) {
+            #[cfg(target_arch = "x86_64")]
+            (Tree::W4(n), WideIsa::Sse4) => self.closest_with::<4, simd::Sse>(n, ray),
+            // SAFETY: `Avx8` is only stored when AVX was detected (`build_with`).
+            #[cfg(target_arch = "x86_64")]
+            (Tree::W8(n), WideIsa::Avx8) => unsafe { self.closest_avx(n, ray) },
+            (Tree::W4(n), _) => self.closest_with::<4, Scalar>(n, ray),
+            (Tree::W8(n), _) => self.closest_with::<8, Scalar>(n, ray),
+        }
+    }
+
+    fn occluded(&self, ray: &Ray) -> bool {
+        if !ray_is_valid(ray) {
+            return false;
+        }
+        match (&self.tree, self.isa) {
+            #[cfg(target_arch = "x86_64")]
+            (Tree::W4(n), WideIsa::Sse4) => self.occluded_with::<4, simd::Sse>(n, ray),
+            // SAFETY: as in `closest_hit`.
+            #[cfg(target_arch = "x86_64")]
+            (Tree::W8(n), WideIsa::Avx8) => unsafe { self.occluded_avx(n, ray) },
+            (Tree::W4(n), _) => self.occluded_with::<4, Scalar>(n, ray),
+            (Tree::W8(n), _) => self.occluded_with::<8, Scalar>(n, ray),
+        }
+    }
+}

@@ -1,0 +1,242 @@
+//! The conservative slab test of all children of a wide node at once: SSE (4 lanes, x86-64
+//! baseline), AVX (8 lanes, detected at run time) and a portable scalar loop for any width.
+//!
+//! The arithmetic is the BVH2 traversal's ([`crate::accel::traverse`], whose module docs give the
+//! reasoning): boxes enlarged by `δ = 2⁻¹⁶·(‖o‖∞ + B)` through two shifted origins, `1/d` clamped
+//! to ±2⁶⁴ (sign kept, so −0.0 acts as a tiny negative component), and inclusive culling
+//! `max(t_near, t_min) <= min(t_far, t_best)`. Per axis the near plane is picked once per ray by
+//! the sign of `1/d` (the min plane and `o + δ` for `1/d > 0`, else the max plane and `o − δ`),
+//! which equals the BVH2 test's `min(ta, tb)` / `max(ta, tb)`: rounding is monotone, so
+//! `fl(min − (o + δ)) <= fl(max − (o − δ))`. No NaN can arise (finite `1/d`, finite shifted
+//! origins; an empty lane's `±inf` bounds give `±inf`, never `0·inf`), so `minps`/`maxps` and
+//! `f32::min`/`max` agree and every variant returns the same lane mask.
+
+use glam::Vec3A;
+
+use super::build::WideNode;
+use crate::ray::Ray;
+
+/// Relative box enlargement, as in [`crate::accel::traverse`]: 2⁻¹⁶.
+const DELTA_REL: f32 = 1.0 / 65536.0;
+/// Largest magnitude of an inverse direction component (2⁶⁴), as in [`crate::accel::traverse`].
+const INV_LIMIT: f32 = 18_446_744_073_709_551_616.0;
+
+/// Per-ray constants of the wide node test.
+#[derive(Clone, Copy, Debug)]
+pub struct NodeRay {
+    /// Per axis, the `bounds` row of the near plane (`2a` = min, `2a + 1` = max).
+    near: [usize; 3],
+    /// Per axis, the row of the far plane.
+    far: [usize; 3],
+    /// δ-shifted origin for the near planes.
+    o_near: [f32; 3],
+    /// δ-shifted origin for the far planes.
+    o_far: [f32; 3],
+    /// Clamped `1/d`.
+    inv: [f32; 3],
+    t_min: f32,
+}
+
+impl NodeRay {
+    /// Sets up `ray` for a scene whose coordinates are at most `scene_magnitude` in absolute value.
+    #[inline(always)]
+    pub fn new(ray: &Ray, scene_magnitude: f32) -> Self {
+        let inv = (Vec3A::ONE / ray.dir).max(Vec3A::splat(-INV_LIMIT)).min(Vec3A::splat(INV_LIMIT));
+        let delta = DELTA_REL * (ray.origin.abs().max_element() + scene_magnitude);
+        let (o_min, o_max) = (ray.origin + delta, ray.origin - delta);
+        let mut r =
+            NodeRay { near: [0; 3], far: [0; 3], o_near: [0.0; 3], o_far: [0.0; 3], inv: inv.into(), t_min: ray.t_min };
+        for a in 0..3 {
+            let neg = inv[a] < 0.0;
+            r.near[a] = 2 * a + neg as usize;
+            r.far[a] = 2 * a + 1 - neg as usize;
+            (r.o_near[a], r.o_far[a]) = if neg { (o_max[a], o_min[a]) } else { (o_min[a], o_max[a]) };
+        }
+        r
+    }
+}
+
+/// A way to test the `W` child boxes of a node: returns the mask of children whose enlarged box
+/// overlaps `[t_min, t_best]` and writes every lane's entry distance to `t_near`.
+pub trait BoxTest<const W: usize> {
+    /// The test.
+    fn test(node: &WideNode<W>, r: &NodeRay, t_best: f32, t_near: &mut [f32; W]) -> u32;
+}
+
+/// The portable loop (any width, any target).
+pub struct Scalar;
+
+impl<const W: usize> BoxTest<W> for Scalar {
+    #[inline(always)]
+    fn test(node: &WideNode<W>, r: &NodeRay, t_best: f32, t_near: &mut [f32; W]) -> u32 {
+        let b = &node.bounds;
+        let mut mask = 0;
+        for i in 0..W {
+            let tnx = (b[r.near[0]][i] - r.o_near[0]) * r.inv[0];
+            let tny = (b[r.near[1]][i] - r.o_near[1]) * r.inv[1];
+            let tnz = (b[r.near[2]][i] - r.o_near[2]) * r.inv[2];
+            let tfx = (b[r.far[0]][i] - r.o_far[0]) * r.inv[0];
+            let tfy = (b[r.far[1]][i] - r.o_far[1]) * r.inv[1];
+            let tfz = (b[r.far[2]][i] - r.o_far[2]) * r.inv[2];
+            let tn = tnx.max(tny).max(tnz).max(r.t_min);
+            let tf = tfx.min(tfy).min(tfz).min(t_best);
+            t_near[i] = tn;
+            mask |= ((tn <= tf) as u32) << i;
+        }
+        mask
+    }
+}
+
+/// SSE, 4 lanes: part of the x86-64 baseline, so no run-time check is needed.
+#[cfg(target_arch = "x86_64")]
+pub struct Sse;
+
+#[cfg(target_arch = "x86_64")]
+impl BoxTest<4> for Sse {
+    #[inline(always)]
+    fn test(node: &WideNode<4>, r: &NodeRay, t_best: f32, t_near: &mut [f32; 4]) -> u32 {
+        use std::arch::x86_64::*;
+        let b = &node.bounds;
+        // SAFETY: SSE is enabled on every x86-64 target; the loads and the store read/write
+        // 4 f32 inside `[f32; 4]` arrays (unaligned access allowed).
+        unsafe {
+            let axis = |a: usize| {
+                let n = _mm_loadu_ps(b[r.near[a]].as_ptr());
+                let f = _mm_loadu_ps(b[r.far[a]].as_ptr());
+                let inv = _mm_set1_ps(r.inv[a]);
+                (
+                    _mm_mul_ps(_mm_sub_ps(n, _mm_set1_ps(r.o_near[a])), inv),
+                    _mm_mul_ps(_mm_sub_ps(f, _mm_set1_ps(r.o_far[a])), inv),
+                )
+            };
+            let (nx, fx) = axis(0);
+            let (ny, fy) = axis(1);
+            let (nz, fz) = axis(2);
+            let tn = _mm_max_ps(_mm_max_ps(_mm_max_ps(nx, ny), nz), _mm_set1_ps(r.t_min));
+            let tf = _mm_min_ps(_mm_min_ps(_mm_min_ps(fx, fy), fz), _mm_set1_ps(t_best));
+            _mm_storeu_ps(t_near.as_mut_ptr(), tn);
+            _mm_movemask_ps(_mm_cmple_ps(tn, tf)) as u32
+        }
+    }
+}
+
+/// AVX, 8 lanes. Only sound where AVX is available: [`super::WideIsa::detect`] checks it once per
+/// build, and the traversal that uses it runs inside a `#[target_feature(enable = "avx")]` function.
+#[cfg(target_arch = "x86_64")]
+pub struct Avx;
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+fn test_avx(node: &WideNode<8>, r: &NodeRay, t_best: f32, t_near: &mut [f32; 8]) -> u32 {
+    use std::arch::x86_64::*;
+    let b = &node.bounds;
+    // SAFETY: the loads and the store access 8 f32 inside `[f32; 8]` arrays (unaligned allowed).
+    unsafe {
+        let axis = |a: usize| {
+            let n = _mm256_loadu_ps(b[r.near[a]].as_ptr());
+            let f = _mm256_loadu_ps(b[r.far[a]].as_ptr());
+            let inv = _mm256_set1_ps(r.inv[a]);
+            (
+                _mm256_mul_ps(_mm256_sub_ps(n, _mm256_set1_ps(r.o_near[a])), inv),
+                _mm256_mul_ps(_mm256_sub_ps(f, _mm256_set1_ps(r.o_far[a])), inv),
+            )
+        };
+        let (nx, fx) = axis(0);
+        let (ny, fy) = axis(1);
+        let (nz, fz) = axis(2);
+        let tn = _mm256_max_ps(_mm256_max_ps(_mm256_max_ps(nx, ny), nz), _mm256_set1_ps(r.t_min));
+        let tf = _mm256_min_ps(_mm256_min_ps(_mm256_min_ps(fx, fy), fz), _mm256_set1_ps(t_best));
+        _mm256_storeu_ps(t_near.as_mut_ptr(), tn);
+        _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(tn, tf)) as u32
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl BoxTest<8> for Avx {
+    #[inline(always)]
+    fn test(node: &WideNode<8>, r: &NodeRay, t_best: f32, t_near: &mut [f32; 8]) -> u32 {
+        // SAFETY: `Avx` is only selected when AVX was detected (see the type's docs).
+        unsafe { test_avx(node, r, t_best, t_near) }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Random boxes (some empty, some flat, some touching the ray's origin) and rays with ±0.0 and
+    /// tiny components: every SIMD variant gives the scalar loop's mask and entry distances, and a
+    /// box that contains a point of the ray within `[t_min, t_best]` is never culled.
+    #[test]
+    fn simd_variants_equal_the_scalar_loop_and_are_conservative() {
+        let mut s = 99u64;
+        let mut f = move || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+        };
+        let mut containing = 0;
+        for n in 0..20000 {
+            let mut node8 = WideNode::<8> { bounds: [[0.0; 8]; 6], child: [0; 8] };
+            for lane in 0..8 {
+                for a in 0..3 {
+                    let (x, y) = (f(), f());
+                    let (lo, hi) = match (n + lane) % 7 {
+                        0 => (f32::INFINITY, f32::NEG_INFINITY),
+                        1 => (x, x),
+                        _ => (x.min(y), x.max(y)),
+                    };
+                    node8.bounds[2 * a][lane] = lo;
+                    node8.bounds[2 * a + 1][lane] = hi;
+                }
+            }
+            let mut d = Vec3A::new(f(), f(), f());
+            match n % 5 {
+                0 => d[n % 3] = -0.0,
+                1 => d[n % 3] = 0.0,
+                2 => d[n % 3] = 1e-30,
+                _ => {}
+            }
+            if d == Vec3A::ZERO {
+                d = Vec3A::X;
+            }
+            let ray = Ray::with_range(Vec3A::new(f(), f(), f()) * 2.0, d, f().abs() * 0.1, 0.5 + f().abs() * 3.0);
+            let r = NodeRay::new(&ray, 1.0);
+            let t_best = ray.t_max;
+            let mut want8 = [0f32; 8];
+            let m8 = <Scalar as BoxTest<8>>::test(&node8, &r, t_best, &mut want8);
+            // Conservativeness, on sample points of the ray.
+            for k in 0..=16 {
+                let t = ray.t_min + (t_best - ray.t_min) * k as f32 / 16.0;
+                let p = ray.origin + ray.dir * t;
+                for lane in 0..8 {
+                    let b = &node8.bounds;
+                    let inside = (0..3).all(|a| p[a] >= b[2 * a][lane] && p[a] <= b[2 * a + 1][lane]);
+                    if inside {
+                        containing += 1;
+                        assert!(m8 & (1 << lane) != 0, "{ray}: lane {lane} culled, point at t={t}");
+                    }
+                }
+            }
+            let mut node4 = WideNode::<4> { bounds: [[0.0; 4]; 6], child: [0; 4] };
+            for row in 0..6 {
+                node4.bounds[row].copy_from_slice(&node8.bounds[row][..4]);
+            }
+            let mut want4 = [0f32; 4];
+            let m4 = <Scalar as BoxTest<4>>::test(&node4, &r, t_best, &mut want4);
+            assert_eq!(m4, m8 & 0xf);
+            #[cfg(target_arch = "x86_64")]
+            {
+                let mut got4 = [0f32; 4];
+                assert_eq!(<Sse as BoxTest<4>>::test(&node4, &r, t_best, &mut got4), m4, "{ray}");
+                assert_eq!(got4, want4);
+                if std::is_x86_feature_detected!("avx") {
+                    let mut got8 = [0f32; 8];
+                    assert_eq!(<Avx as BoxTest<8>>::test(&node8, &r, t_best, &mut got8), m8, "{ray}");
+                    assert_eq!(got8, want8);
+                }
+            }
+        }
+        assert!(containing > 1000, "{containing}");
+    }
+}

@@ -1,0 +1,86 @@
+//! The wide-node traversal loop: one SIMD box test per node, hit children ordered front to back
+//! by their entry distance, a fixed uninitialised stack (nothing allocated or cleared per ray).
+
+use std::mem::MaybeUninit;
+
+use super::build::{ChildRef, WideNode};
+use super::simd::{BoxTest, NodeRay};
+use super::STACK_SIZE;
+
+/// Walks `nodes` (`nodes[0]` the root) with the box test `T`. `leaf(first_slot, count, &mut t_best)`
+/// tests a leaf, may lower `t_best`, and returns true to stop (any-hit). Subtrees are visited when
+/// their box is entered no later than `t_best` (inclusive, as in [`crate::accel::traverse`]: an
+/// equal-`t` hit with a smaller primitive index must still be found).
+///
+/// The caller guarantees that the tree's depth × (W − 1) is at most [`STACK_SIZE`] (checked when
+/// the tree is built), so the stack cannot overflow.
+#[inline(always)]
+pub fn traverse<const W: usize, T: BoxTest<W>>(
+    nodes: &[WideNode<W>],
+    ray: &NodeRay,
+    mut t_best: f32,
+    mut leaf: impl FnMut(u32, u32, &mut f32) -> bool,
+) {
+    if nodes.is_empty() {
+        return;
+    }
+    let mut stack: [MaybeUninit<(ChildRef, f32)>; STACK_SIZE] = [const { MaybeUninit::uninit() }; STACK_SIZE];
+    let mut sp = 0usize;
+    let mut current = ChildRef(0);
+    let mut t_near = [0f32; W];
+    loop {
+        if !current.is_leaf() {
+            let node = &nodes[current.0 as usize];
+            let mut mask = T::test(node, ray, t_best, &mut t_near);
+            if mask != 0 {
+                let first = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                if mask == 0 {
+                    current = ChildRef(node.child[first]);
+                    continue;
+                }
+                // Two or more children: push them all, sort the run by decreasing entry distance
+                // (insertion sort, stable: ties keep lane order, so traversal is deterministic),
+                // then continue with the nearest, on top.
+                let base = sp;
+                stack[sp].write((ChildRef(node.child[first]), t_near[first]));
+                sp += 1;
+                while mask != 0 {
+                    let i = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    let entry = (ChildRef(node.child[i]), t_near[i]);
+                    let mut j = sp;
+                    // SAFETY: entries base..sp were written above.
+                    while j > base && unsafe { stack[j - 1].assume_init() }.1 < entry.1 {
+                        stack[j] = stack[j - 1];
+                        j -= 1;
+                    }
+                    stack[j].write(entry);
+                    sp += 1;
+                }
+                sp -= 1;
+                // SAFETY: written above.
+                current = unsafe { stack[sp].assume_init() }.0;
+                continue;
+            }
+        } else {
+            let (first, count) = current.slots();
+            if leaf(first, count, &mut t_best) {
+                return;
+            }
+        }
+        // Pop the next subtree that can still hold a hit no farther than t_best (inclusive).
+        loop {
+            if sp == 0 {
+                return;
+            }
+            sp -= 1;
+            // SAFETY: every entry below sp was written before sp passed it.
+            let (c, t) = unsafe { stack[sp].assume_init() };
+            if t <= t_best {
+                current = c;
+                break;
+            }
+        }
+    }
+}
