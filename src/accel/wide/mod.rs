@@ -252,6 +252,7 @@ impl<I: TriangleIntersector> WideBvh<I> {
     }
 }
 
+#[inline(always)]
 fn ray_is_valid(ray: &Ray) -> bool {
     // Non-finite rays: every intersector (and the sphere test) misses them, so the list does too.
     ray.origin.is_finite() && ray.dir.is_finite() && !ray.t_min.is_nan() && !ray.t_max.is_nan()

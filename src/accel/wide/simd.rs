@@ -126,39 +126,44 @@ impl BoxTest<4> for Sse {
 pub struct Avx;
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-#[inline]
-fn test_avx(node: &WideNode<8>, r: &NodeRay, t_best: f32, t_near: &mut [f32; 8]) -> u32 {
-    use std::arch::x86_64::*;
-    let b = &node.bounds;
-    // SAFETY: the loads and the store access 8 f32 inside `[f32; 8]` arrays (unaligned allowed).
-    unsafe {
-        let axis = |a: usize| {
-            let n = _mm256_loadu_ps(b[r.near[a]].as_ptr());
-            let f = _mm256_loadu_ps(b[r.far[a]].as_ptr());
-            let inv = _mm256_set1_ps(r.inv[a]);
-            (
-                _mm256_mul_ps(_mm256_sub_ps(n, _mm256_set1_ps(r.o_near[a])), inv),
-                _mm256_mul_ps(_mm256_sub_ps(f, _mm256_set1_ps(r.o_far[a])), inv),
-            )
-        };
-        let (nx, fx) = axis(0);
-        let (ny, fy) = axis(1);
-        let (nz, fz) = axis(2);
-        let tn = _mm256_max_ps(_mm256_max_ps(_mm256_max_ps(nx, ny), nz), _mm256_set1_ps(r.t_min));
-        let tf = _mm256_min_ps(_mm256_min_ps(_mm256_min_ps(fx, fy), fz), _mm256_set1_ps(t_best));
-        _mm256_storeu_ps(t_near.as_mut_ptr(), tn);
-        _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(tn, tf)) as u32
+impl BoxTest<8> for Avx {
+    // No `#[target_feature]` here: such a function cannot be `#[inline(always)]`, and measured
+    // (perf) LLVM then kept it out of line (26 % of the samples in the call alone). Instead this
+    // body is inlined into the `#[target_feature(enable = "avx")]` traversal functions of
+    // `WideBvh`, where the intrinsics inline (the pattern of the `memchr` crate).
+    #[inline(always)]
+    fn test(node: &WideNode<8>, r: &NodeRay, t_best: f32, t_near: &mut [f32; 8]) -> u32 {
+        use std::arch::x86_64::*;
+        let b = &node.bounds;
+        // SAFETY: `Avx` is only selected when AVX was detected (see the type's docs); the loads
+        // and the store access 8 f32 inside `[f32; 8]` arrays (unaligned access allowed).
+        unsafe {
+            let n0 = _mm256_loadu_ps(b[r.near[0]].as_ptr());
+            let n1 = _mm256_loadu_ps(b[r.near[1]].as_ptr());
+            let n2 = _mm256_loadu_ps(b[r.near[2]].as_ptr());
+            let f0 = _mm256_loadu_ps(b[r.far[0]].as_ptr());
+            let f1 = _mm256_loadu_ps(b[r.far[1]].as_ptr());
+            let f2 = _mm256_loadu_ps(b[r.far[2]].as_ptr());
+            let (i0, i1, i2) = (_mm256_set1_ps(r.inv[0]), _mm256_set1_ps(r.inv[1]), _mm256_set1_ps(r.inv[2]));
+            let nx = _mm256_mul_ps(_mm256_sub_ps(n0, _mm256_set1_ps(r.o_near[0])), i0);
+            let ny = _mm256_mul_ps(_mm256_sub_ps(n1, _mm256_set1_ps(r.o_near[1])), i1);
+            let nz = _mm256_mul_ps(_mm256_sub_ps(n2, _mm256_set1_ps(r.o_near[2])), i2);
+            let fx = _mm256_mul_ps(_mm256_sub_ps(f0, _mm256_set1_ps(r.o_far[0])), i0);
+            let fy = _mm256_mul_ps(_mm256_sub_ps(f1, _mm256_set1_ps(r.o_far[1])), i1);
+            let fz = _mm256_mul_ps(_mm256_sub_ps(f2, _mm256_set1_ps(r.o_far[2])), i2);
+            let tn = _mm256_max_ps(_mm256_max_ps(_mm256_max_ps(nx, ny), nz), _mm256_set1_ps(r.t_min));
+            let tf = _mm256_min_ps(_mm256_min_ps(_mm256_min_ps(fx, fy), fz), _mm256_set1_ps(t_best));
+            _mm256_storeu_ps(t_near.as_mut_ptr(), tn);
+            _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(tn, tf)) as u32
+        }
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-impl BoxTest<8> for Avx {
-    #[inline(always)]
-    fn test(node: &WideNode<8>, r: &NodeRay, t_best: f32, t_near: &mut [f32; 8]) -> u32 {
-        // SAFETY: `Avx` is only selected when AVX was detected (see the type's docs).
-        unsafe { test_avx(node, r, t_best, t_near) }
-    }
+/// Runs the AVX box test from a context with AVX enabled (for the unit test).
+#[cfg(all(test, target_arch = "x86_64"))]
+#[target_feature(enable = "avx")]
+fn test_avx(node: &WideNode<8>, r: &NodeRay, t_best: f32, t_near: &mut [f32; 8]) -> u32 {
+    <Avx as BoxTest<8>>::test(node, r, t_best, t_near)
 }
 
 #[cfg(test)]
@@ -232,7 +237,8 @@ mod tests {
                 assert_eq!(got4, want4);
                 if std::is_x86_feature_detected!("avx") {
                     let mut got8 = [0f32; 8];
-                    assert_eq!(<Avx as BoxTest<8>>::test(&node8, &r, t_best, &mut got8), m8, "{ray}");
+                    // SAFETY: AVX was detected just above.
+                    assert_eq!(unsafe { test_avx(&node8, &r, t_best, &mut got8) }, m8, "{ray}");
                     assert_eq!(got8, want8);
                 }
             }
