@@ -20,7 +20,7 @@ mod traverse;
 
 use glam::Vec3A;
 
-use self::build::{build_bvh2, collapse, WideBuildError, WideNode};
+use self::build::{build_bvh2, collapse, ChildRef, WideBuildError, WideNode};
 use self::simd::{NodeRay, Scalar};
 use super::{BvhQuality, BvhStats, RayAccelerator};
 use crate::geometry::{Geometry, Sphere};
@@ -204,23 +204,55 @@ impl<I: TriangleIntersector> WideBvh<I> {
         }
     }
 
+    /// Starts loading child `c` (a node's first lines, or a leaf's first slots) into the cache.
+    #[inline(always)]
+    fn prefetch<const W: usize>(&self, nodes: &[WideNode<W>], c: ChildRef) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            let (ptr, bytes) = if c.is_leaf() {
+                let (first, count) = c.slots();
+                (
+                    self.slots.as_ptr().wrapping_add(first as usize) as *const i8,
+                    count.min(4) as usize * size_of::<Slot<I>>(),
+                )
+            } else {
+                (nodes.as_ptr().wrapping_add(c.0 as usize) as *const i8, size_of::<WideNode<W>>())
+            };
+            let mut off = 0;
+            while off < bytes {
+                // SAFETY: a prefetch is a hint; it never faults, whatever the address.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(ptr.wrapping_add(off)) };
+                off += 64;
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = (nodes, c);
+    }
+
     /// The closest hit with box test `T` over the tree of width `W`.
     #[inline(always)]
     fn closest_with<const W: usize, T: simd::BoxTest<W>>(&self, nodes: &[WideNode<W>], ray: &Ray) -> Option<Hit> {
         let rd = I::prepare_ray(ray);
         let nr = NodeRay::new(ray, self.magnitude);
         let mut best: Option<Hit> = None;
-        traverse::traverse::<W, T>(nodes, &nr, ray.t_max, |first, count, t_best| {
-            for slot in first..first + count {
-                if let Some(h) = self.test_slot(slot, ray, &rd, *t_best) {
-                    if best.is_none_or(|b| h.is_closer_than(&b)) {
-                        best = Some(h);
-                        *t_best = h.t;
+        traverse::traverse::<W, T>(
+            nodes,
+            &nr,
+            ray.t_max,
+            |first, count, t_best| {
+                for slot in first..first + count {
+                    if let Some(h) = self.test_slot(slot, ray, &rd, *t_best) {
+                        if best.is_none_or(|b| h.is_closer_than(&b)) {
+                            best = Some(h);
+                            *t_best = h.t;
+                        }
                     }
                 }
-            }
-            false
-        });
+                false
+            },
+            |c| self.prefetch(nodes, c),
+        );
         best
     }
 
@@ -229,10 +261,16 @@ impl<I: TriangleIntersector> WideBvh<I> {
         let rd = I::prepare_ray(ray);
         let nr = NodeRay::new(ray, self.magnitude);
         let mut hit = false;
-        traverse::traverse::<W, T>(nodes, &nr, ray.t_max, |first, count, _| {
-            hit = (first..first + count).any(|slot| self.test_slot(slot, ray, &rd, ray.t_max).is_some());
-            hit
-        });
+        traverse::traverse::<W, T>(
+            nodes,
+            &nr,
+            ray.t_max,
+            |first, count, _| {
+                hit = (first..first + count).any(|slot| self.test_slot(slot, ray, &rd, ray.t_max).is_some());
+                hit
+            },
+            |c| self.prefetch(nodes, c),
+        );
         hit
     }
 

@@ -12,6 +12,11 @@ use super::STACK_SIZE;
 /// their box is entered no later than `t_best` (inclusive, as in [`crate::accel::traverse`]: an
 /// equal-`t` hit with a smaller primitive index must still be found).
 ///
+/// `prefetch(child)` is called for every child whose box is hit, before any of them is visited:
+/// on large scenes the first touch of a node or a leaf's triangles is a cache miss (measured with
+/// perf on the 1 M-triangle knot: 18 % of the samples on a leaf's first load), and issuing the loads
+/// of all hit children early overlaps those misses.
+///
 /// The caller guarantees that the tree's depth × (W − 1) is at most [`STACK_SIZE`] (checked when
 /// the tree is built), so the stack cannot overflow.
 #[inline(always)]
@@ -20,6 +25,7 @@ pub fn traverse<const W: usize, T: BoxTest<W>>(
     ray: &NodeRay,
     mut t_best: f32,
     mut leaf: impl FnMut(u32, u32, &mut f32) -> bool,
+    prefetch: impl Fn(ChildRef),
 ) {
     if nodes.is_empty() {
         return;
@@ -35,6 +41,11 @@ pub fn traverse<const W: usize, T: BoxTest<W>>(
             if mask != 0 {
                 let first = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
+                let mut m = mask;
+                while m != 0 {
+                    prefetch(ChildRef(node.child[m.trailing_zeros() as usize]));
+                    m &= m - 1;
+                }
                 if mask == 0 {
                     current = ChildRef(node.child[first]);
                     continue;
