@@ -1,13 +1,13 @@
 //! Closest-hit and any-hit throughput of the accelerators, single thread (`prtracer bench` does
 //! the multi-threaded figures): primary rays (1024×768 camera, every 16th ray), shadow rays from
-//! their hits, incoherent random rays; BVH2 and CWBVH with the default preset and the watertight
-//! test, and the O(n) list on a small ray subset. Criterion reports rays/s (elements/s).
+//! their hits, incoherent random rays; BVH2, CWBVH and the wide BVH with the default preset and the
+//! watertight test, and the O(n) list on a small ray subset. Criterion reports rays/s (elements/s).
 
 mod common;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use prtracer::accel::raysets::{incoherent_rays, primary_rays, shadow_rays};
-use prtracer::accel::{BvhAccelerator, BvhLayout, BvhOptions};
+use prtracer::accel::{BvhAccelerator, BvhLayout, BvhOptions, BvhQuality, WideBvh};
 use prtracer::{Geometry, ListAccelerator, Ray, RayAccelerator, Watertight};
 use std::hint::black_box;
 use std::time::Duration;
@@ -46,6 +46,7 @@ fn accelerators(c: &mut Criterion) {
                 (layout, BvhAccelerator::build(&g, opt).expect("buildable"))
             })
             .collect();
+        let wide = WideBvh::<Watertight>::build(&g, BvhQuality::default()).expect("buildable");
         let sets = ray_sets(&g, &bvhs[0].1);
         let mut group = c.benchmark_group(format!("accel/{name}"));
         group.sample_size(10).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(2));
@@ -56,6 +57,10 @@ fn accelerators(c: &mut Criterion) {
                     b.iter(|| black_box(run(bvh, rays, *any_hit)))
                 });
             }
+            // The wide BVH (issue 7) with this machine's instruction set.
+            group.bench_with_input(BenchmarkId::new(*kind, format!("wide-{}", wide.isa().name())), rays, |b, rays| {
+                b.iter(|| black_box(run(&wide, rays, *any_hit)))
+            });
         }
         // The list on a subset small enough for O(n) per ray.
         let list = ListAccelerator::<Watertight>::build(&g);
