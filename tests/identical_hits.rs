@@ -358,14 +358,14 @@ fn empty_and_single_primitive_scenes() {
 }
 
 #[test]
-fn auto_picks_the_list_for_tiny_scenes_and_the_bvh_for_large_ones() {
+fn auto_picks_the_list_for_tiny_scenes_and_the_wide_bvh_for_large_ones() {
     let mut rng = Rng(3);
     let tiny = make_geometry(&mut rng, 0, 3, 1, 1.0, Vec3A::ZERO);
     let large = make_geometry(&mut rng, 0, 500, 0, 1.0, Vec3A::ZERO);
     let cfg = AccelConfig::default();
     assert_eq!(cfg.kind, AccelKind::Auto);
     assert_eq!(AccelFor::<Watertight>::build(&tiny, &cfg).kind(), AccelKind::List);
-    assert_eq!(AccelFor::<Watertight>::build(&large, &cfg).kind(), AccelKind::Bvh);
+    assert_eq!(AccelFor::<Watertight>::build(&large, &cfg).kind(), AccelKind::BvhWide);
 }
 
 /// `render --aov depth|prim` writes byte-identical PFMs with `--accel list` and every BVH layout

@@ -64,12 +64,14 @@ impl AccelKind {
     pub const ALL: &'static [AccelKind] = &[AccelKind::List, AccelKind::Bvh, AccelKind::BvhWide];
 
     /// The concrete structure for a scene of `primitives` primitives: `auto` picks the list
-    /// up to [`AUTO_LIST_MAX_PRIMITIVES`], else the BVH (with the configured layout and preset,
-    /// whose defaults are the measured fastest, see [`BvhOptions`]).
+    /// up to [`AUTO_LIST_MAX_PRIMITIVES`], else the wide BVH ([`WideBvh`], with the configured
+    /// preset; `--bvh-layout` applies to `--accel bvh` only). Measured in one sitting
+    /// (BENCHMARKS.md, "Wide BVH (issue 7)", 1 M-triangle knot, 1 thread): 1.6× the BVH2 path's
+    /// primary, 1.5× its shadow and 1.45× its incoherent rays; on the bunny 1.2× / 1.4× / 1.6×.
     pub fn resolve(self, primitives: usize) -> AccelKind {
         match self {
             AccelKind::Auto if primitives <= AUTO_LIST_MAX_PRIMITIVES => AccelKind::List,
-            AccelKind::Auto => AccelKind::Bvh,
+            AccelKind::Auto => AccelKind::BvhWide,
             k => k,
         }
     }
