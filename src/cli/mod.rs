@@ -49,6 +49,15 @@ pub struct SceneArgs {
     /// glTF: which scene of the file to load (default: its default scene).
     #[arg(long, value_name = "N")]
     pub scene_index: Option<usize>,
+    /// Let the file reference files outside its own folder (absolute paths, `..`, symlinks).
+    #[arg(long)]
+    pub allow_external_files: bool,
+    /// Refuse textures larger than this many pixels (default 67108864 = 8192²).
+    #[arg(long, value_name = "N")]
+    pub max_texture_pixels: Option<u64>,
+    /// Refuse scenes with more triangles than this (default 50000000).
+    #[arg(long, value_name = "N")]
+    pub max_triangles: Option<u64>,
 }
 
 /// Camera and light overrides.

@@ -16,7 +16,15 @@ pub fn load_with_report(args: &SceneArgs) -> Result<(Scene, LoadReport)> {
     match &args.scene {
         None => Ok((builtin_scene(), LoadReport::default())),
         Some(path) => {
-            let opts = LoadOptions { scene_index: args.scene_index };
+            let mut limits = prtracer::load::limits::LoadLimits::default();
+            if let Some(n) = args.max_texture_pixels {
+                limits.max_texture_pixels = n;
+            }
+            if let Some(n) = args.max_triangles {
+                limits.max_triangles = n;
+            }
+            let opts =
+                LoadOptions { scene_index: args.scene_index, limits, allow_external_files: args.allow_external_files };
             let loaded = prtracer::load::load(path, &opts)?;
             Ok((loaded.scene, loaded.report))
         }

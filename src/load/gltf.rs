@@ -17,8 +17,10 @@
 //! left, so `v` is flipped on load (`v' = 1 − v`), after KHR_texture_transform is applied.
 
 use super::accessor::{read_floats, read_indices, view_bytes};
+use super::limits::LoadLimits;
 use super::material_map::{GltfMaterial, MaterialParams, MaterialSource};
-use super::texture::{channel_means, decode_image, to_texture, TexelSpace};
+use super::resolve::AssetResolver;
+use super::texture::{channel_means, to_texture, TexelSpace};
 use super::{LoadOptions, LoadReport, Loaded, WarningCounter};
 use crate::camera::{Camera, Projection};
 use crate::color::Color;
@@ -33,7 +35,7 @@ use ::gltf::Gltf;
 use glam::{Affine3A, Mat4, Quat, Vec2, Vec3, Vec3A, Vec4};
 use image::DynamicImage;
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 
 /// The extensions whose data is used (a file may require any of these).
@@ -63,11 +65,13 @@ const TEXCOORD_TYPES: &[DataType] = &[DataType::F32, DataType::I8, DataType::U8,
 pub(super) fn load_gltf(path: &Path, bytes: &[u8], options: &LoadOptions) -> Result<Loaded> {
     let err = |m: String| Error::load(path, m);
     let gltf = parse(bytes).map_err(err)?;
-    let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    let buffers = load_buffers(&gltf, &base).map_err(err)?;
+    let resolver = AssetResolver::for_asset(path, options.allow_external_files);
+    let buffers = load_buffers(&gltf, &resolver).map_err(err)?;
+    check_declared_triangles(&gltf, &options.limits).map_err(err)?;
     let mut loader = Loader {
         doc: &gltf.document,
-        base,
+        resolver,
+        limits: options.limits,
         buffers,
         images: HashMap::new(),
         textures: HashMap::new(),
@@ -160,8 +164,27 @@ fn parse(bytes: &[u8]) -> Result<Gltf, String> {
     Ok(gltf)
 }
 
-/// Reads a URI: `data:` (base64 or percent-encoded) or a path relative to the glTF file.
-fn read_uri(base: &Path, uri: &str) -> Result<Vec<u8>, String> {
+/// Refuses a file whose primitives declare more triangles than allowed, before reading them.
+fn check_declared_triangles(gltf: &Gltf, limits: &LoadLimits) -> Result<(), String> {
+    let mut total = 0u64;
+    for mesh in gltf.meshes() {
+        for prim in mesh.primitives() {
+            let n = match prim.indices() {
+                Some(a) => a.count(),
+                None => prim.get(&Semantic::Positions).map_or(0, |a| a.count()),
+            } as u64;
+            total += match prim.mode() {
+                Mode::Triangles => n / 3,
+                Mode::TriangleStrip | Mode::TriangleFan => n.saturating_sub(2),
+                _ => 0,
+            };
+        }
+    }
+    limits.check_triangles(total)
+}
+
+/// Reads a URI: `data:` (base64 or percent-encoded) or a file reference that `resolver` allows.
+fn read_uri(resolver: &AssetResolver, uri: &str) -> Result<Vec<u8>, String> {
     if let Some(rest) = uri.strip_prefix("data:") {
         let (meta, payload) = rest.split_once(',').ok_or("data URI without ','")?;
         return if meta.ends_with(";base64") {
@@ -170,15 +193,11 @@ fn read_uri(base: &Path, uri: &str) -> Result<Vec<u8>, String> {
             Ok(urlencoding::decode_binary(payload.as_bytes()).into_owned())
         };
     }
-    if uri.contains("://") || uri.starts_with("file:") {
-        return Err(format!("URI '{uri}': only relative paths and data: URIs are supported"));
-    }
-    let decoded = urlencoding::decode(uri).map_err(|_| format!("URI '{uri}' is not valid percent-encoded UTF-8"))?;
-    let file = base.join(decoded.as_ref());
+    let file = resolver.resolve_uri(uri)?;
     std::fs::read(&file).map_err(|e| format!("cannot read {}: {e}", file.display()))
 }
 
-fn load_buffers(gltf: &Gltf, base: &Path) -> Result<Vec<Vec<u8>>, String> {
+fn load_buffers(gltf: &Gltf, resolver: &AssetResolver) -> Result<Vec<Vec<u8>>, String> {
     let mut blob = gltf.blob.clone();
     let mut out = Vec::new();
     for b in gltf.buffers() {
@@ -187,7 +206,7 @@ fn load_buffers(gltf: &Gltf, base: &Path) -> Result<Vec<Vec<u8>>, String> {
                 format!("buffer {} refers to the GLB binary chunk, which the file does not have", b.index())
             })?,
             ::gltf::buffer::Source::Uri(uri) => {
-                read_uri(base, uri).map_err(|e| format!("buffer {}: {e}", b.index()))?
+                read_uri(resolver, uri).map_err(|e| format!("buffer {}: {e}", b.index()))?
             }
         };
         if data.len() < b.length() {
@@ -208,7 +227,8 @@ type FoundCamera = (usize, usize, Camera, String);
 
 struct Loader<'a> {
     doc: &'a ::gltf::Document,
-    base: PathBuf,
+    resolver: AssetResolver,
+    limits: LoadLimits,
     buffers: Vec<Vec<u8>>,
     images: HashMap<usize, Arc<DynamicImage>>,
     textures: HashMap<(usize, u8, u8), Arc<Texture>>,
@@ -333,7 +353,7 @@ impl Loader<'_> {
                     return Err(format!("node {i}: translation, rotation or scale is not finite"));
                 }
                 let len = q.length();
-                if !(len > 1e-12) {
+                if len.is_nan() || len <= 1e-12 {
                     return Err(format!("node {i}: rotation quaternion {rotation:?} has zero length"));
                 }
                 if (len - 1.0).abs() > 1e-4 {
@@ -443,14 +463,21 @@ impl Loader<'_> {
         if let Some(img) = self.images.get(&i) {
             return Ok(img.clone());
         }
-        let what = image.name().map_or_else(|| format!("image {i}"), |n| format!("image {i} '{n}'"));
+        let mut what = image.name().map_or_else(|| format!("image {i}"), |n| format!("image {i} '{n}'"));
+        if let ::gltf::image::Source::Uri { uri, .. } = image.source() {
+            if !uri.starts_with("data:") {
+                what += &format!(" ({})", uri.chars().take(200).collect::<String>());
+            }
+        }
         let bytes: Vec<u8> = match image.source() {
             ::gltf::image::Source::View { view, .. } => {
                 view_bytes(&view, &self.buffers).map_err(|e| format!("{what}: {e}"))?.to_vec()
             }
-            ::gltf::image::Source::Uri { uri, .. } => read_uri(&self.base, uri).map_err(|e| format!("{what}: {e}"))?,
+            ::gltf::image::Source::Uri { uri, .. } => {
+                read_uri(&self.resolver, uri).map_err(|e| format!("{what}: {e}"))?
+            }
         };
-        let img = Arc::new(decode_image(&bytes).map_err(|e| format!("{what}: {e}"))?);
+        let img = Arc::new(self.limits.decode_image(&bytes).map_err(|e| format!("{what}: {e}"))?);
         self.images.insert(i, img.clone());
         Ok(img)
     }
@@ -539,7 +566,7 @@ impl Loader<'_> {
         if let Some(info) = m.emissive_texture() {
             let t = self.color_texture(&info.texture()).map_err(|e| format!("{what}: {e}"))?;
             let mean = t.texels.iter().fold(Color::BLACK, |a, &c| a + c) / t.texels.len().max(1) as f32;
-            g.emissive = g.emissive * mean;
+            g.emissive *= mean;
             self.counter.add("emissive textures averaged into the emissive factor", || what.clone());
         }
         if let Some(tr) = m.transmission() {
@@ -617,7 +644,11 @@ impl Loader<'_> {
             ),
             Kind::Directional => (Light::Directional(DirectionalLight { direction, irradiance: radiometric }), "lux"),
         };
-        if !l.is_valid() || (l.position().is_none() && direction == Vec3A::ZERO) || !(intensity >= 0.0) {
+        if !l.is_valid()
+            || (l.position().is_none() && direction == Vec3A::ZERO)
+            || intensity.is_nan()
+            || intensity < 0.0
+        {
             self.report
                 .warnings
                 .push(format!("glTF {name} on {node_name} is not valid (intensity {intensity}); skipped"));
@@ -671,12 +702,14 @@ mod tests {
 
     #[test]
     fn data_uris_and_bad_uris() {
-        assert_eq!(read_uri(Path::new("."), "data:application/octet-stream;base64,AAEC").unwrap(), vec![0, 1, 2]);
-        assert_eq!(read_uri(Path::new("."), "data:,a%20b").unwrap(), b"a b");
-        assert!(read_uri(Path::new("."), "data:;base64,!!!").unwrap_err().contains("base64"));
-        assert!(read_uri(Path::new("."), "%FF.bin").unwrap_err().contains("percent-encoded"));
-        assert!(read_uri(Path::new("."), "http://example.com/a.bin").is_err());
-        assert!(read_uri(Path::new("."), "no-such-file.bin").unwrap_err().contains("no-such-file.bin"));
+        let r = AssetResolver::for_asset(Path::new("./x.gltf"), false);
+        assert_eq!(read_uri(&r, "data:application/octet-stream;base64,AAEC").unwrap(), vec![0, 1, 2]);
+        assert_eq!(read_uri(&r, "data:,a%20b").unwrap(), b"a b");
+        assert!(read_uri(&r, "data:;base64,!!!").unwrap_err().contains("base64"));
+        assert!(read_uri(&r, "%FF.bin").is_err());
+        assert!(read_uri(&r, "http://example.com/a.bin").unwrap_err().contains("network"));
+        assert!(read_uri(&r, "../outside.bin").unwrap_err().contains("outside the asset's folder"));
+        assert!(read_uri(&r, "no-such-file.bin").unwrap_err().contains("no-such-file.bin"));
     }
 
     #[test]
@@ -689,6 +722,9 @@ mod tests {
         assert!(parse(br#"{"asset":{"version":"1.0"}}"#).unwrap_err().contains("version 1.0"));
         assert!(parse(br#"{"asset":{"version":"2.0"},"meshes":[{"primitives":[{"attributes":{"POSITION":7}}]}]}"#)
             .unwrap_err()
-            .contains("invalid glTF"));
+            .contains("POSITION refers to accessor 7, but the file has 0"));
+        assert!(parse(br#"{"asset":{"version":"2.0"},"nodes":[{"mesh":3}]}"#)
+            .unwrap_err()
+            .contains("invalid glTF: nodes[0].mesh"));
     }
 }

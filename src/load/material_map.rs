@@ -298,7 +298,7 @@ impl Surface {
             None | Some(2) => {}
             Some(0) => {
                 s.lobe = SurfaceLobe::Unlit;
-                s.emission = s.emission + kd;
+                s.emission += kd;
             }
             Some(1) => {
                 if !has_pbr {
@@ -381,7 +381,10 @@ impl Surface {
     /// exponent `2/α² − 2` and specular colour `F0 = lerp(F0_dielectric, base, metallic)` over a
     /// diffuse base `base·(1 − metallic)` (glTF 2.0 Appendix B's mix, with Blinn-Phong standing in
     /// for the GGX lobe). A microfacet BRDF takes `roughness`, `metallic` and the plain base
-    /// colour instead: returning it here switches glTF PBR and MTL Pr/Pm materials to it.
+    /// colour instead: returning it here switches glTF PBR and MTL Pr/Pm materials to it — with
+    /// the BRDF library's `CookTorrance`, the body becomes
+    /// `(Brdf::CookTorrance(CookTorrance { roughness: self.roughness, metallic: self.metallic,
+    /// f0: self.specular.g, ..Default::default() }), self.base_color)`.
     fn metallic_roughness_brdf(&self) -> (Brdf, Color) {
         let f0 = self.specular * (1.0 - self.metallic) + self.base_color * self.metallic;
         let lobe = BlinnPhong { specular: f0, shininess: self.shininess, normalized: true };
@@ -464,7 +467,7 @@ mod tests {
         assert!(notes[0].contains("illum 10"));
         // Plain dissolve: see-through without refraction.
         let (m, _) = mtl(MtlMaterial { tr: Some(0.4), illum: Some(2), ..Default::default() });
-        assert_eq!((m.transparency, m.ior), (0.4, 1.0));
+        assert!((m.transparency - 0.4).abs() < 1e-6 && m.ior == 1.0, "{} {}", m.transparency, m.ior);
         let (m, _) = mtl(MtlMaterial { ke: Some(Color::splat(4.0)), ..Default::default() });
         assert_eq!((m.emission, m.base_color), (Color::splat(4.0), Color::splat(0.8)));
     }

@@ -37,6 +37,11 @@ use std::path::Path;
 pub struct LoadOptions {
     /// glTF scene to load (default: the file's default scene, else the first).
     pub scene_index: Option<usize>,
+    /// Caps on textures, triangles and decoder memory ([`limits::LoadLimits`]).
+    pub limits: limits::LoadLimits,
+    /// Let file references (glTF URIs, `mtllib`, `map_Kd`) leave the asset's folder
+    /// ([`resolve::AssetResolver`]).
+    pub allow_external_files: bool,
 }
 
 /// The file formats the loaders read.
@@ -114,11 +119,12 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Loaded> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     check_content(path, format, &bytes)?;
     let mut loaded = match format {
-        Format::Obj => obj::load_obj(path, &bytes)?,
+        Format::Obj => obj::load_obj(path, &bytes, options)?,
         Format::Gltf | Format::Glb => gltf::load_gltf(path, &bytes, options)?,
     };
     loaded.report.format = Some(format);
     let counts = loaded.scene.counts();
+    options.limits.check_triangles(counts.triangles as u64).map_err(|e| Error::load(path, e))?;
     if counts.triangles == 0 && counts.spheres == 0 {
         return Err(Error::load(path, "the file holds no triangles: nothing to render"));
     }

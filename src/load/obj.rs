@@ -13,10 +13,12 @@
 //! - A missing `.mtl` or texture file is a warning: the affected meshes get the default material
 //!   or lose the texture. A texture that exists but does not decode is an error.
 
+use super::limits::LoadLimits;
 use super::material_map::{MaterialParams, MaterialSource, MtlMaterial};
-use super::texture::{decode_image, to_texture, TexelSpace};
+use super::resolve::AssetResolver;
+use super::texture::{to_texture, TexelSpace};
 use super::triangulate::{triangulate_polygon, PolygonKind};
-use super::{LoadReport, Loaded, WarningCounter};
+use super::{LoadOptions, LoadReport, Loaded, WarningCounter};
 use crate::color::Color;
 use crate::error::{Error, Result};
 use crate::geometry::Mesh;
@@ -31,12 +33,18 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// Loads an OBJ file whose bytes are `bytes`.
-pub(super) fn load_obj(path: &Path, bytes: &[u8]) -> Result<Loaded> {
+pub(super) fn load_obj(path: &Path, bytes: &[u8], options: &LoadOptions) -> Result<Loaded> {
     let text = String::from_utf8_lossy(bytes);
     let mut notes = ObjNotes::default();
     let clean = sanitize_obj(&text, &mut notes).map_err(|e| Error::load(path, e))?;
-    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    let libs = MaterialLibraries { obj_dir: dir, loaded: RefCell::new(Vec::new()), warnings: RefCell::new(Vec::new()) };
+    // Refuse absurd triangle counts before tobj allocates them.
+    options.limits.check_triangles(notes.triangles).map_err(|e| Error::load(path, e))?;
+    let resolver = AssetResolver::for_asset(path, options.allow_external_files);
+    let libs = MaterialLibraries {
+        resolver: resolver.clone(),
+        loaded: RefCell::new(Vec::new()),
+        warnings: RefCell::new(Vec::new()),
+    };
     let opts = tobj::LoadOptions { single_index: true, triangulate: false, ignore_points: true, ignore_lines: true };
     let (models, materials) = tobj::load_obj_buf(&mut Cursor::new(clean.as_bytes()), &opts, |p| libs.load(p))
         .map_err(|e| Error::load(path, format!("malformed OBJ: {e}")))?;
@@ -52,6 +60,8 @@ pub(super) fn load_obj(path: &Path, bytes: &[u8]) -> Result<Loaded> {
     let mut builder = MaterialBuilder {
         materials: &materials,
         dirs: &material_dirs,
+        allow_external: options.allow_external_files,
+        limits: options.limits,
         scene_index: vec![None; materials.len()],
         default: None,
         textures: HashMap::new(),
@@ -66,7 +76,9 @@ pub(super) fn load_obj(path: &Path, bytes: &[u8]) -> Result<Loaded> {
     }
     let mut counter = notes.counter;
     for model in models {
-        let Some(mesh) = build_mesh(&model, &mut counter)? else { continue };
+        let Some(mesh) = build_mesh(&model, &mut counter).map_err(|e| Error::load(path, e.to_string()))? else {
+            continue;
+        };
         let mut mesh = mesh;
         mesh.material = builder.material(model.mesh.material_id, &mut scene, &mut report, path)?;
         scene.meshes.push(mesh);
@@ -144,7 +156,10 @@ fn build_mesh(model: &tobj::Model, w: &mut WarningCounter) -> Result<Option<Mesh
 /// Builds scene materials from MTL materials on first use.
 struct MaterialBuilder<'a> {
     materials: &'a [tobj::Material],
+    /// The `.mtl` file each material came from (its textures are relative to it).
     dirs: &'a [PathBuf],
+    allow_external: bool,
+    limits: LoadLimits,
     scene_index: Vec<Option<u32>>,
     default: Option<u32>,
     textures: HashMap<PathBuf, Arc<Texture>>,
@@ -189,20 +204,30 @@ impl MaterialBuilder<'_> {
             report.warnings.push(format!("map_Kd '{spec}' names no file; texture ignored"));
             return Ok(None);
         }
-        let Some(file) = find_texture(dir, &map.file) else {
-            report.warnings.push(format!(
-                "texture '{}' not found (looked in {}); the material keeps its Kd colour",
-                map.file,
-                if dir.as_os_str().is_empty() { ".".to_string() } else { dir.display().to_string() }
-            ));
-            return Ok(None);
+        let resolver = AssetResolver::for_asset(&dir.join("x.mtl"), self.allow_external);
+        let file = match find_texture(&resolver, &map.file) {
+            Ok(Some(f)) => f,
+            Ok(None) => {
+                report.warnings.push(format!(
+                    "texture '{}' not found (looked in {}); the material keeps its Kd colour",
+                    map.file,
+                    resolver.root().display()
+                ));
+                return Ok(None);
+            }
+            Err(e) => {
+                report.warnings.push(format!("texture {e}; the material keeps its Kd colour"));
+                return Ok(None);
+            }
         };
         if let Some(t) = self.textures.get(&file) {
             return Ok(Some(t.clone()));
         }
         let bytes = std::fs::read(&file).map_err(|e| Error::io(&file, e))?;
-        let img =
-            decode_image(&bytes).map_err(|e| Error::load(&file, format!("{e} (texture of {})", obj.display())))?;
+        let img = self
+            .limits
+            .decode_image(&bytes)
+            .map_err(|e| Error::load(&file, format!("{e} (texture of {})", obj.display())))?;
         let name = file.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
         let mut tex = to_texture(&name, &img, TexelSpace::Color);
         if map.clamp {
@@ -306,41 +331,57 @@ fn parse_map_statement(spec: &str) -> MapStatement {
     MapStatement { file, clamp }
 }
 
-/// Finds a texture file named in an MTL file: as written, with Windows separators turned
-/// around, then by its bare name next to the MTL file.
-fn find_texture(dir: &Path, name: &str) -> Option<PathBuf> {
-    let forward = name.replace('\\', "/");
-    let mut candidates = vec![dir.join(name), dir.join(&forward)];
-    if let Some(base) = Path::new(&forward).file_name() {
-        candidates.push(dir.join(base));
+/// Finds a texture file named in an MTL file, within what `resolver` allows: as written
+/// (Windows separators work, see [`AssetResolver::resolve_path`]), then by its bare name next to
+/// the MTL file (exporters often write the path on the artist's machine). `Err` when the
+/// reference is refused.
+fn find_texture(resolver: &AssetResolver, name: &str) -> Result<Option<PathBuf>, String> {
+    let as_written = resolver.resolve_path(name);
+    if let Ok(p) = &as_written {
+        if p.is_file() {
+            return Ok(Some(p.clone()));
+        }
     }
-    candidates.into_iter().find(|p| p.is_file())
+    let forward = name.replace('\\', "/");
+    if let Some(base) = Path::new(&forward).file_name().and_then(|b| b.to_str()) {
+        if let Ok(p) = resolver.resolve_path(base) {
+            if p.is_file() {
+                return Ok(Some(p));
+            }
+        }
+    }
+    as_written.map(|_| None)
 }
 
 /// tobj's material-library callback: reads and sanitizes each `.mtl`, records which directory
 /// each material came from (textures are relative to it), and turns a missing file into a
 /// warning.
 struct MaterialLibraries {
-    obj_dir: PathBuf,
+    resolver: AssetResolver,
     loaded: RefCell<Vec<PathBuf>>,
     warnings: RefCell<Vec<String>>,
 }
 
 impl MaterialLibraries {
     fn load(&self, name: &Path) -> tobj::MTLLoadResult {
-        let whole = self.obj_dir.join(name);
-        let files: Vec<PathBuf> = if whole.is_file() {
-            vec![whole]
-        } else {
+        let name = name.to_string_lossy();
+        let whole = self.resolver.resolve_path(&name);
+        let references: Vec<&str> = match &whole {
+            Ok(p) if p.is_file() => vec![&name],
             // `mtllib a.mtl b.mtl` names several libraries.
-            let s = name.to_string_lossy();
-            let parts: Vec<PathBuf> = s.split_whitespace().map(|p| self.obj_dir.join(p)).collect();
-            if parts.len() > 1 {
-                parts
-            } else {
-                vec![whole]
-            }
+            _ if name.split_whitespace().count() > 1 => name.split_whitespace().collect(),
+            _ => vec![&name],
         };
+        let mut files = Vec::new();
+        for r in references {
+            match self.resolver.resolve_path(r) {
+                Ok(f) => files.push(f),
+                Err(e) => self
+                    .warnings
+                    .borrow_mut()
+                    .push(format!("material library {e}; its materials are replaced by the default")),
+            }
+        }
         // An empty library gives the (material list, name → index map) pair in tobj's own types.
         let mut result = tobj::load_mtl_buf(&mut Cursor::new(b""))?;
         let (materials, map) = (&mut result.0, &mut result.1);
@@ -384,6 +425,8 @@ impl MaterialLibraries {
 struct ObjNotes {
     counter: WarningCounter,
     usemtl_names: Vec<String>,
+    /// Triangles the faces will give (n − 2 per n-gon).
+    triangles: u64,
 }
 
 /// Joins backslash-continued lines, yielding (first line number, logical line).
@@ -466,6 +509,7 @@ fn sanitize_obj(text: &str, notes: &mut ObjNotes) -> Result<String, String> {
                 for corner in args {
                     check_corner(corner, nv, nvt, nvn).map_err(|e| format!("line {line_no}: {e}"))?;
                 }
+                notes.triangles += args.len() as u64 - 2;
                 out.push_str("f ");
                 out.push_str(&args.join(" "));
             }
