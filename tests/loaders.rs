@@ -469,13 +469,14 @@ fn references_outside_the_folder_and_limits() {
     assert!(e.contains("outside the asset's folder"), "{e}");
     let opts = LoadOptions { allow_external_files: true, ..Default::default() };
     check_hierarchy(&load(&p, &opts).unwrap().scene);
-    // An MTL outside the folder is refused like a missing one: a warning and the default material.
+    // An MTL outside the folder is refused with an error (a missing one is only a warning).
     std::fs::write(dir.join("outside.mtl"), "newmtl m\nKd 1 0 0\n").unwrap();
     let o = inner.join("escape.obj");
     std::fs::write(&o, "mtllib ../outside.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl m\nf 1 2 3\n").unwrap();
-    let l = load_ok(&o);
-    assert_eq!(l.scene.materials[0].name, "default");
-    assert!(l.report.warnings.iter().any(|w| w.contains("outside the asset's folder")), "{:?}", l.report.warnings);
+    let e = load_err(&o);
+    assert!(e.contains("mtllib '../outside.mtl'") && e.contains("outside the asset's folder"), "{e}");
+    let l = load(&o, &opts).unwrap();
+    assert_eq!(l.scene.materials[0].name, "m");
     // Triangle and texture caps.
     let limits = prtracer::load::limits::LoadLimits { max_triangles: 10, ..Default::default() };
     let e =

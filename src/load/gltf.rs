@@ -19,7 +19,7 @@
 use super::accessor::{read_floats, read_indices, view_bytes};
 use super::limits::LoadLimits;
 use super::material_map::{GltfMaterial, MaterialParams, MaterialSource};
-use super::resolve::AssetResolver;
+use super::resolve::{read_referenced_file, AssetResolver};
 use super::texture::{channel_means, to_texture, TexelSpace};
 use super::{LoadOptions, LoadReport, Loaded, WarningCounter};
 use crate::camera::{Camera, Projection};
@@ -80,6 +80,7 @@ pub(super) fn load_gltf(path: &Path, bytes: &[u8], options: &LoadOptions) -> Res
         report: LoadReport::default(),
         counter: WarningCounter::default(),
         cameras: Vec::new(),
+        instanced_triangles: 0,
     };
     for ext in gltf.extensions_used() {
         if !SUPPORTED_EXTENSIONS.contains(&ext) {
@@ -164,27 +165,30 @@ fn parse(bytes: &[u8]) -> Result<Gltf, String> {
     Ok(gltf)
 }
 
-/// Refuses a file whose primitives declare more triangles than allowed, before reading them.
+/// Refuses a file whose meshes declare more triangles than allowed, before reading them.
+/// (Instancing — several nodes drawing one mesh — is counted as the meshes are instanced, in
+/// [`Loader::add_mesh`].)
 fn check_declared_triangles(gltf: &Gltf, limits: &LoadLimits) -> Result<(), String> {
-    let mut total = 0u64;
-    for mesh in gltf.meshes() {
-        for prim in mesh.primitives() {
-            let n = match prim.indices() {
-                Some(a) => a.count(),
-                None => prim.get(&Semantic::Positions).map_or(0, |a| a.count()),
-            } as u64;
-            total += match prim.mode() {
-                Mode::Triangles => n / 3,
-                Mode::TriangleStrip | Mode::TriangleFan => n.saturating_sub(2),
-                _ => 0,
-            };
-        }
-    }
+    let total = gltf.meshes().flat_map(|m| m.primitives()).map(|p| declared_triangles(&p)).fold(0u64, u64::saturating_add);
     limits.check_triangles(total)
 }
 
-/// Reads a URI: `data:` (base64 or percent-encoded) or a file reference that `resolver` allows.
-fn read_uri(resolver: &AssetResolver, uri: &str) -> Result<Vec<u8>, String> {
+/// The triangles a primitive declares (from its accessor counts, before any data is read).
+fn declared_triangles(prim: &::gltf::Primitive) -> u64 {
+    let n = match prim.indices() {
+        Some(a) => a.count(),
+        None => prim.get(&Semantic::Positions).map_or(0, |a| a.count()),
+    } as u64;
+    match prim.mode() {
+        Mode::Triangles => n / 3,
+        Mode::TriangleStrip | Mode::TriangleFan => n.saturating_sub(2),
+        _ => 0,
+    }
+}
+
+/// Reads a URI: `data:` (base64 or percent-encoded) or a file reference that `resolver` allows,
+/// of which at most `max_len` bytes are read (a buffer's byteLength: the rest is not part of it).
+fn read_uri(resolver: &AssetResolver, uri: &str, max_len: Option<u64>) -> Result<Vec<u8>, String> {
     if let Some(rest) = uri.strip_prefix("data:") {
         let (meta, payload) = rest.split_once(',').ok_or("data URI without ','")?;
         return if meta.ends_with(";base64") {
@@ -194,7 +198,7 @@ fn read_uri(resolver: &AssetResolver, uri: &str) -> Result<Vec<u8>, String> {
         };
     }
     let file = resolver.resolve_uri(uri)?;
-    std::fs::read(&file).map_err(|e| format!("cannot read {}: {e}", file.display()))
+    read_referenced_file(&file, max_len)
 }
 
 fn load_buffers(gltf: &Gltf, resolver: &AssetResolver) -> Result<Vec<Vec<u8>>, String> {
@@ -206,7 +210,7 @@ fn load_buffers(gltf: &Gltf, resolver: &AssetResolver) -> Result<Vec<Vec<u8>>, S
                 format!("buffer {} refers to the GLB binary chunk, which the file does not have", b.index())
             })?,
             ::gltf::buffer::Source::Uri(uri) => {
-                read_uri(resolver, uri).map_err(|e| format!("buffer {}: {e}", b.index()))?
+                read_uri(resolver, uri, Some(b.length() as u64)).map_err(|e| format!("buffer {}: {e}", b.index()))?
             }
         };
         if data.len() < b.length() {
@@ -237,6 +241,9 @@ struct Loader<'a> {
     report: LoadReport,
     counter: WarningCounter,
     cameras: Vec<FoundCamera>,
+    /// Triangles declared by the mesh instances read so far: a small file can draw one large mesh
+    /// from thousands of nodes, so the triangle cap is checked per instance, before reading it.
+    instanced_triangles: u64,
 }
 
 /// What a primitive needs to know of its material: which uv set the base colour texture reads
@@ -381,6 +388,8 @@ impl Loader<'_> {
                 self.counter.add("primitives without POSITION skipped", || what.clone());
                 continue;
             };
+            self.instanced_triangles = self.instanced_triangles.saturating_add(declared_triangles(&prim));
+            self.limits.check_triangles(self.instanced_triangles).map_err(|e| format!("{what}: {e} (counting every node that draws a mesh)"))?;
             let (material, usage) = self.material(prim.material())?;
             let err = |e: String| format!("{what}: {e}");
             let positions =
@@ -474,7 +483,7 @@ impl Loader<'_> {
                 view_bytes(&view, &self.buffers).map_err(|e| format!("{what}: {e}"))?.to_vec()
             }
             ::gltf::image::Source::Uri { uri, .. } => {
-                read_uri(&self.resolver, uri).map_err(|e| format!("{what}: {e}"))?
+                read_uri(&self.resolver, uri, None).map_err(|e| format!("{what}: {e}"))?
             }
         };
         let img = Arc::new(self.limits.decode_image(&bytes).map_err(|e| format!("{what}: {e}"))?);
@@ -703,13 +712,13 @@ mod tests {
     #[test]
     fn data_uris_and_bad_uris() {
         let r = AssetResolver::for_asset(Path::new("./x.gltf"), false);
-        assert_eq!(read_uri(&r, "data:application/octet-stream;base64,AAEC").unwrap(), vec![0, 1, 2]);
-        assert_eq!(read_uri(&r, "data:,a%20b").unwrap(), b"a b");
-        assert!(read_uri(&r, "data:;base64,!!!").unwrap_err().contains("base64"));
-        assert!(read_uri(&r, "%FF.bin").is_err());
-        assert!(read_uri(&r, "http://example.com/a.bin").unwrap_err().contains("network"));
-        assert!(read_uri(&r, "../outside.bin").unwrap_err().contains("outside the asset's folder"));
-        assert!(read_uri(&r, "no-such-file.bin").unwrap_err().contains("no-such-file.bin"));
+        assert_eq!(read_uri(&r, "data:application/octet-stream;base64,AAEC", None).unwrap(), vec![0, 1, 2]);
+        assert_eq!(read_uri(&r, "data:,a%20b", None).unwrap(), b"a b");
+        assert!(read_uri(&r, "data:;base64,!!!", None).unwrap_err().contains("base64"));
+        assert!(read_uri(&r, "%FF.bin", None).is_err());
+        assert!(read_uri(&r, "http://example.com/a.bin", None).unwrap_err().contains("network"));
+        assert!(read_uri(&r, "../outside.bin", None).unwrap_err().contains("outside the asset's folder"));
+        assert!(read_uri(&r, "no-such-file.bin", None).unwrap_err().contains("no-such-file.bin"));
     }
 
     #[test]

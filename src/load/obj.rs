@@ -15,7 +15,7 @@
 
 use super::limits::LoadLimits;
 use super::material_map::{MaterialParams, MaterialSource, MtlMaterial};
-use super::resolve::AssetResolver;
+use super::resolve::{read_referenced_file, AssetResolver};
 use super::texture::{to_texture, TexelSpace};
 use super::triangulate::{triangulate_polygon, PolygonKind};
 use super::{LoadOptions, LoadReport, Loaded, WarningCounter};
@@ -44,10 +44,14 @@ pub(super) fn load_obj(path: &Path, bytes: &[u8], options: &LoadOptions) -> Resu
         resolver: resolver.clone(),
         loaded: RefCell::new(Vec::new()),
         warnings: RefCell::new(Vec::new()),
+        refused: RefCell::new(None),
     };
     let opts = tobj::LoadOptions { single_index: true, triangulate: false, ignore_points: true, ignore_lines: true };
     let (models, materials) = tobj::load_obj_buf(&mut Cursor::new(clean.as_bytes()), &opts, |p| libs.load(p))
         .map_err(|e| Error::load(path, format!("malformed OBJ: {e}")))?;
+    if let Some(e) = libs.refused.take() {
+        return Err(Error::load(path, format!("mtllib {e}")));
+    }
     let mut report = LoadReport::default();
     report.warnings.extend(libs.warnings.take());
     let materials = materials.unwrap_or_else(|e| {
@@ -215,15 +219,14 @@ impl MaterialBuilder<'_> {
                 ));
                 return Ok(None);
             }
-            Err(e) => {
-                report.warnings.push(format!("texture {e}; the material keeps its Kd colour"));
-                return Ok(None);
-            }
+            // A reference the confinement rules refuse is an error, not a missing file: the
+            // user must see that the asset reaches outside its folder (README, "Untrusted assets").
+            Err(e) => return Err(Error::load(obj, format!("map_Kd {e} (in {})", dir.display()))),
         };
         if let Some(t) = self.textures.get(&file) {
             return Ok(Some(t.clone()));
         }
-        let bytes = std::fs::read(&file).map_err(|e| Error::io(&file, e))?;
+        let bytes = read_referenced_file(&file, None).map_err(|e| Error::load(obj, format!("map_Kd: {e}")))?;
         let img = self
             .limits
             .decode_image(&bytes)
@@ -360,6 +363,8 @@ struct MaterialLibraries {
     resolver: AssetResolver,
     loaded: RefCell<Vec<PathBuf>>,
     warnings: RefCell<Vec<String>>,
+    /// The first library reference the confinement rules refused (the load then fails).
+    refused: RefCell<Option<String>>,
 }
 
 impl MaterialLibraries {
@@ -376,23 +381,21 @@ impl MaterialLibraries {
         for r in references {
             match self.resolver.resolve_path(r) {
                 Ok(f) => files.push(f),
-                Err(e) => self
-                    .warnings
-                    .borrow_mut()
-                    .push(format!("material library {e}; its materials are replaced by the default")),
+                Err(e) => {
+                    self.refused.borrow_mut().get_or_insert(e);
+                }
             }
         }
         // An empty library gives the (material list, name → index map) pair in tobj's own types.
         let mut result = tobj::load_mtl_buf(&mut Cursor::new(b""))?;
         let (materials, map) = (&mut result.0, &mut result.1);
         for file in files {
-            let text = match std::fs::read(&file) {
+            let text = match read_referenced_file(&file, None) {
                 Ok(b) => String::from_utf8_lossy(&b).into_owned(),
                 Err(e) => {
-                    self.warnings.borrow_mut().push(format!(
-                        "material library {}: {e}; its materials are replaced by the default",
-                        file.display()
-                    ));
+                    self.warnings
+                        .borrow_mut()
+                        .push(format!("material library: {e}; its materials are replaced by the default"));
                     continue;
                 }
             };

@@ -113,6 +113,22 @@ impl AssetResolver {
     }
 }
 
+/// Reads a referenced file, at most `max_len` bytes of it. Only regular files are read: a
+/// reference to a FIFO or a device (`/dev/zero`, `/dev/stdin`, reachable with
+/// `--allow-external-files`) would otherwise block or never end.
+pub fn read_referenced_file(file: &Path, max_len: Option<u64>) -> Result<Vec<u8>, String> {
+    use std::io::Read;
+    let meta = std::fs::metadata(file).map_err(|e| format!("cannot read {}: {e}", file.display()))?;
+    if !meta.is_file() {
+        return Err(format!("{} is not a regular file", file.display()));
+    }
+    let f = std::fs::File::open(file).map_err(|e| format!("cannot read {}: {e}", file.display()))?;
+    let len = max_len.map_or(meta.len(), |m| m.min(meta.len()));
+    let mut out = Vec::with_capacity(len as usize);
+    f.take(len).read_to_end(&mut out).map_err(|e| format!("cannot read {}: {e}", file.display()))?;
+    Ok(out)
+}
+
 /// The scheme of `s` if it starts like a URI (`scheme:` with a letter then letters, digits, `+-.`),
 /// not counting single-letter Windows drives (`C:`).
 fn uri_scheme(s: &str) -> Option<&str> {
@@ -215,6 +231,16 @@ mod tests {
         assert_eq!(r.resolve_path("/etc/hosts").unwrap(), PathBuf::from("/etc/hosts"));
         #[cfg(unix)]
         assert!(r.resolve_path("link.png").is_ok());
+    }
+
+    #[test]
+    fn only_regular_files_are_read_and_only_what_is_asked() {
+        let (base, _) = tree();
+        assert_eq!(read_referenced_file(&base.join("secret.txt"), None).unwrap(), b"s");
+        assert_eq!(read_referenced_file(&base.join("secret.txt"), Some(0)).unwrap(), b"");
+        assert!(read_referenced_file(&base, None).unwrap_err().contains("not a regular file"));
+        #[cfg(unix)]
+        assert!(read_referenced_file(Path::new("/dev/zero"), None).unwrap_err().contains("not a regular file"));
     }
 
     #[test]
