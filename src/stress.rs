@@ -252,7 +252,10 @@ fn hit_is_nan(h: &crate::ray::Hit) -> bool {
 fn watertight_cell<I: TriangleIntersector>(mesh: &TestMesh, accel_kind: AccelKind, cfg: &StressConfig) -> StressRow {
     let start = Instant::now();
     let geometry = mesh.geometry();
-    let accel = Accelerator::build(&geometry, &AccelConfig { kind: accel_kind, intersector: kind_of::<I>(), ..Default::default() });
+    let accel = Accelerator::build(
+        &geometry,
+        &AccelConfig { kind: accel_kind, intersector: kind_of::<I>(), ..Default::default() },
+    );
     let tris = prepare::<I>(&geometry.triangles);
     // Adjacency: shared edges and vertex fans.
     let mut edges: HashMap<(u32, u32), Vec<u32>> = HashMap::new();

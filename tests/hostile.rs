@@ -46,7 +46,9 @@ fn with_watchdog<T: Send + 'static>(what: &str, limit: Duration, f: impl FnOnce(
                 Ok(()) => unreachable!("the closure returned without sending"),
             }
         }
-        Err(mpsc::RecvTimeoutError::Timeout) => panic!("{what}: still running after {limit:?} (hang or quadratic work?)"),
+        Err(mpsc::RecvTimeoutError::Timeout) => {
+            panic!("{what}: still running after {limit:?} (hang or quadratic work?)")
+        }
     }
 }
 
@@ -91,12 +93,9 @@ fn cluster_glb(positions: &[[f32; 3]], triangles: &[[u32; 3]]) -> Vec<u8> {
         }
     }
     let n = positions.len();
-    let (lo, hi) = positions
-        .iter()
-        .chain(good.iter())
-        .fold(([f32::MAX; 3], [f32::MIN; 3]), |(lo, hi), p| {
-            (std::array::from_fn(|k| lo[k].min(p[k])), std::array::from_fn(|k| hi[k].max(p[k])))
-        });
+    let (lo, hi) = positions.iter().chain(good.iter()).fold(([f32::MAX; 3], [f32::MIN; 3]), |(lo, hi), p| {
+        (std::array::from_fn(|k| lo[k].min(p[k])), std::array::from_fn(|k| hi[k].max(p[k])))
+    });
     let json = format!(
         r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
         "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1}},{{"attributes":{{"POSITION":2}}}}]}}],
@@ -197,11 +196,188 @@ fn a_million_tiny_triangles_at_one_location_build_a_linear_shallow_bvh() {
     let r = run_degenerate("tiny-cluster", positions, triangles);
     assert_eq!((r.triangles, r.zero_area), (MILLION + 1, 0));
     assert_eq!(r.kind, AccelKind::Bvh, "the BVH must stay traversable (no fallback to the list)");
-    // A binary tree over N leaves has 2N − 1 nodes; collapsing leaves only removes nodes.
-    assert!(r.nodes >= 1 && r.nodes <= 2 * (MILLION + 1), "{} nodes", r.nodes);
-    assert!(r.depth <= 64, "depth {}", r.depth);
+    // The copies are bitwise equal: only the first can ever be the reported hit, so the builder
+    // gets one of them and the good triangle (before this, PLOC built a 10⁶-deep chain in
+    // quadratic time: BENCHMARKS.md, "Degenerate inputs").
+    assert!(r.nodes <= 3, "{} nodes", r.nodes);
+    assert!(r.depth <= 2, "depth {}", r.depth);
     assert!(r.centre_lit);
 }
 
-#[allow(dead_code)]
-fn unused(_: &Path, _: LoadLimits) {}
+/// The corpus copied into `<scratch>/asset/`, with what its escapes aim at placed one and two
+/// levels up (`secret.bin`, a valid 36-byte triangle buffer; `x.mtl`; `t.png`) and
+/// `asset/link.bin`, a symbolic link to `../secret.bin`.
+fn planted_corpus(name: &str) -> PathBuf {
+    let base = scratch(name);
+    let asset = base.join("asset");
+    std::fs::create_dir_all(&asset).unwrap();
+    for entry in std::fs::read_dir(corpus()).unwrap() {
+        let p = entry.unwrap().path();
+        std::fs::copy(&p, asset.join(p.file_name().unwrap())).unwrap();
+    }
+    std::fs::copy(corpus().join("bytelength-bomb.bin"), base.join("secret.bin")).unwrap();
+    std::fs::write(base.join("x.mtl"), "newmtl m\nKd 1 0 0\n").unwrap();
+    let mut png = Vec::new();
+    image::RgbImage::from_pixel(2, 2, image::Rgb([200, 10, 10]))
+        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .unwrap();
+    std::fs::write(base.join("t.png"), png).unwrap();
+    #[cfg(unix)]
+    std::os::unix::fs::symlink(base.join("secret.bin"), asset.join("link.bin")).unwrap();
+    asset
+}
+
+fn error_of(file: &Path, options: &LoadOptions) -> String {
+    match load(file, options) {
+        Ok(_) => panic!("{} must be refused", file.display()),
+        Err(e) => e.to_string(),
+    }
+}
+
+/// (file, what the error must contain besides the file's name) with the default options.
+const REFUSED: &[(&str, &[&str])] = &[
+    (
+        "escape-buffer.gltf",
+        &["buffer 0", "'../secret.bin'", "leads outside the asset's folder", "--allow-external-files"],
+    ),
+    ("escape-image.gltf", &["image 0", "'../../etc/passwd'", "leads outside the asset's folder"]),
+    ("absolute-buffer.gltf", &["buffer 0", "'/etc/passwd'", "absolute path refused"]),
+    ("absolute-windows-image.gltf", &["image 0", r"'C:\Windows\win.ini'", "absolute path refused"]),
+    ("file-uri-buffer.gltf", &["buffer 0", "'/etc/passwd'", "absolute path refused"]),
+    ("encoded-dots-buffer.gltf", &["buffer 0", "'../secret.bin'", "leads outside the asset's folder"]),
+    ("encoded-slash-buffer.gltf", &["buffer 0", "'../secret.bin'", "leads outside the asset's folder"]),
+    ("http-buffer.gltf", &["buffer 0", "'http://example.com/secret.bin'", "http: URIs are refused", "network"]),
+    ("https-image.gltf", &["image 0", "'https://example.com/t.png'", "https: URIs are refused"]),
+    ("ftp-buffer.gltf", &["buffer 0", "'ftp://example.com/secret.bin'", "ftp: URIs are refused"]),
+    ("escape-mtllib.obj", &["mtllib '../x.mtl'", "leads outside the asset's folder"]),
+    ("escape-map-kd.obj", &["map_Kd '../t.png'", "leads outside the asset's folder"]),
+    ("absolute-mtllib.obj", &["mtllib '/etc/passwd'", "absolute path refused"]),
+    ("absolute-map-kd.obj", &["map_Kd '/etc/passwd'", "absolute path refused"]),
+    (
+        "accessor-count-bomb.gltf",
+        &["accessor 0 (POSITION)", "2147483648 elements", "do not fit in bufferView 0 (36 bytes)"],
+    ),
+    ("bytelength-bomb.gltf", &["buffer 0 has 36 bytes", "declares byteLength 1000000000000"]),
+    ("index-count-bomb.gltf", &["1000000000 triangles", "limit of 50000000", "--max-triangles"]),
+    ("glb-chunk-length-lie.glb", &["malformed GLB container", "chunk length"]),
+    ("png-header-bomb.gltf", &["image 0 (png-header-bomb.png)", "100000 × 100000", "--max-texture-pixels"]),
+    ("png-header-bomb.obj", &["png-header-bomb.png", "100000 × 100000", "--max-texture-pixels"]),
+];
+
+#[test]
+fn every_hostile_file_is_refused_with_a_message_naming_the_reference_and_the_problem() {
+    let asset = planted_corpus("refused");
+    for (name, expected) in REFUSED {
+        let e = with_watchdog(name, Duration::from_secs(30), {
+            let file = asset.join(name);
+            move || error_of(&file, &LoadOptions::default())
+        });
+        assert!(e.contains(name), "{name}: the error must name the file: {e}");
+        for x in *expected {
+            assert!(e.contains(x), "{name}: expected «{x}» in: {e}");
+        }
+    }
+    #[cfg(unix)]
+    {
+        let e = error_of(&asset.join("symlink-buffer.gltf"), &LoadOptions::default());
+        assert!(e.contains("'link.bin'") && e.contains("symbolic link leads outside"), "{e}");
+    }
+}
+
+#[test]
+fn with_allow_external_files_escapes_load_but_the_network_stays_refused() {
+    let asset = planted_corpus("allowed");
+    let open = LoadOptions { allow_external_files: true, ..Default::default() };
+    let mut allowed = vec!["escape-buffer.gltf", "encoded-dots-buffer.gltf", "encoded-slash-buffer.gltf"];
+    if cfg!(unix) {
+        allowed.push("symlink-buffer.gltf");
+    }
+    for name in allowed {
+        let l = load(&asset.join(name), &open).unwrap_or_else(|e| panic!("{name} should load with the flag: {e}"));
+        assert_eq!(l.scene.counts().triangles, 1, "{name}: the triangle of ../secret.bin");
+    }
+    let l = load(&asset.join("escape-mtllib.obj"), &open).unwrap();
+    assert_eq!(l.scene.materials[0].name, "m", "the material of ../x.mtl");
+    let l = load(&asset.join("escape-map-kd.obj"), &open).unwrap();
+    let t = l.scene.materials[0].base_color_texture.as_ref().expect("the texture ../t.png");
+    assert_eq!((t.width, t.height), (2, 2));
+    for name in ["http-buffer.gltf", "https-image.gltf", "ftp-buffer.gltf"] {
+        let e = error_of(&asset.join(name), &open);
+        assert!(e.contains("URIs are refused (the renderer never reads from the network)"), "{name}: {e}");
+    }
+}
+
+#[test]
+fn size_bombs_are_refused_by_their_declarations_even_with_raised_caps() {
+    let asset = planted_corpus("bombs");
+    // With the triangle cap lifted, the index accessor itself is found not to fit its buffer.
+    // (The decoder's allocation cap stays: `LoadLimits::unlimited()` would let it try 30 GB.)
+    let caps = LoadLimits { max_triangles: u64::MAX, max_texture_pixels: u64::MAX, ..Default::default() };
+    let lifted = LoadOptions { limits: caps, ..Default::default() };
+    let e = error_of(&asset.join("index-count-bomb.gltf"), &lifted);
+    assert!(e.contains("accessor 1 (indices): 3000000000 elements") && e.contains("do not fit"), "{e}");
+    let e = error_of(&asset.join("png-header-bomb.gltf"), &lifted);
+    assert!(e.contains("image 0") && e.contains("decode"), "the decoder's own caps still refuse it: {e}");
+    // The zlib bomb is 2048 × 2048 RGBA16 (32 MiB decoded, 4 Mpx) in a 32 KiB file: within the
+    // default caps it is a legitimate texture; the decoder's allocation cap stops it below that.
+    let ok = load(&asset.join("zlib-bomb.gltf"), &LoadOptions::default()).unwrap();
+    let t = ok.scene.materials.iter().find_map(|m| m.base_color_texture.as_ref()).expect("texture");
+    assert_eq!((t.width, t.height), (2048, 2048));
+    let tight =
+        LoadOptions { limits: LoadLimits { max_decode_bytes: 16 << 20, ..Default::default() }, ..Default::default() };
+    let e = error_of(&asset.join("zlib-bomb.gltf"), &tight);
+    assert!(e.contains("image 0 (zlib-bomb.png)") && e.contains("cannot decode"), "{e}");
+    let few =
+        LoadOptions { limits: LoadLimits { max_texture_pixels: 1 << 20, ..Default::default() }, ..Default::default() };
+    let e = error_of(&asset.join("zlib-bomb.gltf"), &few);
+    assert!(e.contains("2048 × 2048 = 4194304 pixels") && e.contains("limit of 1048576"), "{e}");
+}
+
+#[test]
+fn a_mesh_drawn_by_many_nodes_counts_every_instance_against_the_triangle_cap() {
+    // One 1-triangle mesh drawn by 1000 nodes: 1000 triangles from a file that declares one.
+    let dir = scratch("instances");
+    let mut doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(corpus().join("escape-buffer.gltf")).unwrap()).unwrap();
+    doc["buffers"][0]["uri"] = serde_json::Value::from("t.bin");
+    doc["nodes"] = (0..1000).map(|_| serde_json::json!({"mesh": 0})).collect();
+    doc["scenes"][0]["nodes"] = (0..1000).collect();
+    std::fs::copy(corpus().join("bytelength-bomb.bin"), dir.join("t.bin")).unwrap();
+    let file = dir.join("instances.gltf");
+    std::fs::write(&file, doc.to_string()).unwrap();
+    let cap = |n| LoadOptions { limits: LoadLimits { max_triangles: n, ..Default::default() }, ..Default::default() };
+    assert_eq!(load(&file, &cap(1000)).unwrap().scene.counts().triangles, 1000);
+    let e = error_of(&file, &cap(999));
+    assert!(e.contains("1000 triangles, more than the limit of 999") && e.contains("node 999"), "{e}");
+}
+
+#[test]
+fn the_command_line_exits_non_zero_with_the_message() {
+    let asset = planted_corpus("cli");
+    for (name, needle) in [
+        ("escape-buffer.gltf", "leads outside the asset's folder"),
+        ("http-buffer.gltf", "never reads from the network"),
+        ("escape-mtllib.obj", "mtllib '../x.mtl'"),
+        ("png-header-bomb.gltf", "100000 × 100000"),
+        ("accessor-count-bomb.gltf", "do not fit"),
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_prtracer"))
+            .args(["render", "--size", "8x8", "-o"])
+            .arg(asset.join("out.png"))
+            .arg(asset.join(name))
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{name}: exit status {}", out.status);
+        assert!(stderr.contains(name) && stderr.contains(needle), "{name}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{name}: {stderr}");
+    }
+    // And with the flag the escape renders.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_prtracer"))
+        .args(["render", "--size", "8x8", "--allow-external-files", "-o"])
+        .arg(asset.join("out.png"))
+        .arg(asset.join("escape-buffer.gltf"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}

@@ -234,7 +234,21 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
     /// Builds the tree over `geometry`'s hittable primitives (defective triangles and invalid
     /// spheres are left out and keep their indices, as in the list). Uses rayon's current pool.
     pub fn build(geometry: &Geometry, options: BvhOptions) -> Result<Self, BvhBuildError> {
-        let tri_ids: Vec<u32> = geometry.hittable_triangles().collect();
+        // Exact duplicates (bitwise-equal vertices in the same order) are left out but the first:
+        // they give bitwise-equal hits, and `Hit::is_closer_than` then prefers the smallest
+        // primitive index, so only the first can ever be reported — by any accelerator. Without
+        // this, a hostile file repeating one triangle a million times gives PLOC a million equal
+        // boxes: every merge cost ties, one pair merges per pass, the build is quadratic and the
+        // tree a chain too deep to traverse (measured in BENCHMARKS.md, "Degenerate inputs").
+        let mut seen = std::collections::HashSet::new();
+        let tri_ids: Vec<u32> = geometry
+            .hittable_triangles()
+            .filter(|&i| {
+                let t = &geometry.triangles[i as usize];
+                seen.insert(std::array::from_fn::<u32, 9, _>(|k| t[k / 3][k % 3].to_bits()))
+            })
+            .collect();
+        drop(seen);
         let sphere_ids: Vec<u32> = (0..geometry.spheres.len())
             .filter(|&j| geometry.spheres[j].is_valid())
             .map(|j| geometry.sphere_prim(j))

@@ -1,9 +1,9 @@
 //! The command line: argument definitions and one module per subcommand. Binary-only; all the
 //! work is done by the library.
 
-pub mod gallery;
-pub mod converge;
 pub mod bench;
+pub mod converge;
+pub mod gallery;
 pub mod info;
 pub mod parse;
 pub mod render;

@@ -169,7 +169,8 @@ fn parse(bytes: &[u8]) -> Result<Gltf, String> {
 /// (Instancing — several nodes drawing one mesh — is counted as the meshes are instanced, in
 /// [`Loader::add_mesh`].)
 fn check_declared_triangles(gltf: &Gltf, limits: &LoadLimits) -> Result<(), String> {
-    let total = gltf.meshes().flat_map(|m| m.primitives()).map(|p| declared_triangles(&p)).fold(0u64, u64::saturating_add);
+    let total =
+        gltf.meshes().flat_map(|m| m.primitives()).map(|p| declared_triangles(&p)).fold(0u64, u64::saturating_add);
     limits.check_triangles(total)
 }
 
@@ -389,7 +390,9 @@ impl Loader<'_> {
                 continue;
             };
             self.instanced_triangles = self.instanced_triangles.saturating_add(declared_triangles(&prim));
-            self.limits.check_triangles(self.instanced_triangles).map_err(|e| format!("{what}: {e} (counting every node that draws a mesh)"))?;
+            self.limits
+                .check_triangles(self.instanced_triangles)
+                .map_err(|e| format!("{what}: {e} (counting every node that draws a mesh)"))?;
             let (material, usage) = self.material(prim.material())?;
             let err = |e: String| format!("{what}: {e}");
             let positions =
