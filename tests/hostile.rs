@@ -204,6 +204,28 @@ fn a_million_tiny_triangles_at_one_location_build_a_linear_shallow_bvh() {
     assert!(r.centre_lit);
 }
 
+#[test]
+fn a_million_distinct_triangles_with_one_bounding_box_build_a_linear_shallow_bvh() {
+    // Each triangle spans the same 10⁻⁶ cube's diagonal, its third vertex elsewhere inside: a
+    // million distinct triangles with bitwise-identical boxes. PLOC's merge costs all tie there
+    // (before the fix: 8.7 s for 10⁴ triangles, ×4 per doubling, and a chain 10⁴ deep).
+    let e = 1e-6f32;
+    let mut positions = vec![[0.0, 0.0, 0.0], [e, e, e]];
+    positions.extend((0..MILLION).map(|k| {
+        let r = e * (k as f32 + 0.5) / MILLION as f32;
+        [r, e - r, r]
+    }));
+    let triangles: Vec<[u32; 3]> = (0..MILLION as u32).map(|k| [0, 1, 2 + k]).collect();
+    let r = run_degenerate("one-box", positions, triangles);
+    assert_eq!(r.triangles, MILLION + 1);
+    assert_eq!(r.kind, AccelKind::Bvh, "the BVH must stay traversable (no fallback to the list)");
+    // A binary tree over N leaves has 2N − 1 nodes; collapsing leaves only removes nodes. Depth
+    // stays logarithmic (a chain would be 10⁶ deep).
+    assert!(r.nodes <= 2 * (MILLION + 1), "{} nodes", r.nodes);
+    assert!(r.depth <= 40, "depth {}", r.depth);
+    assert!(r.centre_lit);
+}
+
 /// The corpus copied into `<scratch>/asset/`, with what its escapes aim at placed one and two
 /// levels up (`secret.bin`, a valid 36-byte triangle buffer; `x.mtl`; `t.png`) and
 /// `asset/link.bin`, a symbolic link to `../secret.bin`.

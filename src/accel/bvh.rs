@@ -230,6 +230,50 @@ fn cwbvh_depth(nodes: &[CwBvhNode]) -> usize {
     max
 }
 
+/// Gives bitwise-identical boxes distinct stand-ins for the PLOC build; returns the true boxes
+/// when it changed any (the caller restores them in the leaves and refits), and the size of the
+/// largest group of identical boxes.
+///
+/// PLOC (Meister, Bittner 2018) merges clusters that are each other's nearest neighbour by the
+/// surface area of their union. Among many identical boxes — distinct triangles with one
+/// bounding box, which a hostile file can hold by the million — every cost ties, obvhs's search
+/// then picks the farthest candidate, only one pair per pass is mutual, and the build becomes
+/// quadratic while the tree degenerates into a chain deeper than any traversal stack (measured in
+/// BENCHMARKS.md, "Degenerate inputs"). The stand-ins are copies of the box laid out on a small
+/// grid next to it, so PLOC sees distinct boxes with clearly different union areas and builds a
+/// balanced subtree. The tree is correct whatever boxes shaped it, because every node box is
+/// refitted from the true ones; only its quality near such a group can suffer, and there is
+/// nothing to gain among identical boxes anyway.
+fn separate_identical_boxes(aabbs: &mut [Aabb]) -> (Option<Vec<Aabb>>, usize) {
+    let key = |b: &Aabb| -> [u32; 6] { std::array::from_fn(|k| if k < 3 { b.min[k] } else { b.max[k - 3] }.to_bits()) };
+    let mut groups: std::collections::HashMap<[u32; 6], Vec<u32>> = std::collections::HashMap::new();
+    for (i, b) in aabbs.iter().enumerate() {
+        groups.entry(key(b)).or_default().push(i as u32);
+    }
+    if groups.len() == aabbs.len() {
+        return (None, 1);
+    }
+    let largest = groups.values().map(Vec::len).max().unwrap_or(1);
+    let true_boxes = aabbs.to_vec();
+    for members in groups.values().filter(|m| m.len() > 1) {
+        let b = true_boxes[members[0] as usize];
+        // A cube of n³ ≥ G cells, each the box's size (a flat axis takes the largest extent):
+        // neighbours' union areas then differ by whole boxes, not by rounding.
+        let n = (members.len() as f64).cbrt().ceil() as usize;
+        let d = b.diagonal();
+        let cell = d.max(Vec3A::splat(d.max_element()));
+        for (k, &i) in members.iter().enumerate() {
+            let at = Vec3A::new((k % n) as f32, ((k / n) % n) as f32, (k / (n * n)) as f32);
+            aabbs[i as usize] = Aabb::new(b.min + at * cell, b.min + at * cell + d);
+        }
+    }
+    (Some(true_boxes), largest)
+}
+
+/// Largest group of identical boxes the reinsertion optimizer still runs on (see
+/// [`separate_identical_boxes`]).
+const MAX_GROUP_FOR_REINSERTION: usize = 64;
+
 impl<I: TriangleIntersector> BvhAccelerator<I> {
     /// Builds the tree over `geometry`'s hittable primitives (defective triangles and invalid
     /// spheres are left out and keep their indices, as in the list). Uses rayon's current pool.
@@ -297,6 +341,10 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
         let (nodes, primitive_indices, depth) = if aabbs.is_empty() {
             (Nodes::Bvh2(Bvh2::default(), Vec::new(), Link::default()), Vec::new(), 0)
         } else {
+            // Without pre-splits, leaf i holds primitive i, so builder boxes can be swapped for
+            // stand-ins and the true ones put back before anything reads them.
+            let (true_boxes, largest_group) =
+                if params.pre_split { (None, 1) } else { separate_identical_boxes(&mut aabbs) };
             let mut bvh2: Bvh2 = PlocBuilder::with_capacity(aabbs.len()).build(
                 params.ploc_search_distance,
                 &aabbs,
@@ -304,9 +352,20 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
                 params.sort_precision,
                 params.search_depth_threshold,
             );
+            if let Some(true_boxes) = true_boxes {
+                for node in bvh2.nodes.iter_mut().filter(|n| n.is_leaf()) {
+                    node.set_aabb(true_boxes[node.first_index as usize]);
+                }
+                bvh2.refit_all();
+            }
             bvh2.uses_spatial_splits = params.pre_split;
+            // Reinsertion (Meister et al. 2021) cannot prune its search among overlapping equal
+            // boxes: over a large group it is quadratic and can improve nothing (every position
+            // costs the same), so it is skipped then. Groups of two (the halves of an
+            // axis-aligned quad) are common and keep it.
+            let reinsertion_ratio = if largest_group > MAX_GROUP_FOR_REINSERTION { 0.0 } else { 1.0 };
             let mut reinsertion = ReinsertionOptimizer::default();
-            reinsertion.run(&mut bvh2, params.reinsertion_batch_ratio, None);
+            reinsertion.run(&mut bvh2, params.reinsertion_batch_ratio * reinsertion_ratio, None);
             match options.layout {
                 BvhLayout::Bvh2 => {
                     leaf_collapser::collapse(
@@ -316,7 +375,9 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
                     );
                     reinsertion.run(
                         &mut bvh2,
-                        params.reinsertion_batch_ratio * params.post_collapse_reinsertion_batch_ratio_multiplier,
+                        params.reinsertion_batch_ratio
+                            * params.post_collapse_reinsertion_batch_ratio_multiplier
+                            * reinsertion_ratio,
                         None,
                     );
                     if std::env::var_os("PRT_NO_REORDER").is_none() {
