@@ -125,16 +125,20 @@ struct DegenerateRun {
     centre_lit: bool,
 }
 
-/// Loads `file`, prepares it with `--accel bvh`, renders 24 × 24 pixels from a camera looking
-/// down −z at the good triangle (and through the cluster at the origin).
-fn load_prepare_render(file: PathBuf) -> DegenerateRun {
+/// Loads `file`, prepares it with `kind` (`--accel bvh` or `bvh-wide`, the default), renders
+/// 24 × 24 pixels from a camera looking down −z at the good triangle (and through the cluster at
+/// the origin).
+fn load_prepare_render(file: PathBuf, kind: AccelKind) -> DegenerateRun {
     let loaded = load(&file, &LoadOptions::default()).unwrap_or_else(|e| panic!("{} should load: {e}", file.display()));
     let counts = loaded.scene.counts();
     let mut scene = loaded.scene;
     scene.lights.push(Light::point(glam::Vec3::new(0.0, 0.0, 3.0), Color::splat(10.0)));
-    let config = AccelConfig { kind: AccelKind::Bvh, ..Default::default() };
+    let config = AccelConfig { kind, ..Default::default() };
     let scene = scene.prepare(&config).expect("prepare");
-    let (_, stats) = scene.accel.bvh_info().unwrap_or_default();
+    let stats = match scene.accel.wide_info() {
+        Some((_, _, stats)) => stats,
+        None => scene.accel.bvh_info().unwrap_or_default().1,
+    };
     let kind = scene.accel.kind();
     let cam = Camera::look_at(glam::Vec3::new(0.0, 0.0, 3.0), glam::Vec3::ZERO, glam::Vec3::Y, 60.0).unwrap();
     let settings = RenderSettings { width: 24, height: 24, samples: 1, jitter: false, ..Default::default() };
@@ -154,11 +158,20 @@ fn load_prepare_render(file: PathBuf) -> DegenerateRun {
 const MILLION: usize = 1_000_000;
 
 fn run_degenerate(name: &str, positions: Vec<[f32; 3]>, triangles: Vec<[u32; 3]>) -> DegenerateRun {
-    let dir = scratch(name);
+    run_degenerate_with(name, positions, triangles, AccelKind::Bvh)
+}
+
+fn run_degenerate_with(
+    name: &str,
+    positions: Vec<[f32; 3]>,
+    triangles: Vec<[u32; 3]>,
+    kind: AccelKind,
+) -> DegenerateRun {
+    let dir = scratch(&format!("{name}-{}", kind.name()));
     let file = dir.join(format!("{name}.glb"));
     std::fs::write(&file, cluster_glb(&positions, &triangles)).unwrap();
     drop((positions, triangles));
-    let run = with_watchdog(name, Duration::from_secs(120), move || load_prepare_render(file));
+    let run = with_watchdog(name, Duration::from_secs(120), move || load_prepare_render(file, kind));
     let _ = std::fs::remove_dir_all(&dir);
     run
 }
@@ -193,15 +206,17 @@ fn a_million_tiny_triangles_at_one_location_build_a_linear_shallow_bvh() {
     let e = 1e-6f32;
     let positions = vec![[0.0, 0.0, 0.0], [e, 0.0, 0.0], [0.0, e, 0.0]];
     let triangles = vec![[0u32, 1, 2]; MILLION];
-    let r = run_degenerate("tiny-cluster", positions, triangles);
-    assert_eq!((r.triangles, r.zero_area), (MILLION + 1, 0));
-    assert_eq!(r.kind, AccelKind::Bvh, "the BVH must stay traversable (no fallback to the list)");
-    // The copies are bitwise equal: only the first can ever be the reported hit, so the builder
-    // gets one of them and the good triangle (before this, PLOC built a 10⁶-deep chain in
-    // quadratic time: BENCHMARKS.md, "Degenerate inputs").
-    assert!(r.nodes <= 3, "{} nodes", r.nodes);
-    assert!(r.depth <= 2, "depth {}", r.depth);
-    assert!(r.centre_lit);
+    for kind in [AccelKind::Bvh, AccelKind::BvhWide] {
+        let r = run_degenerate_with("tiny-cluster", positions.clone(), triangles.clone(), kind);
+        assert_eq!((r.triangles, r.zero_area), (MILLION + 1, 0));
+        assert_eq!(r.kind, kind, "the BVH must stay traversable (no fallback to the list)");
+        // The copies are bitwise equal: only the first can ever be the reported hit, so the
+        // builder gets one of them and the good triangle (before this, PLOC built a 10⁶-deep
+        // chain in quadratic time: BENCHMARKS.md, "Degenerate inputs").
+        assert!(r.nodes <= 3, "{}: {} nodes", kind.name(), r.nodes);
+        assert!(r.depth <= 2, "{}: depth {}", kind.name(), r.depth);
+        assert!(r.centre_lit);
+    }
 }
 
 #[test]
@@ -216,14 +231,16 @@ fn a_million_distinct_triangles_with_one_bounding_box_build_a_linear_shallow_bvh
         [r, e - r, r]
     }));
     let triangles: Vec<[u32; 3]> = (0..MILLION as u32).map(|k| [0, 1, 2 + k]).collect();
-    let r = run_degenerate("one-box", positions, triangles);
-    assert_eq!(r.triangles, MILLION + 1);
-    assert_eq!(r.kind, AccelKind::Bvh, "the BVH must stay traversable (no fallback to the list)");
-    // A binary tree over N leaves has 2N − 1 nodes; collapsing leaves only removes nodes. Depth
-    // stays logarithmic (a chain would be 10⁶ deep).
-    assert!(r.nodes <= 2 * (MILLION + 1), "{} nodes", r.nodes);
-    assert!(r.depth <= 40, "depth {}", r.depth);
-    assert!(r.centre_lit);
+    for kind in [AccelKind::Bvh, AccelKind::BvhWide] {
+        let r = run_degenerate_with("one-box", positions.clone(), triangles.clone(), kind);
+        assert_eq!(r.triangles, MILLION + 1);
+        assert_eq!(r.kind, kind, "the BVH must stay traversable (no fallback to the list)");
+        // A binary tree over N leaves has 2N − 1 nodes; collapsing leaves and widening only
+        // remove nodes. Depth stays logarithmic (a chain would be 10⁶ deep).
+        assert!(r.nodes <= 2 * (MILLION + 1), "{}: {} nodes", kind.name(), r.nodes);
+        assert!(r.depth <= 40, "{}: depth {}", kind.name(), r.depth);
+        assert!(r.centre_lit);
+    }
 }
 
 /// The corpus copied into `<scratch>/asset/`, with what its escapes aim at placed one and two

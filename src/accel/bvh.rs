@@ -252,7 +252,7 @@ fn cwbvh_depth(nodes: &[CwBvhNode]) -> usize {
 /// balanced subtree. The tree is correct whatever boxes shaped it, because every node box is
 /// refitted from the true ones; only its quality near such a group can suffer, and there is
 /// nothing to gain among identical boxes anyway.
-fn separate_identical_boxes(aabbs: &mut [Aabb]) -> (Option<Vec<Aabb>>, usize) {
+pub(crate) fn separate_identical_boxes(aabbs: &mut [Aabb]) -> (Option<Vec<Aabb>>, usize) {
     let key = |b: &Aabb| -> [u32; 6] { std::array::from_fn(|k| if k < 3 { b.min[k] } else { b.max[k - 3] }.to_bits()) };
     let mut groups: std::collections::HashMap<[u32; 6], Vec<u32>> = std::collections::HashMap::new();
     for (i, b) in aabbs.iter().enumerate() {
@@ -280,27 +280,33 @@ fn separate_identical_boxes(aabbs: &mut [Aabb]) -> (Option<Vec<Aabb>>, usize) {
 
 /// Largest group of identical boxes the reinsertion optimizer still runs on (see
 /// [`separate_identical_boxes`]).
-const MAX_GROUP_FOR_REINSERTION: usize = 64;
+pub(crate) const MAX_GROUP_FOR_REINSERTION: usize = 64;
+
+/// The hittable triangles an obvhs build is given, in order.
+///
+/// Exact duplicates (bitwise-equal vertices in the same order) are left out but the first:
+/// they give bitwise-equal hits, and `Hit::is_closer_than` then prefers the smallest
+/// primitive index, so only the first can ever be reported — by any accelerator. Without
+/// this, a hostile file repeating one triangle a million times gives PLOC a million equal
+/// boxes: every merge cost ties, one pair merges per pass, the build is quadratic and the
+/// tree a chain too deep to traverse (measured in BENCHMARKS.md, "Degenerate inputs").
+/// Shared by every obvhs-built accelerator (BVH2/CWBVH here, the wide BVH).
+pub(crate) fn distinct_hittable_triangles(geometry: &Geometry) -> Vec<u32> {
+    let mut seen = std::collections::HashSet::new();
+    geometry
+        .hittable_triangles()
+        .filter(|&i| {
+            let t = &geometry.triangles[i as usize];
+            seen.insert(std::array::from_fn::<u32, 9, _>(|k| t[k / 3][k % 3].to_bits()))
+        })
+        .collect()
+}
 
 impl<I: TriangleIntersector> BvhAccelerator<I> {
     /// Builds the tree over `geometry`'s hittable primitives (defective triangles and invalid
     /// spheres are left out and keep their indices, as in the list). Uses rayon's current pool.
     pub fn build(geometry: &Geometry, options: BvhOptions) -> Result<Self, BvhBuildError> {
-        // Exact duplicates (bitwise-equal vertices in the same order) are left out but the first:
-        // they give bitwise-equal hits, and `Hit::is_closer_than` then prefers the smallest
-        // primitive index, so only the first can ever be reported — by any accelerator. Without
-        // this, a hostile file repeating one triangle a million times gives PLOC a million equal
-        // boxes: every merge cost ties, one pair merges per pass, the build is quadratic and the
-        // tree a chain too deep to traverse (measured in BENCHMARKS.md, "Degenerate inputs").
-        let mut seen = std::collections::HashSet::new();
-        let tri_ids: Vec<u32> = geometry
-            .hittable_triangles()
-            .filter(|&i| {
-                let t = &geometry.triangles[i as usize];
-                seen.insert(std::array::from_fn::<u32, 9, _>(|k| t[k / 3][k % 3].to_bits()))
-            })
-            .collect();
-        drop(seen);
+        let tri_ids = distinct_hittable_triangles(geometry);
         let sphere_ids: Vec<u32> = (0..geometry.spheres.len())
             .filter(|&j| geometry.spheres[j].is_valid())
             .map(|j| geometry.sphere_prim(j))

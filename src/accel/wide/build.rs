@@ -9,6 +9,7 @@
 
 use std::time::{Duration, Instant};
 
+use crate::accel::bvh::{distinct_hittable_triangles, separate_identical_boxes, MAX_GROUP_FOR_REINSERTION};
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::node::Bvh2Node;
 use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
@@ -120,7 +121,9 @@ fn aabb_of_triangle(v: &[glam::Vec3A; 3]) -> Aabb {
 /// (PLOC, reinsertion, SAH leaf collapse, second reinsertion, stack-order reordering), including
 /// its primitive numbering (triangles, then spheres, then pre-split pieces).
 pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality) -> Bvh2Build {
-    let tri_ids: Vec<u32> = geometry.hittable_triangles().collect();
+    // The same primitive set and degenerate-input guards as the BVH2 build (see
+    // `distinct_hittable_triangles` and `separate_identical_boxes` in `accel::bvh`).
+    let tri_ids: Vec<u32> = distinct_hittable_triangles(geometry);
     let sphere_ids: Vec<u32> = (0..geometry.spheres.len())
         .filter(|&j| geometry.spheres[j].is_valid())
         .map(|j| geometry.sphere_prim(j))
@@ -162,6 +165,8 @@ pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality) -> Bvh2Build {
     let bvh2 = if aabbs.is_empty() {
         Bvh2::default()
     } else {
+        let (true_boxes, largest_group) =
+            if params.pre_split { (None, 1) } else { separate_identical_boxes(&mut aabbs) };
         let mut bvh2: Bvh2 = PlocBuilder::with_capacity(aabbs.len()).build(
             params.ploc_search_distance,
             &aabbs,
@@ -169,13 +174,22 @@ pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality) -> Bvh2Build {
             params.sort_precision,
             params.search_depth_threshold,
         );
+        if let Some(true_boxes) = true_boxes {
+            for node in bvh2.nodes.iter_mut().filter(|n| n.is_leaf()) {
+                node.set_aabb(true_boxes[node.first_index as usize]);
+            }
+            bvh2.refit_all();
+        }
         bvh2.uses_spatial_splits = params.pre_split;
+        let reinsertion_ratio = if largest_group > MAX_GROUP_FOR_REINSERTION { 0.0 } else { 1.0 };
         let mut reinsertion = ReinsertionOptimizer::default();
-        reinsertion.run(&mut bvh2, params.reinsertion_batch_ratio, None);
+        reinsertion.run(&mut bvh2, params.reinsertion_batch_ratio * reinsertion_ratio, None);
         leaf_collapser::collapse(&mut bvh2, params.max_prims_per_leaf.clamp(1, 255), params.collapse_traversal_cost);
         reinsertion.run(
             &mut bvh2,
-            params.reinsertion_batch_ratio * params.post_collapse_reinsertion_batch_ratio_multiplier,
+            params.reinsertion_batch_ratio
+                * params.post_collapse_reinsertion_batch_ratio_multiplier
+                * reinsertion_ratio,
             None,
         );
         bvh2.reorder_in_stack_traversal_order();
