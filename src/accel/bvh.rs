@@ -302,108 +302,134 @@ pub(crate) fn distinct_hittable_triangles(geometry: &Geometry) -> Vec<u32> {
         .collect()
 }
 
+/// obvhs's BVH2 over a geometry's hittable primitives, as every obvhs-built accelerator starts
+/// from (the BVH2/CWBVH layouts here and the wide BVH).
+pub struct Bvh2Build {
+    /// The tree (`nodes[0]` the root; empty when nothing is hittable).
+    pub bvh2: Bvh2,
+    /// Per build primitive `k < n_tri`: its scene triangle (distinct hittable triangles).
+    pub tri_ids: Vec<u32>,
+    /// Scene primitive indices of the valid spheres, build primitives `n_tri..`.
+    pub sphere_ids: Vec<u32>,
+    /// Largest coordinate magnitude of all primitive boxes.
+    pub magnitude: f32,
+    /// obvhs's core build time.
+    pub core_build: Duration,
+}
+
+/// Builds obvhs's BVH2 with `quality`'s preset: PLOC over the primitive boxes (triangles, then
+/// spheres, then pre-split pieces — obvhs's PLOC stores `indices[i]` in leaf i and later stages read
+/// `primitive_indices[leaf.first_index]`, which is only consistent when every original primitive k
+/// sits at position k), then reinsertion; with `collapse` also the SAH leaf collapse, a second
+/// reinsertion and depth-first reordering (the BVH2 and wide layouts; CWBVH converts the
+/// uncollapsed tree). The degenerate-input guards (`distinct_hittable_triangles`,
+/// `separate_identical_boxes`) live here, once, for every structure built on it.
+pub(crate) fn build_obvhs_tree(geometry: &Geometry, quality: BvhQuality, collapse: bool) -> Bvh2Build {
+    let tri_ids = distinct_hittable_triangles(geometry);
+    let sphere_ids: Vec<u32> = (0..geometry.spheres.len())
+        .filter(|&j| geometry.spheres[j].is_valid())
+        .map(|j| geometry.sphere_prim(j))
+        .collect();
+    let n_tri = tri_ids.len();
+    let first_sphere = geometry.triangles.len() as u32;
+    let mut aabbs: Vec<Aabb> = tri_ids.iter().map(|&i| aabb_of_triangle(&geometry.triangles[i as usize])).collect();
+    let mut indices: Vec<u32> = (0..n_tri as u32).collect();
+    let params = quality.params();
+    let start = std::time::Instant::now();
+    if params.pre_split && n_tri > 0 {
+        // obvhs's spatial pre-splits (`build_*_from_tris` does the same): large triangles get
+        // several clipped boxes, all mapping back to the one triangle.
+        let tris: Vec<Triangle> = tri_ids
+            .iter()
+            .map(|&i| {
+                let [v0, v1, v2] = geometry.triangles[i as usize];
+                Triangle { v0, v1, v2 }
+            })
+            .collect();
+        let (mut largest, mut sum) = (0f32, 0f32);
+        for b in &aabbs {
+            largest = largest.max(b.half_area());
+            sum += b.half_area();
+        }
+        obvhs::splits::split_aabbs_preset(&mut aabbs, &mut indices, &tris, sum / n_tri as f32, largest);
+    }
+    // The spheres go between the triangles and the split pieces (see above).
+    let pieces_aabbs = aabbs.split_off(n_tri);
+    let pieces_indices = indices.split_off(n_tri);
+    for (j, &p) in sphere_ids.iter().enumerate() {
+        let b = geometry.spheres[(p - first_sphere) as usize].bounds();
+        aabbs.push(Aabb::new(b.min, b.max));
+        indices.push((n_tri + j) as u32);
+    }
+    aabbs.extend(pieces_aabbs);
+    indices.extend(pieces_indices);
+    let magnitude = aabbs.iter().fold(0f32, |m, b| m.max(b.min.abs().max(b.max.abs()).max_element()));
+    if aabbs.is_empty() {
+        return Bvh2Build { bvh2: Bvh2::default(), tri_ids, sphere_ids, magnitude, core_build: start.elapsed() };
+    }
+    // Without pre-splits, leaf i holds primitive i, so builder boxes can be swapped for
+    // stand-ins and the true ones put back before anything reads them.
+    let (true_boxes, largest_group) = if params.pre_split { (None, 1) } else { separate_identical_boxes(&mut aabbs) };
+    let mut bvh2: Bvh2 = PlocBuilder::with_capacity(aabbs.len()).build(
+        params.ploc_search_distance,
+        &aabbs,
+        indices,
+        params.sort_precision,
+        params.search_depth_threshold,
+    );
+    if let Some(true_boxes) = true_boxes {
+        for node in bvh2.nodes.iter_mut().filter(|n| n.is_leaf()) {
+            node.set_aabb(true_boxes[node.first_index as usize]);
+        }
+        bvh2.refit_all();
+    }
+    bvh2.uses_spatial_splits = params.pre_split;
+    // Reinsertion (Meister et al. 2021) cannot prune its search among overlapping equal
+    // boxes: over a large group it is quadratic and can improve nothing (every position
+    // costs the same), so it is skipped then. Groups of two (the halves of an
+    // axis-aligned quad) are common and keep it.
+    let reinsertion_ratio = if largest_group > MAX_GROUP_FOR_REINSERTION { 0.0 } else { 1.0 };
+    let mut reinsertion = ReinsertionOptimizer::default();
+    reinsertion.run(&mut bvh2, params.reinsertion_batch_ratio * reinsertion_ratio, None);
+    if collapse {
+        leaf_collapser::collapse(&mut bvh2, params.max_prims_per_leaf.clamp(1, 255), params.collapse_traversal_cost);
+        reinsertion.run(
+            &mut bvh2,
+            params.reinsertion_batch_ratio
+                * params.post_collapse_reinsertion_batch_ratio_multiplier
+                * reinsertion_ratio,
+            None,
+        );
+        if std::env::var_os("PRT_NO_REORDER").is_none() {
+            bvh2.reorder_in_stack_traversal_order();
+        }
+    }
+    Bvh2Build { bvh2, tri_ids, sphere_ids, magnitude, core_build: start.elapsed() }
+}
+
 impl<I: TriangleIntersector> BvhAccelerator<I> {
     /// Builds the tree over `geometry`'s hittable primitives (defective triangles and invalid
     /// spheres are left out and keep their indices, as in the list). Uses rayon's current pool.
     pub fn build(geometry: &Geometry, options: BvhOptions) -> Result<Self, BvhBuildError> {
-        let tri_ids = distinct_hittable_triangles(geometry);
-        let sphere_ids: Vec<u32> = (0..geometry.spheres.len())
-            .filter(|&j| geometry.spheres[j].is_valid())
-            .map(|j| geometry.sphere_prim(j))
-            .collect();
+        let tree = build_obvhs_tree(geometry, options.quality, options.layout == BvhLayout::Bvh2);
+        let Bvh2Build { bvh2, tri_ids, sphere_ids, magnitude, mut core_build } = tree;
         let n_tri = tri_ids.len();
         let first_sphere = geometry.triangles.len() as u32;
         // Primitive k of the build: triangles first, then spheres.
         let prim_of = |k: u32| if (k as usize) < n_tri { tri_ids[k as usize] } else { sphere_ids[k as usize - n_tri] };
-        let mut aabbs: Vec<Aabb> = tri_ids.iter().map(|&i| aabb_of_triangle(&geometry.triangles[i as usize])).collect();
-        let mut indices: Vec<u32> = (0..n_tri as u32).collect();
-        let params = options.quality.params();
-        let mut core_build = Duration::ZERO;
-        let start = std::time::Instant::now();
-        if params.pre_split && n_tri > 0 {
-            // obvhs's spatial pre-splits (`build_*_from_tris` does the same): large triangles get
-            // several clipped boxes, all mapping back to the one triangle.
-            let tris: Vec<Triangle> = tri_ids
-                .iter()
-                .map(|&i| {
-                    let [v0, v1, v2] = geometry.triangles[i as usize];
-                    Triangle { v0, v1, v2 }
-                })
-                .collect();
-            let (mut largest, mut sum) = (0f32, 0f32);
-            for b in &aabbs {
-                largest = largest.max(b.half_area());
-                sum += b.half_area();
-            }
-            obvhs::splits::split_aabbs_preset(&mut aabbs, &mut indices, &tris, sum / n_tri as f32, largest);
-        }
-        // obvhs's PLOC stores `indices[i]` in leaf i, and the later stages read
-        // `primitive_indices[leaf.first_index]`: that is only consistent when every original
-        // primitive k sits at position k (split pieces after all of them, as in
-        // `build_*_from_tris`). So the spheres go between the triangles and the split pieces.
-        let pieces_aabbs = aabbs.split_off(n_tri);
-        let pieces_indices = indices.split_off(n_tri);
-        for (j, &p) in sphere_ids.iter().enumerate() {
-            let b = geometry.spheres[(p - first_sphere) as usize].bounds();
-            aabbs.push(Aabb::new(b.min, b.max));
-            indices.push((n_tri + j) as u32);
-        }
-        aabbs.extend(pieces_aabbs);
-        indices.extend(pieces_indices);
-        let magnitude = aabbs.iter().fold(0f32, |m, b| m.max(b.min.abs().max(b.max.abs()).max_element()));
-
-        let (nodes, primitive_indices, depth) = if aabbs.is_empty() {
+        let (nodes, primitive_indices, depth) = if bvh2.nodes.is_empty() {
             (Nodes::Bvh2(Bvh2::default(), Vec::new(), Link::default()), Vec::new(), 0)
         } else {
-            // Without pre-splits, leaf i holds primitive i, so builder boxes can be swapped for
-            // stand-ins and the true ones put back before anything reads them.
-            let (true_boxes, largest_group) =
-                if params.pre_split { (None, 1) } else { separate_identical_boxes(&mut aabbs) };
-            let mut bvh2: Bvh2 = PlocBuilder::with_capacity(aabbs.len()).build(
-                params.ploc_search_distance,
-                &aabbs,
-                indices,
-                params.sort_precision,
-                params.search_depth_threshold,
-            );
-            if let Some(true_boxes) = true_boxes {
-                for node in bvh2.nodes.iter_mut().filter(|n| n.is_leaf()) {
-                    node.set_aabb(true_boxes[node.first_index as usize]);
-                }
-                bvh2.refit_all();
-            }
-            bvh2.uses_spatial_splits = params.pre_split;
-            // Reinsertion (Meister et al. 2021) cannot prune its search among overlapping equal
-            // boxes: over a large group it is quadratic and can improve nothing (every position
-            // costs the same), so it is skipped then. Groups of two (the halves of an
-            // axis-aligned quad) are common and keep it.
-            let reinsertion_ratio = if largest_group > MAX_GROUP_FOR_REINSERTION { 0.0 } else { 1.0 };
-            let mut reinsertion = ReinsertionOptimizer::default();
-            reinsertion.run(&mut bvh2, params.reinsertion_batch_ratio * reinsertion_ratio, None);
             match options.layout {
                 BvhLayout::Bvh2 => {
-                    leaf_collapser::collapse(
-                        &mut bvh2,
-                        params.max_prims_per_leaf.clamp(1, 255),
-                        params.collapse_traversal_cost,
-                    );
-                    reinsertion.run(
-                        &mut bvh2,
-                        params.reinsertion_batch_ratio
-                            * params.post_collapse_reinsertion_batch_ratio_multiplier
-                            * reinsertion_ratio,
-                        None,
-                    );
-                    if std::env::var_os("PRT_NO_REORDER").is_none() {
-                        bvh2.reorder_in_stack_traversal_order();
-                    }
-                    core_build += start.elapsed();
                     let depth = bvh2_depth(&bvh2.nodes);
                     let slots = bvh2.primitive_indices.clone();
                     let (pairs, root) = PairNode::from_bvh2(&bvh2.nodes);
                     (Nodes::Bvh2(bvh2, pairs, root), slots, depth)
                 }
                 BvhLayout::Cwbvh => {
+                    let start = std::time::Instant::now();
+                    let params = options.quality.params();
                     let cw = bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), true, false);
                     core_build += start.elapsed();
                     let depth = cwbvh_depth(&cw.nodes);

@@ -7,15 +7,9 @@
 //! child's two children, until it has `W` children or only leaves. Leaves stay obvhs's SAH-collapsed
 //! leaves (contiguous slot ranges), so the primitive order is the BVH2's.
 
-use std::time::{Duration, Instant};
-
-use crate::accel::bvh::{distinct_hittable_triangles, separate_identical_boxes, MAX_GROUP_FOR_REINSERTION};
-use obvhs::aabb::Aabb;
+use crate::accel::bvh::build_obvhs_tree;
+pub use crate::accel::bvh::Bvh2Build;
 use obvhs::bvh2::node::Bvh2Node;
-use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
-use obvhs::bvh2::{leaf_collapser, Bvh2};
-use obvhs::ploc::PlocBuilder;
-use obvhs::triangle::Triangle;
 
 use crate::accel::BvhQuality;
 use crate::geometry::Geometry;
@@ -99,103 +93,10 @@ impl std::fmt::Display for WideBuildError {
 
 impl std::error::Error for WideBuildError {}
 
-/// The BVH2 of the scene, as the BVH accelerator builds it with `quality`.
-pub struct Bvh2Build {
-    /// The tree (`nodes[0]` the root; empty when nothing is hittable).
-    pub bvh2: Bvh2,
-    /// Per slot: the build primitive `k` (triangles `0..n_tri` of `tri_ids`, then spheres).
-    pub tri_ids: Vec<u32>,
-    /// Scene indices of the valid spheres, build primitives `n_tri..`.
-    pub sphere_ids: Vec<u32>,
-    /// Largest coordinate magnitude of all primitive boxes.
-    pub magnitude: f32,
-    /// obvhs's core build time.
-    pub core_build: Duration,
-}
-
-fn aabb_of_triangle(v: &[glam::Vec3A; 3]) -> Aabb {
-    Aabb::new(v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2]))
-}
-
-/// Builds obvhs's collapsed BVH2 exactly as `BvhAccelerator::build` does for the `bvh2` layout
-/// (PLOC, reinsertion, SAH leaf collapse, second reinsertion, stack-order reordering), including
-/// its primitive numbering (triangles, then spheres, then pre-split pieces).
+/// The collapsed BVH2 the wide layout is converted from: the same tree `BvhAccelerator` builds for
+/// the `bvh2` layout (one builder for both, [`build_obvhs_tree`]).
 pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality) -> Bvh2Build {
-    // The same primitive set and degenerate-input guards as the BVH2 build (see
-    // `distinct_hittable_triangles` and `separate_identical_boxes` in `accel::bvh`).
-    let tri_ids: Vec<u32> = distinct_hittable_triangles(geometry);
-    let sphere_ids: Vec<u32> = (0..geometry.spheres.len())
-        .filter(|&j| geometry.spheres[j].is_valid())
-        .map(|j| geometry.sphere_prim(j))
-        .collect();
-    let n_tri = tri_ids.len();
-    let first_sphere = geometry.triangles.len() as u32;
-    let mut aabbs: Vec<Aabb> = tri_ids.iter().map(|&i| aabb_of_triangle(&geometry.triangles[i as usize])).collect();
-    let mut indices: Vec<u32> = (0..n_tri as u32).collect();
-    let params = quality.params();
-    let start = Instant::now();
-    if params.pre_split && n_tri > 0 {
-        let tris: Vec<Triangle> = tri_ids
-            .iter()
-            .map(|&i| {
-                let [v0, v1, v2] = geometry.triangles[i as usize];
-                Triangle { v0, v1, v2 }
-            })
-            .collect();
-        let (mut largest, mut sum) = (0f32, 0f32);
-        for b in &aabbs {
-            largest = largest.max(b.half_area());
-            sum += b.half_area();
-        }
-        obvhs::splits::split_aabbs_preset(&mut aabbs, &mut indices, &tris, sum / n_tri as f32, largest);
-    }
-    // obvhs's PLOC stores `indices[i]` in leaf i and later stages read
-    // `primitive_indices[leaf.first_index]`: every original primitive k must sit at position k, so
-    // the spheres go between the triangles and the split pieces (see `BvhAccelerator::build`).
-    let pieces_aabbs = aabbs.split_off(n_tri);
-    let pieces_indices = indices.split_off(n_tri);
-    for (j, &p) in sphere_ids.iter().enumerate() {
-        let b = geometry.spheres[(p - first_sphere) as usize].bounds();
-        aabbs.push(Aabb::new(b.min, b.max));
-        indices.push((n_tri + j) as u32);
-    }
-    aabbs.extend(pieces_aabbs);
-    indices.extend(pieces_indices);
-    let magnitude = aabbs.iter().fold(0f32, |m, b| m.max(b.min.abs().max(b.max.abs()).max_element()));
-    let bvh2 = if aabbs.is_empty() {
-        Bvh2::default()
-    } else {
-        let (true_boxes, largest_group) =
-            if params.pre_split { (None, 1) } else { separate_identical_boxes(&mut aabbs) };
-        let mut bvh2: Bvh2 = PlocBuilder::with_capacity(aabbs.len()).build(
-            params.ploc_search_distance,
-            &aabbs,
-            indices,
-            params.sort_precision,
-            params.search_depth_threshold,
-        );
-        if let Some(true_boxes) = true_boxes {
-            for node in bvh2.nodes.iter_mut().filter(|n| n.is_leaf()) {
-                node.set_aabb(true_boxes[node.first_index as usize]);
-            }
-            bvh2.refit_all();
-        }
-        bvh2.uses_spatial_splits = params.pre_split;
-        let reinsertion_ratio = if largest_group > MAX_GROUP_FOR_REINSERTION { 0.0 } else { 1.0 };
-        let mut reinsertion = ReinsertionOptimizer::default();
-        reinsertion.run(&mut bvh2, params.reinsertion_batch_ratio * reinsertion_ratio, None);
-        leaf_collapser::collapse(&mut bvh2, params.max_prims_per_leaf.clamp(1, 255), params.collapse_traversal_cost);
-        reinsertion.run(
-            &mut bvh2,
-            params.reinsertion_batch_ratio
-                * params.post_collapse_reinsertion_batch_ratio_multiplier
-                * reinsertion_ratio,
-            None,
-        );
-        bvh2.reorder_in_stack_traversal_order();
-        bvh2
-    };
-    Bvh2Build { bvh2, tri_ids, sphere_ids, magnitude, core_build: start.elapsed() }
+    build_obvhs_tree(geometry, quality, true)
 }
 
 fn child_ref(n: &Bvh2Node, inner_index: u32) -> Result<ChildRef, WideBuildError> {
