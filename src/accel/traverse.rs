@@ -3,8 +3,9 @@
 //! obvhs's own traversal is fast but does not keep the project's identical-hits contract for every
 //! ray (see the BVH notes: CWBVH drops rays with a −0.0 direction component and ignores hits at
 //! t < 1e-4; axis-parallel rays slip past shared axis-aligned faces because `safe_inverse` clamps
-//! 1/0 and the slab then collapses). These loops walk the same public node arrays with a slab test
-//! that is conservative by construction:
+//! 1/0 and the slab then collapses). These loops walk obvhs's trees — the CWBVH nodes as they are,
+//! the BVH2 converted into one-cache-line [`PairNode`]s — with a slab test that is conservative by
+//! construction:
 //!
 //! * **Boxes are enlarged by δ at query time**, `δ = 2⁻¹⁶·(‖o‖∞ + B)` where `B` is the largest
 //!   coordinate magnitude of the scene. Folding δ into two shifted origins (`o + δ` for the min
@@ -22,7 +23,7 @@
 //!   a smaller primitive index wins ([`crate::Hit::is_closer_than`]).
 
 use glam::{Vec3A, Vec4};
-use obvhs::bvh2::node::Bvh2Node;
+use obvhs::bvh2::node::Bvh2Node; // converted into PairNodes
 use obvhs::cwbvh::node::CwBvhNode;
 
 use crate::ray::Ray;
@@ -68,65 +69,6 @@ impl SlabRay {
         let t_near = if n > self.t_min { n } else { self.t_min };
         let t_far = if f < t_best { f } else { t_best };
         (t_near <= t_far).then_some(t_near)
-    }
-}
-
-/// Walks a BVH2 (`nodes[0]` is the root; inner nodes' children are `first_index` and
-/// `first_index + 1`), nearer child first. `leaf(first_slot, count, &mut t_best)` tests a leaf,
-/// may lower `t_best`, and returns true to stop the traversal (any-hit).
-#[inline(always)]
-pub fn traverse_bvh2(
-    nodes: &[Bvh2Node],
-    ray: &SlabRay,
-    mut t_best: f32,
-    mut leaf: impl FnMut(u32, u32, &mut f32) -> bool,
-) {
-    let Some(root) = nodes.first() else { return };
-    if ray.enter(root.aabb.min, root.aabb.max, t_best).is_none() {
-        return;
-    }
-    let mut stack = [(0u32, 0f32); STACK_SIZE];
-    let mut sp = 0usize;
-    let mut node = root;
-    loop {
-        if node.prim_count == 0 {
-            let l = node.first_index as usize;
-            let (left, right) = (&nodes[l], &nodes[l + 1]);
-            let hl = ray.enter(left.aabb.min, left.aabb.max, t_best);
-            let hr = ray.enter(right.aabb.min, right.aabb.max, t_best);
-            match (hl, hr) {
-                (Some(tl), Some(tr)) => {
-                    let (near, far, t_far) = if tl <= tr { (left, l + 1, tr) } else { (right, l, tl) };
-                    stack[sp] = (far as u32, t_far);
-                    sp += 1;
-                    node = near;
-                    continue;
-                }
-                (Some(_), None) => {
-                    node = left;
-                    continue;
-                }
-                (None, Some(_)) => {
-                    node = right;
-                    continue;
-                }
-                (None, None) => {}
-            }
-        } else if leaf(node.first_index, node.prim_count, &mut t_best) {
-            return;
-        }
-        // Pop the next subtree that can still hold a hit no farther than t_best (inclusive).
-        loop {
-            if sp == 0 {
-                return;
-            }
-            sp -= 1;
-            let (i, t) = stack[sp];
-            if t <= t_best {
-                node = &nodes[i as usize];
-                break;
-            }
-        }
     }
 }
 
@@ -339,7 +281,8 @@ fn prefetch(pairs: &[PairNode], link: Link) {
 }
 
 /// Walks a [`PairNode`] tree from `root` (whose box `root_box` the ray must enter first), nearer
-/// child first; `leaf` as in [`traverse_bvh2`].
+/// child first. `leaf(first_slot, count, &mut t_best)` tests a leaf, may lower `t_best`, and
+/// returns true to stop the traversal (any-hit).
 #[inline(always)]
 pub fn traverse_pairs(
     pairs: &[PairNode],

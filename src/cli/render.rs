@@ -127,7 +127,7 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
         seconds,
         rays,
         mrays_per_s: rays.total() as f64 / seconds.max(1e-9) / 1e6,
-        accel: prepared.accel.describe(),
+        accel: prepared.accel.kind().name().to_string(),
         intersector: prepared.accel.intersector().name().to_string(),
         build_ms: prepared.build_time.as_secs_f64() * 1e3,
         triangles: c.triangles,

@@ -12,6 +12,15 @@ use glam::Vec3A;
 /// decide inside/outside; an edge function that is exactly zero in `f32` is recomputed in `f64`
 /// (section 3.3), which makes the test watertight along shared edges and at shared vertices.
 /// No epsilons: a triangle is hit iff all edge functions have one sign.
+///
+/// Conservative bounds: the paper notes that a watertight test is only watertight inside a BVH
+/// whose traversal is conservative too ("dynamically enlarge bounds"); ours enlarges every box by
+/// δ at query time (`accel::traverse`). pbrt-v4 also rejects `t ≤ δt`, a bound on `t`'s rounding
+/// error, against self-intersection; here that is the job of the ray-origin offset
+/// ([`crate::numerics::offset_ray_origin`]) and `t_min`, so that every hit in `[t_min, t_max]`
+/// counts, as the [`TriangleIntersector`] contract says. `t` itself is accurate to a few ε of the
+/// vertex distances for every ray (it is a convex combination of the sheared vertex depths, sec. 3.4),
+/// so [`super::hit_is_plausible`] never rejects one of its hits.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Watertight;
 
