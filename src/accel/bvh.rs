@@ -15,9 +15,10 @@ use obvhs::ray::{Ray as ObvhsRay, RayHit};
 use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
 
+use super::slots::PrimitiveSlots;
 use super::traverse::{traverse_cwbvh, traverse_pairs, Link, PairNode, SlabRay, WideRay, STACK_SIZE};
 use super::RayAccelerator;
-use crate::geometry::{Geometry, Sphere};
+use crate::geometry::Geometry;
 use crate::intersect::TriangleIntersector;
 use crate::ray::{Hit, Ray};
 
@@ -171,14 +172,6 @@ pub struct BvhStats {
     pub core_build: Duration,
 }
 
-/// One primitive slot of the tree: the triangle data (a placeholder for a sphere) and the
-/// scene-wide primitive index.
-#[derive(Clone, Copy)]
-struct Slot<I: TriangleIntersector> {
-    tri: I::Triangle,
-    prim: u32,
-}
-
 /// A BVH over all primitives (triangles and spheres), built by obvhs.
 ///
 /// Primitive data is reordered once into the tree's slot order (`slots[slot]`, with the
@@ -188,12 +181,8 @@ struct Slot<I: TriangleIntersector> {
 /// same intersector, for every ray.
 pub struct BvhAccelerator<I: TriangleIntersector> {
     nodes: Nodes,
-    /// Per slot (tree order): the intersector's data and the primitive index, side by side so
-    /// that a leaf's test reads one contiguous run of memory.
-    slots: Vec<Slot<I>>,
-    /// Spheres by `prim - first_sphere`.
-    spheres: Vec<Sphere>,
-    first_sphere: u32,
+    /// Per slot (tree order): the intersector's data and the primitive index.
+    prims: PrimitiveSlots<I>,
     /// Largest coordinate magnitude of all primitive boxes (the `B` of the slab enlargement).
     magnitude: f32,
     options: BvhOptions,
@@ -413,10 +402,6 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
     pub fn build(geometry: &Geometry, options: BvhOptions) -> Result<Self, BvhBuildError> {
         let tree = build_obvhs_tree(geometry, options.quality, options.layout == BvhLayout::Bvh2);
         let Bvh2Build { bvh2, tri_ids, sphere_ids, magnitude, mut core_build } = tree;
-        let n_tri = tri_ids.len();
-        let first_sphere = geometry.triangles.len() as u32;
-        // Primitive k of the build: triangles first, then spheres.
-        let prim_of = |k: u32| if (k as usize) < n_tri { tri_ids[k as usize] } else { sphere_ids[k as usize - n_tri] };
         let (nodes, primitive_indices, depth) = if bvh2.nodes.is_empty() {
             (Nodes::Bvh2(Bvh2::default(), Vec::new(), Link::default()), Vec::new(), 0)
         } else {
@@ -441,24 +426,13 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
         if depth > STACK_SIZE {
             return Err(BvhBuildError::TooDeep { depth });
         }
-        let placeholder = I::prepare_triangle(&[Vec3A::ZERO; 3]);
-        let slots: Vec<Slot<I>> = primitive_indices
-            .iter()
-            .map(|&k| Slot {
-                tri: if (k as usize) < n_tri {
-                    I::prepare_triangle(&geometry.triangles[tri_ids[k as usize] as usize])
-                } else {
-                    placeholder
-                },
-                prim: prim_of(k),
-            })
-            .collect();
+        let prims = PrimitiveSlots::new(geometry, &primitive_indices, &tri_ids, &sphere_ids);
         let node_count = match &nodes {
             Nodes::Bvh2(b, _, _) => b.nodes.len(),
             Nodes::Cwbvh(b) => b.nodes.len(),
         };
-        let stats = BvhStats { nodes: node_count, slots: slots.len(), depth, core_build };
-        Ok(BvhAccelerator { nodes, slots, spheres: geometry.spheres.clone(), first_sphere, magnitude, options, stats })
+        let stats = BvhStats { nodes: node_count, slots: prims.len(), depth, core_build };
+        Ok(BvhAccelerator { nodes, prims, magnitude, options, stats })
     }
 
     /// What was built.
@@ -474,13 +448,7 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
     /// Tests slot `slot` against `ray` up to `t_max`.
     #[inline(always)]
     fn test_slot(&self, slot: u32, ray: &Ray, rd: &I::RayData, t_max: f32) -> Option<Hit> {
-        let s = &self.slots[slot as usize];
-        let prim = s.prim;
-        if prim < self.first_sphere {
-            I::intersect(&s.tri, ray, rd, t_max).map(|(t, u, v)| Hit { t, u, v, prim })
-        } else {
-            self.spheres[(prim - self.first_sphere) as usize].intersect(ray, t_max, prim)
-        }
+        self.prims.test(slot, ray, rd, t_max)
     }
 
     /// Closest hit by `Hit::is_closer_than` among the slots offered, lowering `t_best`.

@@ -9,6 +9,7 @@
 mod bvh;
 mod list;
 pub mod raysets;
+mod slots;
 pub mod traverse;
 pub mod wide;
 

@@ -18,12 +18,11 @@ pub mod build;
 pub mod simd;
 mod traverse;
 
-use glam::Vec3A;
-
 use self::build::{build_bvh2, collapse, ChildRef, WideBuildError, WideNode};
 use self::simd::{NodeRay, Scalar};
+use super::slots::{PrimitiveSlots, Slot};
 use super::{BvhQuality, BvhStats, RayAccelerator};
-use crate::geometry::{Geometry, Sphere};
+use crate::geometry::Geometry;
 use crate::intersect::TriangleIntersector;
 use crate::ray::{Hit, Ray};
 
@@ -99,20 +98,11 @@ enum Tree {
     W8(Vec<WideNode<8>>),
 }
 
-/// One primitive slot: the intersector's data (a placeholder for a sphere) and the scene index.
-#[derive(Clone, Copy)]
-struct Slot<I: TriangleIntersector> {
-    tri: I::Triangle,
-    prim: u32,
-}
-
 /// The wide BVH accelerator (see the module docs).
 pub struct WideBvh<I: TriangleIntersector> {
     tree: Tree,
     isa: WideIsa,
-    slots: Vec<Slot<I>>,
-    spheres: Vec<Sphere>,
-    first_sphere: u32,
+    prims: PrimitiveSlots<I>,
     /// Largest coordinate magnitude of all primitive boxes (the `B` of the slab enlargement).
     magnitude: f32,
     quality: BvhQuality,
@@ -149,33 +139,9 @@ impl<I: TriangleIntersector> WideBvh<I> {
         if depth * (isa.width() - 1) + 1 > STACK_SIZE {
             return Err(WideBuildError::TooDeep { depth });
         }
-        let n_tri = b.tri_ids.len();
-        let placeholder = I::prepare_triangle(&[Vec3A::ZERO; 3]);
-        let slots: Vec<Slot<I>> = b
-            .bvh2
-            .primitive_indices
-            .iter()
-            .map(|&k| {
-                let k = k as usize;
-                if k < n_tri {
-                    let prim = b.tri_ids[k];
-                    Slot { tri: I::prepare_triangle(&geometry.triangles[prim as usize]), prim }
-                } else {
-                    Slot { tri: placeholder, prim: b.sphere_ids[k - n_tri] }
-                }
-            })
-            .collect();
-        let stats = BvhStats { nodes, slots: slots.len(), depth, core_build: b.core_build };
-        Ok(WideBvh {
-            tree,
-            isa,
-            slots,
-            spheres: geometry.spheres.clone(),
-            first_sphere: geometry.triangles.len() as u32,
-            magnitude: b.magnitude,
-            quality,
-            stats,
-        })
+        let prims = PrimitiveSlots::new(geometry, &b.bvh2.primitive_indices, &b.tri_ids, &b.sphere_ids);
+        let stats = BvhStats { nodes, slots: prims.len(), depth, core_build: b.core_build };
+        Ok(WideBvh { tree, isa, prims, magnitude: b.magnitude, quality, stats })
     }
 
     /// The instruction set in use.
@@ -195,13 +161,7 @@ impl<I: TriangleIntersector> WideBvh<I> {
 
     #[inline(always)]
     fn test_slot(&self, slot: u32, ray: &Ray, rd: &I::RayData, t_max: f32) -> Option<Hit> {
-        let s = &self.slots[slot as usize];
-        let prim = s.prim;
-        if prim < self.first_sphere {
-            I::intersect(&s.tri, ray, rd, t_max).map(|(t, u, v)| Hit { t, u, v, prim })
-        } else {
-            self.spheres[(prim - self.first_sphere) as usize].intersect(ray, t_max, prim)
-        }
+        self.prims.test(slot, ray, rd, t_max)
     }
 
     /// Starts loading child `c` (a node's first lines, or a leaf's first slots) into the cache.
@@ -213,7 +173,7 @@ impl<I: TriangleIntersector> WideBvh<I> {
             let (ptr, bytes) = if c.is_leaf() {
                 let (first, count) = c.slots();
                 (
-                    self.slots.as_ptr().wrapping_add(first as usize) as *const i8,
+                    self.prims.slots.as_ptr().wrapping_add(first as usize) as *const i8,
                     count.min(4) as usize * size_of::<Slot<I>>(),
                 )
             } else {

@@ -1,0 +1,61 @@
+//! The primitives of an obvhs-built tree in the tree's slot order, shared by the BVH2/CWBVH
+//! accelerator and the wide one.
+
+use crate::geometry::{Geometry, Sphere};
+use crate::intersect::TriangleIntersector;
+use crate::ray::{Hit, Ray};
+use glam::Vec3A;
+
+/// One slot (a placeholder triangle for a sphere): the intersector's data and the primitive index side by side, so that a leaf's test
+/// reads one contiguous run of memory.
+#[derive(Clone, Copy)]
+pub(crate) struct Slot<I: TriangleIntersector> {
+    pub(crate) tri: I::Triangle,
+    pub(crate) prim: u32,
+}
+
+/// Per slot (tree order) the primitive to test, plus the spheres (by `prim − first_sphere`).
+pub(crate) struct PrimitiveSlots<I: TriangleIntersector> {
+    pub(crate) slots: Vec<Slot<I>>,
+    spheres: Vec<Sphere>,
+    first_sphere: u32,
+}
+
+impl<I: TriangleIntersector> PrimitiveSlots<I> {
+    /// Lays out `geometry`'s primitives in the tree's slot order `order` (build primitive `k`:
+    /// triangle `tri_ids[k]` for `k < tri_ids.len()`, else sphere primitive `sphere_ids[k − n_tri]`).
+    pub(crate) fn new(geometry: &Geometry, order: &[u32], tri_ids: &[u32], sphere_ids: &[u32]) -> Self {
+        let n_tri = tri_ids.len();
+        let placeholder = I::prepare_triangle(&[Vec3A::ZERO; 3]);
+        let slots = order
+            .iter()
+            .map(|&k| {
+                let k = k as usize;
+                if k < n_tri {
+                    let prim = tri_ids[k];
+                    Slot { tri: I::prepare_triangle(&geometry.triangles[prim as usize]), prim }
+                } else {
+                    Slot { tri: placeholder, prim: sphere_ids[k - n_tri] }
+                }
+            })
+            .collect();
+        PrimitiveSlots { slots, spheres: geometry.spheres.clone(), first_sphere: geometry.triangles.len() as u32 }
+    }
+
+    /// Number of slots.
+    pub(crate) fn len(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// Tests slot `slot` against `ray` up to `t_max`.
+    #[inline(always)]
+    pub(crate) fn test(&self, slot: u32, ray: &Ray, rd: &I::RayData, t_max: f32) -> Option<Hit> {
+        let s = &self.slots[slot as usize];
+        let prim = s.prim;
+        if prim < self.first_sphere {
+            I::intersect(&s.tri, ray, rd, t_max).map(|(t, u, v)| Hit { t, u, v, prim })
+        } else {
+            self.spheres[(prim - self.first_sphere) as usize].intersect(ray, t_max, prim)
+        }
+    }
+}
