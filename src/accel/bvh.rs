@@ -242,17 +242,16 @@ fn cwbvh_depth(nodes: &[CwBvhNode]) -> usize {
 /// refitted from the true ones; only its quality near such a group can suffer, and there is
 /// nothing to gain among identical boxes anyway.
 pub(crate) fn separate_identical_boxes(aabbs: &mut [Aabb]) -> (Option<Vec<Aabb>>, usize) {
-    let key = |b: &Aabb| -> [u32; 6] { std::array::from_fn(|k| if k < 3 { b.min[k] } else { b.max[k - 3] }.to_bits()) };
-    let mut groups: std::collections::HashMap<[u32; 6], Vec<u32>> = std::collections::HashMap::new();
-    for (i, b) in aabbs.iter().enumerate() {
-        groups.entry(key(b)).or_default().push(i as u32);
-    }
-    if groups.len() == aabbs.len() {
+    let groups = duplicate_groups(aabbs.len(), |i| {
+        let b = &aabbs[i];
+        [b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z].map(f32::to_bits)
+    });
+    if groups.is_empty() {
         return (None, 1);
     }
-    let largest = groups.values().map(Vec::len).max().unwrap_or(1);
+    let largest = groups.iter().map(Vec::len).max().unwrap_or(1);
     let true_boxes = aabbs.to_vec();
-    for members in groups.values().filter(|m| m.len() > 1) {
+    for members in &groups {
         let b = true_boxes[members[0] as usize];
         // A cube of n³ ≥ G cells, each the box's size (a flat axis takes the largest extent):
         // neighbours' union areas then differ by whole boxes, not by rounding.
@@ -265,6 +264,49 @@ pub(crate) fn separate_identical_boxes(aabbs: &mut [Aabb]) -> (Option<Vec<Aabb>>
         }
     }
     (Some(true_boxes), largest)
+}
+
+/// The groups of two or more indices in `0..n` whose keys are bitwise equal, each group in
+/// increasing index order, the groups ordered by their smallest member.
+///
+/// Why not a `HashMap`: on a 1 M-triangle mesh the two hash-map passes this replaces (SipHash,
+/// one `Vec` per entry) took ~1.5 s of a ~2 s build (perf, BENCHMARKS.md "Build"). Here: a
+/// 64-bit hash of every key, a parallel sort of `(hash, index)` pairs, then only runs of equal
+/// hashes (rare; all of them in a hostile file of copies) are sorted by their full key, so hash
+/// collisions cost time, never correctness. The result is a total order of `(key, index)`:
+/// the same groups whatever the thread count.
+pub(crate) fn duplicate_groups<const K: usize>(n: usize, key: impl Fn(usize) -> [u32; K] + Sync) -> Vec<Vec<u32>> {
+    use rayon::prelude::*;
+    let hash = |k: &[u32; K]| {
+        // FNV-1a over the words, then the splitmix64 finaliser to spread the bits.
+        let mut h = 0xcbf2_9ce4_8422_2325u64;
+        for &w in k {
+            h = (h ^ w as u64).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        h = (h ^ (h >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        h = (h ^ (h >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        h ^ (h >> 31)
+    };
+    let mut pairs: Vec<(u64, u32)> = (0..n).into_par_iter().map(|i| (hash(&key(i)), i as u32)).collect();
+    pairs.par_sort_unstable();
+    let mut groups = Vec::new();
+    let mut start = 0;
+    while start < pairs.len() {
+        let mut end = start + 1;
+        while end < pairs.len() && pairs[end].0 == pairs[start].0 {
+            end += 1;
+        }
+        if end - start > 1 {
+            let mut run: Vec<([u32; K], u32)> = pairs[start..end].iter().map(|&(_, i)| (key(i as usize), i)).collect();
+            run.sort_unstable();
+            for same in run.chunk_by(|a, b| a.0 == b.0).filter(|g| g.len() > 1) {
+                groups.push(same.iter().map(|&(_, i)| i).collect::<Vec<u32>>());
+            }
+        }
+        start = end;
+    }
+    groups.sort_unstable_by_key(|g| g[0]);
+    groups
 }
 
 /// Largest group of identical boxes the reinsertion optimizer still runs on (see
@@ -281,14 +323,21 @@ pub(crate) const MAX_GROUP_FOR_REINSERTION: usize = 64;
 /// tree a chain too deep to traverse (measured in BENCHMARKS.md, "Degenerate inputs").
 /// Shared by every obvhs-built accelerator (BVH2/CWBVH here, the wide BVH).
 pub(crate) fn distinct_hittable_triangles(geometry: &Geometry) -> Vec<u32> {
-    let mut seen = std::collections::HashSet::new();
-    geometry
-        .hittable_triangles()
-        .filter(|&i| {
-            let t = &geometry.triangles[i as usize];
-            seen.insert(std::array::from_fn::<u32, 9, _>(|k| t[k / 3][k % 3].to_bits()))
-        })
-        .collect()
+    let hittable: Vec<u32> = geometry.hittable_triangles().collect();
+    let groups = duplicate_groups(hittable.len(), |k| {
+        let t = &geometry.triangles[hittable[k] as usize];
+        std::array::from_fn::<u32, 9, _>(|j| t[j / 3][j % 3].to_bits())
+    });
+    if groups.is_empty() {
+        return hittable;
+    }
+    let mut keep = vec![true; hittable.len()];
+    for g in &groups {
+        for &k in &g[1..] {
+            keep[k as usize] = false;
+        }
+    }
+    hittable.into_iter().zip(keep).filter_map(|(i, k)| k.then_some(i)).collect()
 }
 
 /// obvhs's BVH2 over a geometry's hittable primitives, as every obvhs-built accelerator starts
@@ -576,5 +625,39 @@ impl<I: TriangleIntersector> RayAccelerator for ObvhsTraversal<I> {
             Nodes::Cwbvh(b) if !b.nodes.is_empty() => !b.ray_traverse_miss(Self::obvhs_ray(ray), callback),
             _ => false,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::duplicate_groups;
+
+    #[test]
+    fn duplicate_groups_equal_a_brute_force_grouping() {
+        // Keys drawn from a small alphabet so that most have several copies; one key repeated
+        // 1000 times (the hostile-file case).
+        let mut state = 7u64;
+        let mut next = move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 33) as u32
+        };
+        let mut keys: Vec<[u32; 3]> = (0..5000).map(|_| [next() % 4, next() % 50, 7]).collect();
+        keys.extend(std::iter::repeat_n([9, 9, 9], 1000));
+        keys.push([1, 2, 3]);
+        let got = duplicate_groups(keys.len(), |i| keys[i]);
+        let mut want: Vec<Vec<u32>> = Vec::new();
+        let mut seen = vec![false; keys.len()];
+        for i in 0..keys.len() {
+            if !seen[i] {
+                let g: Vec<u32> = (i..keys.len()).filter(|&j| keys[j] == keys[i]).map(|j| j as u32).collect();
+                g.iter().for_each(|&j| seen[j as usize] = true);
+                if g.len() > 1 {
+                    want.push(g);
+                }
+            }
+        }
+        assert_eq!(got, want);
+        assert!(want.iter().any(|g| g.len() == 1000));
+        assert!(duplicate_groups(3, |i| [i as u32]).is_empty());
     }
 }

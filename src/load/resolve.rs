@@ -168,7 +168,11 @@ mod tests {
     use super::*;
 
     fn tree() -> (PathBuf, AssetResolver) {
-        let base = std::env::temp_dir().join(format!("prtracer-resolve-{}", std::process::id()));
+        // One folder per call: tests run in parallel, and rewriting a shared file while another
+        // test reads it made `read_referenced_file` see it empty now and then.
+        static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let base = std::env::temp_dir().join(format!("prtracer-resolve-{}-{call}", std::process::id()));
         let asset_dir = base.join("asset");
         std::fs::create_dir_all(asset_dir.join("textures")).unwrap();
         std::fs::write(asset_dir.join("textures/a.png"), b"x").unwrap();
