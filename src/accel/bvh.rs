@@ -323,7 +323,7 @@ pub(crate) const MAX_GROUP_FOR_REINSERTION: usize = 64;
 /// tree a chain too deep to traverse (measured in BENCHMARKS.md, "Degenerate inputs").
 /// Shared by every obvhs-built accelerator (BVH2/CWBVH here, the wide BVH).
 pub(crate) fn distinct_hittable_triangles(geometry: &Geometry) -> Vec<u32> {
-    let hittable: Vec<u32> = geometry.hittable_triangles().collect();
+    let hittable = geometry.hittable_triangles_par();
     let groups = duplicate_groups(hittable.len(), |k| {
         let t = &geometry.triangles[hittable[k] as usize];
         std::array::from_fn::<u32, 9, _>(|j| t[j / 3][j % 3].to_bits())
@@ -370,7 +370,10 @@ pub(crate) fn build_obvhs_tree(geometry: &Geometry, quality: BvhQuality, collaps
         .collect();
     let n_tri = tri_ids.len();
     let first_sphere = geometry.triangles.len() as u32;
-    let mut aabbs: Vec<Aabb> = tri_ids.iter().map(|&i| aabb_of_triangle(&geometry.triangles[i as usize])).collect();
+    let mut aabbs: Vec<Aabb> = {
+        use rayon::prelude::*;
+        tri_ids.par_iter().map(|&i| aabb_of_triangle(&geometry.triangles[i as usize])).collect()
+    };
     let mut indices: Vec<u32> = (0..n_tri as u32).collect();
     let params = quality.params();
     let start = std::time::Instant::now();

@@ -27,8 +27,10 @@ impl<I: TriangleIntersector> PrimitiveSlots<I> {
     pub(crate) fn new(geometry: &Geometry, order: &[u32], tri_ids: &[u32], sphere_ids: &[u32]) -> Self {
         let n_tri = tri_ids.len();
         let placeholder = I::prepare_triangle(&[Vec3A::ZERO; 3]);
+        use rayon::prelude::*;
+        // In parallel: on a 1 M-triangle mesh this loop was ~90 ms of the build on one thread.
         let slots = order
-            .iter()
+            .par_iter()
             .map(|&k| {
                 let k = k as usize;
                 if k < n_tri {

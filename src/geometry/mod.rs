@@ -116,6 +116,15 @@ impl Geometry {
         self.triangles.iter().enumerate().filter(|(_, t)| triangle_defect(t).is_none()).map(|(i, _)| i as u32)
     }
 
+    /// [`Self::hittable_triangles`] collected, in parallel (the same list whatever the thread count).
+    pub fn hittable_triangles_par(&self) -> Vec<u32> {
+        use rayon::prelude::*;
+        (0..self.triangles.len() as u32)
+            .into_par_iter()
+            .filter(|&i| triangle_defect(&self.triangles[i as usize]).is_none())
+            .collect()
+    }
+
     /// Bounds of everything.
     pub fn bounds(&self) -> Bounds {
         let mut b = Bounds::EMPTY;
