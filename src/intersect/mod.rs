@@ -35,6 +35,81 @@ pub trait TriangleIntersector: Copy + Send + Sync + 'static {
     fn prepare_ray(ray: &Ray) -> Self::RayData;
     /// The test: `(t, u, v)` on a hit within `[ray.t_min, t_max]`.
     fn intersect(tri: &Self::Triangle, ray: &Ray, rd: &Self::RayData, t_max: f32) -> Option<(f32, f32, f32)>;
+
+    /// Up to [`BLOCK_LANES`] triangles laid out for a test of all of them at once (SoA: one array
+    /// of lanes per coordinate), as the wide BVH stores its leaves.
+    type Block: Copy + Send + Sync;
+
+    /// Packs `tris` (1..=[`BLOCK_LANES`] triangles, as given to [`Self::prepare_triangle`]);
+    /// unused lanes must never be candidates.
+    fn prepare_block(tris: &[[Vec3A; 3]]) -> Self::Block;
+
+    /// Lane `lane`'s triangle, exactly as [`Self::prepare_triangle`] makes it.
+    fn block_triangle(block: &Self::Block, lane: usize) -> Self::Triangle;
+
+    /// The mask of lanes (bit `k` = lane `k`) that [`Self::intersect`] may accept up to `t_max`:
+    /// a superset of them, so that a leaf test is "reject in SIMD, confirm each candidate with
+    /// [`Self::intersect`] on [`Self::block_triangle`]" and its hits are bitwise those of the
+    /// one-by-one test by construction. An intersector without a block test returns every lane.
+    fn block_candidates(block: &Self::Block, ray: &Ray, rd: &Self::RayData, t_max: f32) -> u32;
+}
+
+/// Triangles per SoA leaf block ([`TriangleIntersector::Block`]): 4, one SSE register per
+/// coordinate (the x86-64 baseline; the lane loops are written so that the compiler emits packed
+/// instructions, and they are exact IEEE operations whatever it emits).
+pub const BLOCK_LANES: usize = 4;
+
+/// Lanes of one coordinate of a block.
+pub type Lanes = [f32; BLOCK_LANES];
+
+/// `a − b` lane by lane, and other lane-wise helpers of the block tests. Each is one IEEE
+/// operation per lane, the same one the scalar test performs, so a lane's value is bitwise the
+/// scalar value (Rust never contracts `a*b + c` into an FMA).
+#[inline(always)]
+pub(crate) fn lanes(f: impl Fn(usize) -> f32) -> Lanes {
+    std::array::from_fn(f)
+}
+
+/// The bit mask of the lanes where `f` holds.
+#[inline(always)]
+pub(crate) fn mask(f: impl Fn(usize) -> bool) -> u32 {
+    let mut m = 0;
+    for k in 0..BLOCK_LANES {
+        m |= (f(k) as u32) << k;
+    }
+    m
+}
+
+/// The three vertices of up to [`BLOCK_LANES`] triangles in SoA (`v[vertex][axis][lane]`); unused
+/// lanes hold NaN.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(16))]
+pub struct VertexBlock {
+    /// `v[i][a][k]`: axis `a` of vertex `i` of lane `k`'s triangle.
+    pub v: [[Lanes; 3]; 3],
+}
+
+impl VertexBlock {
+    /// Packs `tris` (at most [`BLOCK_LANES`]), NaN in the unused lanes.
+    pub fn new(tris: &[[Vec3A; 3]]) -> Self {
+        assert!(tris.len() <= BLOCK_LANES);
+        let mut v = [[[f32::NAN; BLOCK_LANES]; 3]; 3];
+        for (k, t) in tris.iter().enumerate() {
+            for i in 0..3 {
+                for a in 0..3 {
+                    v[i][a][k] = t[i][a];
+                }
+            }
+        }
+        VertexBlock { v }
+    }
+
+    /// Lane `k`'s vertices.
+    #[inline(always)]
+    pub fn triangle(&self, k: usize) -> [Vec3A; 3] {
+        let p = |i: usize| Vec3A::new(self.v[i][0][k], self.v[i][1][k], self.v[i][2][k]);
+        [p(0), p(1), p(2)]
+    }
 }
 
 /// Relative tolerance of [`hit_is_plausible`]: 2⁻¹⁷ = 128 ε (ε = 2⁻²⁴).
@@ -137,6 +212,68 @@ mod tests {
         check::<PlaneBarycentric>();
         check::<MollerTrumbore>();
         check::<Watertight>();
+    }
+
+    /// The block test's contract: every lane the scalar test accepts is a candidate, lanes
+    /// unpack to exactly the prepared triangle, and (for the SIMD tests) candidates that the
+    /// scalar test then rejects are rare — the block test really filters.
+    fn check_blocks<I: TriangleIntersector>(simd: bool) {
+        let mut state = 99u64;
+        let mut f = move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+        };
+        let (mut hits, mut extra, mut lanes_tested) = (0, 0, 0);
+        for n in 0..20000 {
+            let len = 1 + n % BLOCK_LANES;
+            let mut tris: Vec<[Vec3A; 3]> = (0..len)
+                .map(|_| {
+                    let c = Vec3A::new(f(), f(), f());
+                    [c, c + Vec3A::new(f(), f(), f()) * 0.5, c + Vec3A::new(f(), f(), f()) * 0.5]
+                })
+                .collect();
+            if n % 7 == 0 {
+                tris[0] = [Vec3A::ZERO, Vec3A::X, Vec3A::X * 2.0]; // degenerate
+            }
+            let o = Vec3A::new(f(), f(), f()) * 3.0;
+            // Aim at a vertex, an edge midpoint or at random, with t_max sometimes cutting.
+            let d = match n % 3 {
+                0 => tris[n % len][n % 3] - o,
+                1 => (tris[n % len][0] + tris[n % len][1]) * 0.5 - o,
+                _ => Vec3A::new(f(), f(), f()),
+            };
+            let ray = Ray::new(o, d);
+            let rd = I::prepare_ray(&ray);
+            let t_max = if n % 5 == 0 { 0.7 } else { f32::INFINITY };
+            let block = I::prepare_block(&tris);
+            let cand = I::block_candidates(&block, &ray, &rd, t_max);
+            assert_eq!(cand >> len, 0, "{}: unused lanes are never candidates", I::NAME);
+            for (k, t) in tris.iter().enumerate() {
+                let scalar = I::intersect(&I::prepare_triangle(t), &ray, &rd, t_max);
+                let lane = I::intersect(&I::block_triangle(&block, k), &ray, &rd, t_max);
+                assert_eq!(format!("{scalar:?}"), format!("{lane:?}"), "{}: lane {k} unpacks exactly", I::NAME);
+                let is_cand = cand & (1 << k) != 0;
+                assert!(scalar.is_none() || is_cand, "{}: {ray} hits lane {k} but it is no candidate", I::NAME);
+                hits += scalar.is_some() as usize;
+                // Rays aimed at vertices and edges make exact-zero edge functions (confirmed in
+                // scalar on purpose); count the filter's slack on the random rays only.
+                if n % 3 == 2 {
+                    extra += (is_cand && scalar.is_none()) as usize;
+                    lanes_tested += 1;
+                }
+            }
+        }
+        assert!(hits > 5000, "{}: {hits}", I::NAME);
+        if simd {
+            assert!(extra * 100 < lanes_tested, "{}: {extra} of {lanes_tested} lanes needlessly confirmed", I::NAME);
+        }
+    }
+
+    #[test]
+    fn block_tests_keep_every_scalar_hit() {
+        check_blocks::<Watertight>(true);
+        check_blocks::<MollerTrumbore>(true);
+        check_blocks::<PlaneBarycentric>(false);
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! Möller–Trumbore: the Cramer's-rule ray–triangle test.
 
-use super::TriangleIntersector;
+use super::{lanes, mask, Lanes, TriangleIntersector, BLOCK_LANES};
 use crate::ray::Ray;
 use glam::Vec3A;
 
@@ -28,6 +28,15 @@ impl MollerTriangle {
         let (v1, v2) = (self.v0 + self.e1, self.v0 + self.e2);
         super::hit_is_plausible(self.v0.min(v1).min(v2), self.v0.max(v1).max(v2), ray, t)
     }
+}
+
+/// Up to [`BLOCK_LANES`] [`MollerTriangle`]s in SoA (`[axis][lane]`); unused lanes NaN.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(16))]
+pub struct MollerBlock {
+    v0: [Lanes; 3],
+    e1: [Lanes; 3],
+    e2: [Lanes; 3],
 }
 
 impl TriangleIntersector for MollerTrumbore {
@@ -66,5 +75,58 @@ impl TriangleIntersector for MollerTrumbore {
         } else {
             None
         }
+    }
+
+    type Block = MollerBlock;
+
+    fn prepare_block(tris: &[[Vec3A; 3]]) -> MollerBlock {
+        assert!(tris.len() <= BLOCK_LANES);
+        let nan = [[f32::NAN; BLOCK_LANES]; 3];
+        let mut b = MollerBlock { v0: nan, e1: nan, e2: nan };
+        for (k, t) in tris.iter().enumerate() {
+            let p = Self::prepare_triangle(t);
+            for a in 0..3 {
+                (b.v0[a][k], b.e1[a][k], b.e2[a][k]) = (p.v0[a], p.e1[a], p.e2[a]);
+            }
+        }
+        b
+    }
+
+    #[inline(always)]
+    fn block_triangle(b: &MollerBlock, k: usize) -> MollerTriangle {
+        let g = |x: &[Lanes; 3]| Vec3A::new(x[0][k], x[1][k], x[2][k]);
+        MollerTriangle { v0: g(&b.v0), e1: g(&b.e1), e2: g(&b.e2) }
+    }
+
+    /// [`Self::intersect`]'s arithmetic lane by lane in glam's evaluation order (cross product
+    /// `a.y·b.z − b.y·a.z`, dot product `(x·x' + y·y') + z·z'`), so every lane's `det`, `v`, `w`,
+    /// `t` are bitwise the scalar ones: a lane is a candidate iff it passes every scalar check but
+    /// the plausibility one (left to the scalar confirmation).
+    #[inline(always)]
+    fn block_candidates(b: &MollerBlock, ray: &Ray, _: &(), t_max: f32) -> u32 {
+        let (d, o) = (ray.dir, ray.origin);
+        let (e1, e2) = (&b.e1, &b.e2);
+        let p = [
+            lanes(|k| d.y * e2[2][k] - e2[1][k] * d.z),
+            lanes(|k| d.z * e2[0][k] - e2[2][k] * d.x),
+            lanes(|k| d.x * e2[1][k] - e2[0][k] * d.y),
+        ];
+        let det = lanes(|k| e1[0][k] * p[0][k] + e1[1][k] * p[1][k] + e1[2][k] * p[2][k]);
+        let inv = lanes(|k| 1.0 / det[k]);
+        let s = [0, 1, 2].map(|a| lanes(|k| o[a] - b.v0[a][k]));
+        let v = lanes(|k| (s[0][k] * p[0][k] + s[1][k] * p[1][k] + s[2][k] * p[2][k]) * inv[k]);
+        let q = [
+            lanes(|k| s[1][k] * e1[2][k] - e1[1][k] * s[2][k]),
+            lanes(|k| s[2][k] * e1[0][k] - e1[2][k] * s[0][k]),
+            lanes(|k| s[0][k] * e1[1][k] - e1[0][k] * s[1][k]),
+        ];
+        let w = lanes(|k| (d.x * q[0][k] + d.y * q[1][k] + d.z * q[2][k]) * inv[k]);
+        let t = lanes(|k| (e2[0][k] * q[0][k] + e2[1][k] * q[1][k] + e2[2][k] * q[2][k]) * inv[k]);
+        mask(|k| {
+            let det_ok = (det[k] != 0.0) & det[k].is_finite();
+            let v_ok = (v[k] >= 0.0) & (v[k] <= 1.0);
+            let w_ok = (w[k] >= 0.0) & (v[k] + w[k] <= 1.0);
+            det_ok & v_ok & w_ok & (t[k] >= ray.t_min) & (t[k] <= t_max)
+        })
     }
 }

@@ -1,6 +1,6 @@
 //! The course's two-step test: hit the triangle's plane, then check the barycentrics.
 
-use super::TriangleIntersector;
+use super::{TriangleIntersector, BLOCK_LANES};
 use crate::ray::Ray;
 use glam::Vec3A;
 
@@ -24,6 +24,15 @@ pub struct PlaneTriangle {
     n_scaled: Vec3A,
     n: Vec3A,
     m: f32,
+}
+
+/// Up to [`BLOCK_LANES`] [`PlaneTriangle`]s side by side. The course's test has no SIMD block
+/// test: every used lane is a candidate and is tested one by one (it is the baseline the faster
+/// tests are measured against, not a production path).
+#[derive(Clone, Copy, Debug)]
+pub struct PlaneBlock {
+    tris: [PlaneTriangle; BLOCK_LANES],
+    used: u32,
 }
 
 impl TriangleIntersector for PlaneBarycentric {
@@ -68,5 +77,27 @@ impl TriangleIntersector for PlaneBarycentric {
         } else {
             None
         }
+    }
+
+    type Block = PlaneBlock;
+
+    fn prepare_block(tris: &[[Vec3A; 3]]) -> PlaneBlock {
+        assert!(tris.len() <= BLOCK_LANES);
+        let mut b = PlaneBlock { tris: [Self::prepare_triangle(&[Vec3A::NAN; 3]); BLOCK_LANES], used: 0 };
+        for (k, t) in tris.iter().enumerate() {
+            b.tris[k] = Self::prepare_triangle(t);
+            b.used |= 1 << k;
+        }
+        b
+    }
+
+    #[inline(always)]
+    fn block_triangle(b: &PlaneBlock, k: usize) -> PlaneTriangle {
+        b.tris[k]
+    }
+
+    #[inline(always)]
+    fn block_candidates(b: &PlaneBlock, _: &Ray, _: &(), _: f32) -> u32 {
+        b.used
     }
 }

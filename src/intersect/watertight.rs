@@ -1,6 +1,6 @@
 //! The watertight ray–triangle test of Woop, Benthin and Wald 2013.
 
-use super::TriangleIntersector;
+use super::{lanes, mask, Lanes, TriangleIntersector, VertexBlock, BLOCK_LANES};
 use crate::ray::Ray;
 use glam::Vec3A;
 
@@ -127,6 +127,51 @@ impl TriangleIntersector for Watertight {
             return None;
         }
         Some((t, v * inv_det, w * inv_det))
+    }
+
+    type Block = VertexBlock;
+
+    fn prepare_block(tris: &[[Vec3A; 3]]) -> VertexBlock {
+        let mut prepared = [[Vec3A::NAN; 3]; BLOCK_LANES];
+        for (p, t) in prepared.iter_mut().zip(tris) {
+            *p = Self::prepare_triangle(t);
+        }
+        VertexBlock::new(&prepared[..tris.len()])
+    }
+
+    #[inline(always)]
+    fn block_triangle(block: &VertexBlock, lane: usize) -> [Vec3A; 3] {
+        block.triangle(lane)
+    }
+
+    /// [`Self::intersect`]'s arithmetic lane by lane, operation for operation (the shear as
+    /// `(M₀ⱼ·px + M₁ⱼ·py) + M₂ⱼ·pz`, glam's evaluation order), so every lane's edge functions and
+    /// `t` are bitwise the scalar ones: a lane is a candidate iff the scalar test passes its sign,
+    /// determinant and `t` checks, or an edge function is exactly zero (the f64 re-test of
+    /// sec. 3.3 is left to the scalar confirmation). NaN lanes (unused, defective) fail the
+    /// determinant check, as in the scalar test.
+    #[inline(always)]
+    fn block_candidates(b: &VertexBlock, ray: &Ray, s: &ShearedRay, t_max: f32) -> u32 {
+        let o = ray.origin;
+        let m = &s.cols;
+        let sheared = |i: usize| -> [Lanes; 3] {
+            let px = lanes(|k| b.v[i][0][k] - o.x);
+            let py = lanes(|k| b.v[i][1][k] - o.y);
+            let pz = lanes(|k| b.v[i][2][k] - o.z);
+            [0, 1, 2].map(|j| lanes(|k| m[0][j] * px[k] + m[1][j] * py[k] + m[2][j] * pz[k]))
+        };
+        let (a, bb, c) = (sheared(0), sheared(1), sheared(2));
+        let u = lanes(|k| c[0][k] * bb[1][k] - c[1][k] * bb[0][k]);
+        let v = lanes(|k| a[0][k] * c[1][k] - a[1][k] * c[0][k]);
+        let w = lanes(|k| bb[0][k] * a[1][k] - bb[1][k] * a[0][k]);
+        let det = lanes(|k| u[k] + v[k] + w[k]);
+        let t = lanes(|k| (u[k] * a[2][k] + v[k] * bb[2][k] + w[k] * c[2][k]) * (1.0 / det[k]));
+        mask(|k| {
+            let zero = (u[k] == 0.0) | (v[k] == 0.0) | (w[k] == 0.0);
+            let mixed = ((u[k] < 0.0) | (v[k] < 0.0) | (w[k] < 0.0)) & ((u[k] > 0.0) | (v[k] > 0.0) | (w[k] > 0.0));
+            let det_ok = (det[k] != 0.0) & det[k].is_finite();
+            zero | (!mixed & det_ok & (t[k] >= ray.t_min) & (t[k] <= t_max))
+        })
     }
 }
 

@@ -1,11 +1,13 @@
-//! Building the wide tree: obvhs's BVH2 (the same pipeline as [`crate::accel::BvhAccelerator`]'s
-//! `bvh2` layout), collapsed into `W`-wide nodes.
+//! Building the wide tree: obvhs's BVH2 (PLOC + reinsertion, the same pipeline as
+//! [`crate::accel::BvhAccelerator`]'s, stopped before obvhs's leaf collapse), collapsed into
+//! `W`-wide nodes with leaves of at most one SIMD block of primitives.
 //!
 //! The collapse is the usual greedy one (e.g. Wald, Benthin, Boulos 2008, "Getting rid of packets",
 //! sec. 3; Ylitie, Karras, Laine 2017 use an SAH-optimal variant): a wide node starts with the two
 //! children of a BVH2 node and repeatedly replaces its inner child of largest surface area by that
-//! child's two children, until it has `W` children or only leaves. Leaves stay obvhs's SAH-collapsed
-//! leaves (contiguous slot ranges), so the primitive order is the BVH2's.
+//! child's two children, until it has `W` children or only leaves. A leaf is any subtree of at
+//! most [`LEAF_PRIMS`] primitives ([`LEAF_PRIMS`] says why); its primitives are gathered into
+//! consecutive SoA blocks in depth-first order, so neighbouring leaves sit side by side in memory.
 
 use crate::accel::bvh::build_obvhs_tree;
 pub use crate::accel::bvh::Bvh2Build;
@@ -13,6 +15,7 @@ use obvhs::bvh2::node::Bvh2Node;
 
 use crate::accel::BvhQuality;
 use crate::geometry::Geometry;
+use crate::intersect::BLOCK_LANES;
 
 /// A `W`-wide node: the children's boxes in SoA form (`bounds[2a]` = min along axis `a`,
 /// `bounds[2a + 1]` = max, one lane per child) and one reference per child ([`ChildRef`]).
@@ -93,77 +96,143 @@ impl std::fmt::Display for WideBuildError {
 
 impl std::error::Error for WideBuildError {}
 
-/// The collapsed BVH2 the wide layout is converted from: the same tree `BvhAccelerator` builds for
-/// the `bvh2` layout (one builder for both, [`build_obvhs_tree`]).
+/// The BVH2 the wide layout is converted from: obvhs's PLOC + reinsertion tree *before* its leaf
+/// collapse ([`build_obvhs_tree`] with `collapse = false`, one primitive per leaf). The wide
+/// conversion forms its own leaves ([`collapse`]), so obvhs's SAH collapse, its second
+/// reinsertion and its reordering — ~25 % of a medium build on the 1 M-triangle knot — are not run.
 pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality) -> Bvh2Build {
-    build_obvhs_tree(geometry, quality, true)
+    build_obvhs_tree(geometry, quality, false)
 }
 
-fn child_ref(n: &Bvh2Node, inner_index: u32) -> Result<ChildRef, WideBuildError> {
-    if n.prim_count == 0 {
-        return Ok(ChildRef(inner_index));
-    }
-    if n.prim_count > MAX_LEAF || n.first_index + n.prim_count > MAX_SLOTS {
-        return Err(WideBuildError::TooLarge);
-    }
-    Ok(ChildRef::leaf(n.first_index, n.prim_count))
+/// Most primitives of a wide-BVH leaf: one SIMD block ([`BLOCK_LANES`]).
+///
+/// Why this rule and not obvhs's SAH collapse: testing a block costs about the same for 1 to 4
+/// triangles, so with the SAH's leaf cost ∝ blocks rather than primitives, any subtree of at
+/// most 4 primitives is cheapest as one leaf (splitting it costs at least two blocks plus a box
+/// test), and a larger one needs two blocks anyway — the wide node's lanes test those boxes
+/// for free.
+pub const LEAF_PRIMS: u32 = BLOCK_LANES as u32;
+
+/// A wide tree with its leaves: `leaf_prims` holds build-primitive indices leaf after leaf,
+/// and `blocks[b] = (start, len)` is block `b`'s run of it (`len` ≤ [`BLOCK_LANES`]); a leaf
+/// [`ChildRef`] names its first block and its primitive count.
+pub struct Collapsed<const W: usize> {
+    /// Nodes in depth-first order, `nodes[0]` the root.
+    pub nodes: Vec<WideNode<W>>,
+    /// Depth (root = 1).
+    pub depth: usize,
+    /// Build-primitive indices, in leaf order.
+    pub leaf_prims: Vec<u32>,
+    /// Per block, its `(start, len)` in `leaf_prims`.
+    pub blocks: Vec<(u32, u32)>,
 }
 
-/// Collapses `nodes` (a BVH2, `nodes[0]` the root) into `W`-wide nodes in depth-first order,
-/// `result[0]` the root. A BVH2 that is a single leaf becomes a root with one child. Returns the
-/// nodes and the depth of the wide tree (root = 1).
-pub fn collapse<const W: usize>(nodes: &[Bvh2Node]) -> Result<(Vec<WideNode<W>>, usize), WideBuildError> {
+/// Primitives below each node of a BVH2 (iterative post-order: degenerate trees can be deep).
+fn subtree_counts(nodes: &[Bvh2Node]) -> Vec<u32> {
+    let mut count = vec![0u32; nodes.len()];
+    let mut todo = vec![(0usize, false)];
+    while let Some((i, children_done)) = todo.pop() {
+        let n = &nodes[i];
+        if n.prim_count != 0 {
+            count[i] = n.prim_count;
+        } else if children_done {
+            let f = n.first_index as usize;
+            count[i] = count[f] + count[f + 1];
+        } else {
+            todo.push((i, true));
+            todo.push((n.first_index as usize, false));
+            todo.push((n.first_index as usize + 1, false));
+        }
+    }
+    count
+}
+
+/// Collapses an uncollapsed BVH2 (`nodes[0]` the root, leaf primitives in `primitive_indices`)
+/// into `W`-wide nodes in depth-first order. Every subtree of at most [`LEAF_PRIMS`] primitives
+/// becomes a leaf (its primitives gathered into consecutive blocks); larger ones are opened,
+/// largest surface area first, until the node has `W` children. A tree of at most
+/// [`LEAF_PRIMS`] primitives becomes a root with one leaf child.
+pub fn collapse<const W: usize>(nodes: &[Bvh2Node], primitive_indices: &[u32]) -> Result<Collapsed<W>, WideBuildError> {
     assert!((2..=8).contains(&W));
-    let Some(root) = nodes.first() else { return Ok((Vec::new(), 0)) };
-    let mut out: Vec<WideNode<W>> = Vec::with_capacity(nodes.len() / (W - 1) + 1);
-    out.push(WideNode::EMPTY);
-    if root.prim_count != 0 {
-        let mut n = WideNode::EMPTY;
-        set_lane(&mut n, 0, root, child_ref(root, 0)?);
-        out[0] = n;
-        return Ok((out, 1));
+    let mut c = Collapsed { nodes: Vec::new(), depth: 0, leaf_prims: Vec::new(), blocks: Vec::new() };
+    if nodes.is_empty() {
+        return Ok(c);
     }
-    let mut max_depth = 1;
-    // (BVH2 inner node, wide slot to fill, depth)
+    let count = subtree_counts(nodes);
+    c.nodes.reserve(primitive_indices.len() / (LEAF_PRIMS as usize * (W - 1)) + 1);
+    c.leaf_prims.reserve(primitive_indices.len());
+    c.blocks.reserve(primitive_indices.len() / LEAF_PRIMS as usize + 1);
+    let is_leaf = |k: usize| count[k] <= LEAF_PRIMS || nodes[k].prim_count != 0;
+    // Gathers subtree `k`'s primitives into new blocks; returns its ChildRef.
+    let gather = |c: &mut Collapsed<W>, k: usize| -> Result<ChildRef, WideBuildError> {
+        let (start, first_block) = (c.leaf_prims.len(), c.blocks.len() as u32);
+        let mut todo = vec![k];
+        while let Some(i) = todo.pop() {
+            let n = &nodes[i];
+            if n.prim_count != 0 {
+                let f = n.first_index as usize;
+                c.leaf_prims.extend_from_slice(&primitive_indices[f..f + n.prim_count as usize]);
+            } else {
+                // Right pushed first: the left child's primitives come first.
+                todo.push(n.first_index as usize + 1);
+                todo.push(n.first_index as usize);
+            }
+        }
+        let n = (c.leaf_prims.len() - start) as u32;
+        if n > MAX_LEAF || first_block >= MAX_SLOTS {
+            return Err(WideBuildError::TooLarge);
+        }
+        for b in (0..n).step_by(BLOCK_LANES) {
+            c.blocks.push((start as u32 + b, (n - b).min(BLOCK_LANES as u32)));
+        }
+        Ok(ChildRef::leaf(first_block, n))
+    };
+    c.nodes.push(WideNode::EMPTY);
+    c.depth = 1;
+    if is_leaf(0) {
+        let r = gather(&mut c, 0)?;
+        set_lane(&mut c.nodes[0], 0, &nodes[0], r);
+        return Ok(c);
+    }
+    // (BVH2 inner node, wide node to fill, depth)
     let mut todo = vec![(0usize, 0usize, 1usize)];
+    let mut kids: Vec<usize> = Vec::with_capacity(W);
     while let Some((b, slot, depth)) = todo.pop() {
-        max_depth = max_depth.max(depth);
+        c.depth = c.depth.max(depth);
         let first = nodes[b].first_index as usize;
-        let mut kids: Vec<usize> = vec![first, first + 1];
+        kids.clear();
+        kids.extend([first, first + 1]);
         while kids.len() < W {
-            // The inner child of largest surface area (first in order on ties: deterministic).
+            // The openable child of largest surface area (first in order on ties: deterministic).
             let mut best: Option<(usize, f32)> = None;
             for (i, &k) in kids.iter().enumerate() {
-                let n = &nodes[k];
-                if n.prim_count == 0 {
-                    let a = n.aabb.half_area();
+                if !is_leaf(k) {
+                    let a = nodes[k].aabb.half_area();
                     if best.is_none_or(|(_, ba)| a > ba) {
                         best = Some((i, a));
                     }
                 }
             }
             let Some((i, _)) = best else { break };
-            let k = kids.remove(i);
-            let f = nodes[k].first_index as usize;
-            kids.insert(i, f + 1);
-            kids.insert(i, f);
+            let f = nodes[kids[i]].first_index as usize;
+            kids[i] = f;
+            kids.insert(i + 1, f + 1);
         }
         let mut node = WideNode::EMPTY;
         for (lane, &k) in kids.iter().enumerate() {
-            let n = &nodes[k];
-            let r = if n.prim_count == 0 {
-                out.push(WideNode::EMPTY);
-                let idx = out.len() - 1;
-                todo.push((k, idx, depth + 1));
-                child_ref(n, idx as u32)?
+            let r = if is_leaf(k) {
+                gather(&mut c, k)?
             } else {
-                child_ref(n, 0)?
+                c.nodes.push(WideNode::EMPTY);
+                let idx = c.nodes.len() - 1;
+                todo.push((k, idx, depth + 1));
+                ChildRef(idx as u32)
             };
-            set_lane(&mut node, lane, n, r);
+            set_lane(&mut node, lane, &nodes[k], r);
         }
-        out[slot] = node;
+        c.nodes[slot] = node;
     }
-    Ok((out, max_depth))
+    Ok(c)
 }
 
 fn set_lane<const W: usize>(node: &mut WideNode<W>, lane: usize, n: &Bvh2Node, r: ChildRef) {
@@ -189,10 +258,10 @@ mod tests {
         assert!(!ChildRef(12345).is_leaf());
     }
 
-    /// Every slot of the BVH2's leaves appears exactly once in the wide tree's leaves, and every
-    /// wide node is reachable exactly once.
+    /// Every primitive of the BVH2 appears exactly once in the wide tree's leaves, every leaf
+    /// holds at most `LEAF_PRIMS`, and every wide node is reachable exactly once.
     #[test]
-    fn collapse_keeps_every_leaf_once() {
+    fn collapse_keeps_every_primitive_once() {
         let mut tris = Vec::new();
         let mut s = 1u64;
         let mut f = || {
@@ -206,30 +275,33 @@ mod tests {
         let g = Geometry { triangles: tris, spheres: vec![] };
         let b = build_bvh2(&g, BvhQuality::Medium);
         fn check<const W: usize>(b: &Bvh2Build) {
-            let (nodes, depth) = collapse::<W>(&b.bvh2.nodes).unwrap();
-            assert!(depth >= 2);
+            let c = collapse::<W>(&b.bvh2.nodes, &b.bvh2.primitive_indices).unwrap();
+            assert!(c.depth >= 2);
             let mut seen = vec![0u32; b.bvh2.primitive_indices.len()];
             let mut todo = vec![0usize];
             let mut inner = 0;
             while let Some(i) = todo.pop() {
                 inner += 1;
                 for lane in 0..W {
-                    let r = ChildRef(nodes[i].child[lane]);
-                    if nodes[i].bounds[0][lane] == f32::INFINITY {
+                    let r = ChildRef(c.nodes[i].child[lane]);
+                    if c.nodes[i].bounds[0][lane] == f32::INFINITY {
                         continue;
                     }
                     if r.is_leaf() {
                         let (first, count) = r.slots();
-                        for s in first..first + count {
-                            seen[s as usize] += 1;
+                        assert!(count <= LEAF_PRIMS);
+                        let (start, len) = c.blocks[first as usize];
+                        assert_eq!(len, count);
+                        for &p in &c.leaf_prims[start as usize..(start + len) as usize] {
+                            seen[p as usize] += 1;
                         }
                     } else {
                         todo.push(r.0 as usize);
                     }
                 }
             }
-            assert_eq!(inner, nodes.len(), "every node reachable once");
-            assert!(seen.iter().all(|&c| c == 1), "every slot once");
+            assert_eq!(inner, c.nodes.len(), "every node reachable once");
+            assert!(seen.iter().all(|&c| c == 1), "every primitive once");
         }
         check::<4>(&b);
         check::<8>(&b);

@@ -15,15 +15,17 @@
 //! one predictable branch; a binary built anywhere runs anywhere (AVX is used only when detected).
 
 pub mod build;
+mod leaves;
 pub mod simd;
 mod traverse;
 
 use self::build::{build_bvh2, collapse, ChildRef, WideBuildError, WideNode};
+use self::leaves::LeafBlocks;
 use self::simd::{NodeRay, Scalar};
-use super::slots::{PrimitiveSlots, Slot};
 use super::{BvhQuality, BvhStats, RayAccelerator};
 use crate::geometry::Geometry;
 use crate::intersect::TriangleIntersector;
+use crate::intersect::BLOCK_LANES;
 use crate::ray::{Hit, Ray};
 
 /// Entries of the traversal's fixed stack: a tree is accepted when depth × (W − 1) fits.
@@ -102,7 +104,7 @@ enum Tree {
 pub struct WideBvh<I: TriangleIntersector> {
     tree: Tree,
     isa: WideIsa,
-    prims: PrimitiveSlots<I>,
+    leaves: LeafBlocks<I>,
     /// Largest coordinate magnitude of all primitive boxes (the `B` of the slab enlargement).
     magnitude: f32,
     quality: BvhQuality,
@@ -124,24 +126,24 @@ impl<I: TriangleIntersector> WideBvh<I> {
             _ => WideIsa::Scalar4,
         };
         let b = build_bvh2(geometry, quality);
-        let (tree, depth, nodes) = match isa.width() {
+        let (tree, depth, nodes, leaf_prims, blocks) = match isa.width() {
             4 => {
-                let (n, d) = collapse::<4>(&b.bvh2.nodes)?;
-                let len = n.len();
-                (Tree::W4(n), d, len)
+                let c = collapse::<4>(&b.bvh2.nodes, &b.bvh2.primitive_indices)?;
+                let len = c.nodes.len();
+                (Tree::W4(c.nodes), c.depth, len, c.leaf_prims, c.blocks)
             }
             _ => {
-                let (n, d) = collapse::<8>(&b.bvh2.nodes)?;
-                let len = n.len();
-                (Tree::W8(n), d, len)
+                let c = collapse::<8>(&b.bvh2.nodes, &b.bvh2.primitive_indices)?;
+                let len = c.nodes.len();
+                (Tree::W8(c.nodes), c.depth, len, c.leaf_prims, c.blocks)
             }
         };
         if depth * (isa.width() - 1) + 1 > STACK_SIZE {
             return Err(WideBuildError::TooDeep { depth });
         }
-        let prims = PrimitiveSlots::new(geometry, &b.bvh2.primitive_indices, &b.tri_ids, &b.sphere_ids);
-        let stats = BvhStats { nodes, slots: prims.len(), depth, core_build: b.core_build };
-        Ok(WideBvh { tree, isa, prims, magnitude: b.magnitude, quality, stats })
+        let leaves = LeafBlocks::new(geometry, &leaf_prims, &blocks, &b.tri_ids, &b.sphere_ids);
+        let stats = BvhStats { nodes, slots: leaf_prims.len(), depth, core_build: b.core_build };
+        Ok(WideBvh { tree, isa, leaves, magnitude: b.magnitude, quality, stats })
     }
 
     /// The instruction set in use.
@@ -159,11 +161,6 @@ impl<I: TriangleIntersector> WideBvh<I> {
         self.stats
     }
 
-    #[inline(always)]
-    fn test_slot(&self, slot: u32, ray: &Ray, rd: &I::RayData, t_max: f32) -> Option<Hit> {
-        self.prims.test(slot, ray, rd, t_max)
-    }
-
     /// Starts loading child `c` (a node's first lines, or a leaf's first slots) into the cache.
     #[inline(always)]
     fn prefetch<const W: usize>(&self, nodes: &[WideNode<W>], c: ChildRef) {
@@ -172,10 +169,7 @@ impl<I: TriangleIntersector> WideBvh<I> {
             use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
             let (ptr, bytes) = if c.is_leaf() {
                 let (first, count) = c.slots();
-                (
-                    self.prims.slots.as_ptr().wrapping_add(first as usize) as *const i8,
-                    count.min(4) as usize * size_of::<Slot<I>>(),
-                )
+                self.leaves.span(first, count.div_ceil(BLOCK_LANES as u32))
             } else {
                 (nodes.as_ptr().wrapping_add(c.0 as usize) as *const i8, size_of::<WideNode<W>>())
             };
@@ -201,14 +195,7 @@ impl<I: TriangleIntersector> WideBvh<I> {
             &nr,
             ray.t_max,
             |first, count, t_best| {
-                for slot in first..first + count {
-                    if let Some(h) = self.test_slot(slot, ray, &rd, *t_best) {
-                        if best.is_none_or(|b| h.is_closer_than(&b)) {
-                            best = Some(h);
-                            *t_best = h.t;
-                        }
-                    }
-                }
+                self.leaves.closest(first, count.div_ceil(BLOCK_LANES as u32), ray, &rd, t_best, &mut best);
                 false
             },
             |c| self.prefetch(nodes, c),
@@ -226,7 +213,7 @@ impl<I: TriangleIntersector> WideBvh<I> {
             &nr,
             ray.t_max,
             |first, count, _| {
-                hit = (first..first + count).any(|slot| self.test_slot(slot, ray, &rd, ray.t_max).is_some());
+                hit = self.leaves.any(first, count.div_ceil(BLOCK_LANES as u32), ray, &rd);
                 hit
             },
             |c| self.prefetch(nodes, c),

@@ -1,0 +1,128 @@
+//! The wide BVH's leaves: primitives in SoA blocks of [`BLOCK_LANES`], tested together.
+//!
+//! A leaf test is "reject in SIMD, confirm in scalar": the intersector's block test
+//! ([`TriangleIntersector::block_candidates`]) computes its scalar arithmetic lane by lane and
+//! returns a superset of the lanes the scalar test accepts; each candidate (usually none, at most
+//! the one or two hits of the ray) is then run through the scalar [`TriangleIntersector::intersect`]
+//! on exactly the triangle data the list accelerator uses. So the hits are bitwise the list's,
+//! the watertight test keeps its f64 fallback, and the identical-hits contract holds by
+//! construction. Why blocks: on the 1 M-triangle knot, one leaf of the old layout was up to 8
+//! 64-byte slots tested one by one; a block is 4 triangles in 176 bytes (BENCHMARKS.md, issue 7).
+
+use crate::geometry::{Geometry, Sphere};
+use crate::intersect::{TriangleIntersector, BLOCK_LANES};
+use crate::ray::{Hit, Ray};
+use glam::Vec3A;
+
+/// One block: the intersector's SoA data of up to [`BLOCK_LANES`] triangles, their primitive
+/// indices, and which lanes are spheres (a sphere lane's triangle data is a never-hit NaN
+/// triangle; the sphere is tested from [`LeafBlocks::spheres`]).
+#[derive(Clone, Copy)]
+#[repr(C, align(16))]
+pub(crate) struct LeafBlock<I: TriangleIntersector> {
+    tris: I::Block,
+    prim: [u32; BLOCK_LANES],
+    sphere_lanes: u32,
+}
+
+/// Every leaf block of a wide BVH, in tree order.
+pub(crate) struct LeafBlocks<I: TriangleIntersector> {
+    pub(crate) blocks: Vec<LeafBlock<I>>,
+    spheres: Vec<Sphere>,
+    first_sphere: u32,
+}
+
+impl<I: TriangleIntersector> LeafBlocks<I> {
+    /// Packs the blocks `blocks[b] = (start, len)` of `leaf_prims` (build-primitive indices:
+    /// `k < tri_ids.len()` is triangle `tri_ids[k]`, else sphere primitive `sphere_ids[k − n]`).
+    pub(crate) fn new(
+        geometry: &Geometry,
+        leaf_prims: &[u32],
+        blocks: &[(u32, u32)],
+        tri_ids: &[u32],
+        sphere_ids: &[u32],
+    ) -> Self {
+        use rayon::prelude::*;
+        let n_tri = tri_ids.len();
+        let blocks = blocks
+            .par_iter()
+            .map(|&(start, len)| {
+                let mut tris = [[Vec3A::NAN; 3]; BLOCK_LANES];
+                let mut prim = [u32::MAX; BLOCK_LANES];
+                let mut sphere_lanes = 0;
+                for (lane, &k) in leaf_prims[start as usize..(start + len) as usize].iter().enumerate() {
+                    let k = k as usize;
+                    if k < n_tri {
+                        prim[lane] = tri_ids[k];
+                        tris[lane] = geometry.triangles[tri_ids[k] as usize];
+                    } else {
+                        prim[lane] = sphere_ids[k - n_tri];
+                        sphere_lanes |= 1 << lane;
+                    }
+                }
+                LeafBlock { tris: I::prepare_block(&tris[..len as usize]), prim, sphere_lanes }
+            })
+            .collect();
+        LeafBlocks { blocks, spheres: geometry.spheres.clone(), first_sphere: geometry.triangles.len() as u32 }
+    }
+
+    /// Tests lane `lane` of block `b` up to `t_max`, in scalar.
+    #[inline(always)]
+    fn confirm(&self, b: &LeafBlock<I>, lane: usize, ray: &Ray, rd: &I::RayData, t_max: f32) -> Option<Hit> {
+        let prim = b.prim[lane];
+        if b.sphere_lanes & (1 << lane) == 0 {
+            I::intersect(&I::block_triangle(&b.tris, lane), ray, rd, t_max).map(|(t, u, v)| Hit { t, u, v, prim })
+        } else {
+            self.spheres[(prim - self.first_sphere) as usize].intersect(ray, t_max, prim)
+        }
+    }
+
+    /// The closest hit (by [`Hit::is_closer_than`]) among blocks `first..first + n`, if closer
+    /// than `best`; lowers `t_best` to it.
+    #[inline(always)]
+    pub(crate) fn closest(
+        &self,
+        first: u32,
+        n: u32,
+        ray: &Ray,
+        rd: &I::RayData,
+        t_best: &mut f32,
+        best: &mut Option<Hit>,
+    ) {
+        for b in &self.blocks[first as usize..(first + n) as usize] {
+            let mut m = I::block_candidates(&b.tris, ray, rd, *t_best) | b.sphere_lanes;
+            while m != 0 {
+                let lane = m.trailing_zeros() as usize;
+                m &= m - 1;
+                if let Some(h) = self.confirm(b, lane, ray, rd, *t_best) {
+                    if best.is_none_or(|c| h.is_closer_than(&c)) {
+                        *best = Some(h);
+                        *t_best = h.t;
+                    }
+                }
+            }
+        }
+    }
+
+    /// True when any primitive of blocks `first..first + n` is hit within `[t_min, t_max]`.
+    #[inline(always)]
+    pub(crate) fn any(&self, first: u32, n: u32, ray: &Ray, rd: &I::RayData) -> bool {
+        self.blocks[first as usize..(first + n) as usize].iter().any(|b| {
+            let mut m = I::block_candidates(&b.tris, ray, rd, ray.t_max) | b.sphere_lanes;
+            while m != 0 {
+                let lane = m.trailing_zeros() as usize;
+                m &= m - 1;
+                if self.confirm(b, lane, ray, rd, ray.t_max).is_some() {
+                    return true;
+                }
+            }
+            false
+        })
+    }
+
+    /// Address and size of blocks `first..first + n` (for prefetching).
+    #[inline(always)]
+    pub(crate) fn span(&self, first: u32, n: u32) -> (*const i8, usize) {
+        (self.blocks.as_ptr().wrapping_add(first as usize) as *const i8, n as usize * size_of::<LeafBlock<I>>())
+    }
+}
