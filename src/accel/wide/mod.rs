@@ -190,7 +190,7 @@ impl<I: TriangleIntersector> WideBvh<I> {
         let rd = I::prepare_ray(ray);
         let nr = NodeRay::new(ray, self.magnitude);
         let mut best: Option<Hit> = None;
-        traverse::traverse::<W, T>(
+        traverse::traverse::<W, T, true>(
             nodes,
             &nr,
             ray.t_max,
@@ -208,7 +208,7 @@ impl<I: TriangleIntersector> WideBvh<I> {
         let rd = I::prepare_ray(ray);
         let nr = NodeRay::new(ray, self.magnitude);
         let mut hit = false;
-        traverse::traverse::<W, T>(
+        traverse::traverse::<W, T, false>(
             nodes,
             &nr,
             ray.t_max,

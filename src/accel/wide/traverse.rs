@@ -19,8 +19,12 @@ use super::STACK_SIZE;
 ///
 /// The caller guarantees that the tree's depth × (W − 1) is at most [`STACK_SIZE`] (checked when
 /// the tree is built), so the stack cannot overflow.
+///
+/// `ORDERED = false` (any-hit queries, whose `t_best` never falls) pushes the hit children in lane
+/// order without sorting them, as Embree's any-hit traversal does: any hit ends the query, so the
+/// order buys nothing worth a sort per node.
 #[inline(always)]
-pub fn traverse<const W: usize, T: BoxTest<W>>(
+pub fn traverse<const W: usize, T: BoxTest<W>, const ORDERED: bool>(
     nodes: &[WideNode<W>],
     ray: &NodeRay,
     mut t_best: f32,
@@ -53,6 +57,16 @@ pub fn traverse<const W: usize, T: BoxTest<W>>(
                 // Two or more children: push them all, sort the run by decreasing entry distance
                 // (insertion sort, stable: ties keep lane order, so traversal is deterministic),
                 // then continue with the nearest, on top.
+                if !ORDERED {
+                    while mask != 0 {
+                        let i = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        stack[sp].write((ChildRef(node.child[i]), t_near[i]));
+                        sp += 1;
+                    }
+                    current = ChildRef(node.child[first]);
+                    continue;
+                }
                 let base = sp;
                 stack[sp].write((ChildRef(node.child[first]), t_near[first]));
                 sp += 1;
