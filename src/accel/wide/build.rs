@@ -127,9 +127,25 @@ pub struct Collapsed<const W: usize> {
     pub blocks: Vec<(u32, u32)>,
 }
 
-/// Primitives below each node of a BVH2 (iterative post-order: degenerate trees can be deep).
+/// Primitives below each node of a BVH2.
+///
+/// PLOC writes every parent before its children (children at higher indices), so one reverse
+/// sweep suffices; reinsertion can break that order, and then an iterative post-order (degenerate
+/// trees can be deep) does the same job. Checking which case holds is one pass over the nodes.
 fn subtree_counts(nodes: &[Bvh2Node]) -> Vec<u32> {
     let mut count = vec![0u32; nodes.len()];
+    let parents_first = nodes.iter().enumerate().all(|(i, n)| n.prim_count != 0 || n.first_index as usize > i);
+    if parents_first {
+        for i in (0..nodes.len()).rev() {
+            let n = &nodes[i];
+            count[i] = if n.prim_count != 0 {
+                n.prim_count
+            } else {
+                count[n.first_index as usize] + count[n.first_index as usize + 1]
+            };
+        }
+        return count;
+    }
     let mut todo = vec![(0usize, false)];
     while let Some((i, children_done)) = todo.pop() {
         let n = &nodes[i];
@@ -164,9 +180,11 @@ pub fn collapse<const W: usize>(nodes: &[Bvh2Node], primitive_indices: &[u32]) -
     c.blocks.reserve(primitive_indices.len() / LEAF_PRIMS as usize + 1);
     let is_leaf = |k: usize| count[k] <= LEAF_PRIMS || nodes[k].prim_count != 0;
     // Gathers subtree `k`'s primitives into new blocks; returns its ChildRef.
-    let gather = |c: &mut Collapsed<W>, k: usize| -> Result<ChildRef, WideBuildError> {
+    let mut todo_leaf: Vec<usize> = Vec::with_capacity(64);
+    let mut gather = |c: &mut Collapsed<W>, k: usize| -> Result<ChildRef, WideBuildError> {
         let (start, first_block) = (c.leaf_prims.len(), c.blocks.len() as u32);
-        let mut todo = vec![k];
+        let todo = &mut todo_leaf;
+        todo.push(k);
         while let Some(i) = todo.pop() {
             let n = &nodes[i];
             if n.prim_count != 0 {
@@ -247,6 +265,19 @@ fn set_lane<const W: usize>(node: &mut WideNode<W>, lane: usize, n: &Bvh2Node, r
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn subtree_counts_agree_in_either_node_order() {
+        use obvhs::aabb::Aabb;
+        let leaf = |first: u32, count: u32| Bvh2Node::new(Aabb::empty(), count, first);
+        let inner = |first: u32| Bvh2Node::new(Aabb::empty(), 0, first);
+        // Parents first: 0 -> (1, 2), 1 -> (3, 4); leaves hold 1, 2, 3 primitives.
+        let a = [inner(1), inner(3), leaf(0, 3), leaf(3, 1), leaf(4, 2)];
+        assert_eq!(subtree_counts(&a), vec![6, 3, 3, 1, 2]);
+        // A child before its parent: 0 -> (3, 4), 3 inner -> (1, 2).
+        let b = [inner(3), leaf(0, 1), leaf(1, 2), inner(1), leaf(3, 3)];
+        assert_eq!(subtree_counts(&b), vec![6, 1, 2, 3, 3]);
+    }
 
     #[test]
     fn child_refs_round_trip() {
