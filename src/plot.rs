@@ -104,7 +104,10 @@ fn draw_panel(area: &Area<'_>, panel: &PlotPanel) -> DrawResult {
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(72)
-        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?;
+        .build_cartesian_2d(
+            (x0..x1).log_scale().with_key_points(log_ticks(x0, x1)),
+            (y0..y1).log_scale().with_key_points(log_ticks(y0, y1)),
+        )?;
     chart
         .configure_mesh()
         .x_desc(panel.x_label.as_str())
@@ -151,6 +154,37 @@ fn draw_panel(area: &Area<'_>, panel: &PlotPanel) -> DrawResult {
         .label_font(("sans-serif", 8))
         .draw()?;
     Ok(())
+}
+
+/// Tick positions for a log axis over `[lo, hi]`: decades, else 1-2-5 steps, else finer steps, so
+/// that a range narrower than a decade still gets at least three labelled ticks (plotters' own
+/// log axis labels only the powers of ten inside the range).
+fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let ticks = |mantissas: &[f64]| -> Vec<f64> {
+        let mut v = Vec::new();
+        let (e0, e1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+        for e in e0..=e1 {
+            for &m in mantissas {
+                let t = m * 10f64.powi(e);
+                if t >= lo && t <= hi {
+                    v.push(t);
+                }
+            }
+        }
+        v
+    };
+    let fine: Vec<f64> = (10..100).map(|m| m as f64 / 10.0).collect();
+    for m in [&[1.0][..], &[1.0, 2.0, 5.0], &[1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0], &fine] {
+        let v = ticks(m);
+        if v.len() >= 3 {
+            // At most ~10 labels: keep every k-th of a fine sequence.
+            let k = v.len().div_ceil(10);
+            return v.into_iter().step_by(k).collect();
+        }
+    }
+    let v = ticks(&fine);
+    let k = v.len().div_ceil(10).max(1);
+    v.into_iter().step_by(k).collect()
 }
 
 /// `1e-3`, `0.02`, `3`, `1e4`: short tick labels for log axes.

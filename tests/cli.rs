@@ -135,3 +135,36 @@ fn exr_and_pfm_hold_the_same_linear_values_and_threads_do_not_matter() {
     assert_eq!(exr.into_raw(), pfm, "EXR and PFM store the same linear floats");
     assert!(pfm.iter().any(|&v| v > 0.0) && pfm.iter().all(|v| v.is_finite()));
 }
+
+#[test]
+fn bench_reports_the_wide_tree_and_sweeps_every_preset() {
+    let d = scratch("bench");
+    let small = ["--size", "16x12", "--incoherent", "500", "--min-time", "0", "--build-repeats", "1"];
+    let o = prtracer(&[&["bench", "--accel", "bvh-wide", "--json"][..], &small].concat(), &d);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines: Vec<serde_json::Value> =
+        String::from_utf8_lossy(&o.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 3, "one line per ray set");
+    for l in &lines {
+        assert_eq!(l["accel"], "bvh-wide");
+        assert_ne!(l["layout"], "-", "the wide tree's ISA is reported");
+        assert_eq!(l["quality"], "medium");
+    }
+    let args = [
+        &["bench", "--accel", "bvh-wide", "--sweep-quality", "--rounds", "1", "--plot", "s.png", "--json"][..],
+        &small,
+    ]
+    .concat();
+    let o = prtracer(&args, &d);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let q: Vec<String> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["quality"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(q, ["fastest", "fast", "medium", "slow"]);
+    let img = image::open(d.join("s.png")).expect("the plot was written");
+    assert!(img.width() > 100 && img.height() > 100);
+    // --rounds without --sweep-quality is refused.
+    let o = prtracer(&["bench", "--rounds", "2"], &d);
+    assert!(!o.status.success());
+}

@@ -12,6 +12,8 @@ use super::BenchArgs;
 use anyhow::{Context, Result};
 use glam::Vec3A;
 use prtracer::accel::raysets::{incoherent_rays, primary_rays, shadow_rays};
+use prtracer::accel::{BvhOptions, BvhQuality};
+use prtracer::plot::{write_loglog_png, PlotPanel, PlotPoint, PlotSeries};
 use prtracer::{AccelConfig, Accelerator, Ray, RayAccelerator};
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
@@ -84,6 +86,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
 }
 
 fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
+    if args.sweep_quality {
+        return sweep_quality(args, threads);
+    }
     let scene = super::render::load(&args.scene, args.json)?;
     let camera = super::render::camera(&scene, &args.view)?;
     let name = scene.name.clone();
@@ -123,9 +128,10 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
         figures.push(f);
     }
     let c = prepared.counts;
-    let (layout, quality) = match accel.bvh_info() {
-        Some((o, _)) => (o.layout.name(), o.quality.name()),
-        None => ("-", "-"),
+    let (layout, quality) = match (accel.bvh_info(), accel.wide_info()) {
+        (Some((o, _)), _) => (o.layout.name(), o.quality.name()),
+        (None, Some((isa, q, _))) => (isa.name(), q.name()),
+        (None, None) => ("-", "-"),
     };
     let build_ms = build.as_secs_f64() * 1e3;
     if args.json {
@@ -160,7 +166,7 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
             accel.intersector().name(),
             builds.len()
         );
-        if let Some((_, s)) = accel.bvh_info() {
+        if let Some(s) = accel.bvh_info().map(|(_, s)| s).or(accel.wide_info().map(|(_, _, s)| s)) {
             println!("  tree: {} nodes, {} primitive slots, depth {}", s.nodes, s.slots, s.depth);
         }
         println!(
@@ -173,6 +179,164 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
                 f.rays, f.rays_per_pass, f.hits, f.passes, f.seconds, f.mrays_per_s
             );
         }
+    }
+    Ok(())
+}
+
+/// One preset's figures over the rounds of [`sweep_quality`].
+struct PresetRuns {
+    quality: BvhQuality,
+    build_ms: Vec<f64>,
+    /// Per round: seconds per pass of every ray set, summed.
+    trace_ms: Vec<f64>,
+    /// Per round and ray set: Mrays/s.
+    mrays: Vec<Vec<f64>>,
+}
+
+fn median_min_max(v: &[f64]) -> (f64, f64, f64) {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    (s[s.len() / 2], s[0], s[s.len() - 1])
+}
+
+/// `bench --sweep-quality`: every obvhs preset, alternating within each round, on the same rays.
+fn sweep_quality(args: &BenchArgs, threads: usize) -> Result<()> {
+    let scene = super::render::load(&args.scene, args.json)?;
+    let camera = super::render::camera(&scene, &args.view)?;
+    let light = match args.view.lights.first() {
+        Some(&(p, _)) => Vec3A::from(p),
+        None => match scene.default_light() {
+            Some(prtracer::Light::Point(l)) => l.position,
+            _ => Vec3A::ZERO,
+        },
+    };
+    let base = AccelConfig { kind: args.accel, intersector: args.intersector, bvh: args.bvh.options() };
+    let scene_name = scene.name.clone();
+    let prepared = scene.prepare(&base)?;
+    let (w, h) = args.size;
+    let primary = primary_rays(&camera, w, h);
+    let shadow = shadow_rays(&prepared.geometry, &prepared.accel, &primary, light);
+    let incoherent = incoherent_rays(&prepared.geometry, args.incoherent, args.seed);
+    let sets: Vec<(&'static str, Vec<Ray>, bool)> = args
+        .rays
+        .iter()
+        .map(|k| match k.as_str() {
+            "primary" => Ok(("primary", subset(primary.clone(), args.ray_limit), false)),
+            "shadow" => Ok(("shadow", subset(shadow.clone(), args.ray_limit), true)),
+            "incoherent" => Ok(("incoherent", subset(incoherent.clone(), args.ray_limit), false)),
+            other => Err(anyhow::anyhow!("--rays: unknown ray set '{other}' (expected primary, shadow or incoherent)")),
+        })
+        .collect::<Result<_>>()?;
+    let mut runs: Vec<PresetRuns> = BvhQuality::ALL
+        .into_iter()
+        .map(|quality| PresetRuns { quality, build_ms: vec![], trace_ms: vec![], mrays: vec![] })
+        .collect();
+    let mut checksums: Vec<Vec<usize>> = Vec::new();
+    for _ in 0..args.rounds.max(1) {
+        for r in &mut runs {
+            let config = AccelConfig { bvh: BvhOptions { quality: r.quality, ..base.bvh }, ..base };
+            let mut accel = None;
+            for _ in 0..args.build_repeats.max(1) {
+                drop(accel.take());
+                let start = Instant::now();
+                accel = Some(Accelerator::build(&prepared.geometry, &config));
+                r.build_ms.push(start.elapsed().as_secs_f64() * 1e3);
+            }
+            let accel = accel.expect("built at least once");
+            let figures: Vec<RayFigure> =
+                sets.iter().map(|(name, rays, any)| time_set(&accel, name, rays, *any, args.min_time)).collect();
+            r.trace_ms.push(figures.iter().map(|f| f.seconds / f.passes as f64 * 1e3).sum());
+            r.mrays.push(figures.iter().map(|f| f.mrays_per_s).collect());
+            checksums.push(figures.iter().map(|f| f.hits).collect());
+        }
+    }
+    // Every preset must find the same hits (the identical-hits contract): a cheap cross-check.
+    if checksums.windows(2).any(|p| p[0] != p[1]) {
+        anyhow::bail!("presets disagree on the hit counts {checksums:?}: a bug, please report it");
+    }
+    let names: Vec<&str> = sets.iter().map(|s| s.0).collect();
+    if args.json {
+        for r in &runs {
+            let (b, b_lo, b_hi) = median_min_max(&r.build_ms);
+            let (t, t_lo, t_hi) = median_min_max(&r.trace_ms);
+            let mrays: serde_json::Map<String, serde_json::Value> = names
+                .iter()
+                .enumerate()
+                .map(|(i, n)| {
+                    let v: Vec<f64> = r.mrays.iter().map(|m| m[i]).collect();
+                    (n.to_string(), serde_json::json!(median_min_max(&v).0))
+                })
+                .collect();
+            println!(
+                "{}",
+                serde_json::json!({
+                    "scene": scene_name, "accel": prepared.accel.kind().name(), "quality": r.quality.name(),
+                    "threads": threads, "triangles": prepared.counts.triangles, "rounds": r.trace_ms.len(),
+                    "build_ms": b, "build_ms_min": b_lo, "build_ms_max": b_hi,
+                    "trace_ms": t, "trace_ms_min": t_lo, "trace_ms_max": t_hi, "mrays_per_s": mrays,
+                })
+            );
+        }
+    } else {
+        println!(
+            "{}: {} triangles; {} / {}, {threads} threads; {} rounds, median [min, max]; trace = ms per pass of {}",
+            scene_name,
+            prepared.counts.triangles,
+            prepared.accel.kind().name(),
+            prepared.accel.intersector().name(),
+            args.rounds.max(1),
+            names.join(" + ")
+        );
+        println!("  {:<8} {:>26} {:>26}   Mrays/s ({})", "preset", "build ms", "trace ms", names.join(" / "));
+        for r in &runs {
+            let (b, b_lo, b_hi) = median_min_max(&r.build_ms);
+            let (t, t_lo, t_hi) = median_min_max(&r.trace_ms);
+            let m: Vec<String> = (0..names.len())
+                .map(|i| format!("{:.2}", median_min_max(&r.mrays.iter().map(|m| m[i]).collect::<Vec<_>>()).0))
+                .collect();
+            println!(
+                "  {:<8} {:>9.1} [{:>6.1}, {:>6.1}] {:>9.1} [{:>6.1}, {:>6.1}]   {}",
+                r.quality.name(),
+                b,
+                b_lo,
+                b_hi,
+                t,
+                t_lo,
+                t_hi,
+                m.join(" / ")
+            );
+        }
+    }
+    if let Some(path) = &args.plot {
+        let points = runs
+            .iter()
+            .map(|r| {
+                let (x, x_lo, x_hi) = median_min_max(&r.build_ms);
+                let (y, y_lo, y_hi) = median_min_max(&r.trace_ms);
+                PlotPoint { x, x_lo, x_hi, y, y_lo, y_hi, label: r.quality.name().to_string() }
+            })
+            .collect();
+        let panel = PlotPanel {
+            title: format!(
+                "{}, {threads} threads",
+                std::path::Path::new(&scene_name)
+                    .file_stem()
+                    .map_or(scene_name.clone(), |f| f.to_string_lossy().into())
+            ),
+            x_label: "build ms".into(),
+            y_label: format!("trace ms per pass ({})", names.join("+")),
+            series: vec![PlotSeries {
+                name: format!("{} {}", prepared.accel.kind().name(), prepared.accel.intersector().name()),
+                color: (200, 60, 40),
+                points,
+            }],
+        };
+        let caption = vec![format!(
+            "{} triangles, {} rounds (median, bars min..max); presets of obvhs",
+            prepared.counts.triangles,
+            args.rounds.max(1)
+        )];
+        write_loglog_png(path, &[panel], (640, 420), &caption)?;
     }
     Ok(())
 }

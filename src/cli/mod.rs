@@ -245,4 +245,15 @@ pub struct BenchArgs {
     /// One JSON object per ray set and line instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Build and trace with every obvhs preset (fastest, fast, medium, slow) in turn, `--rounds`
+    /// times, and report each preset's median build time and trace time per pass.
+    #[arg(long)]
+    pub sweep_quality: bool,
+    /// Rounds of `--sweep-quality` (the presets alternate within a round, so machine noise
+    /// spreads over all of them alike).
+    #[arg(long, default_value_t = 3, value_name = "N", requires = "sweep_quality")]
+    pub rounds: usize,
+    /// With `--sweep-quality`: also draw build time against trace time per pass (log-log PNG).
+    #[arg(long, value_name = "FILE.png", requires = "sweep_quality")]
+    pub plot: Option<std::path::PathBuf>,
 }
