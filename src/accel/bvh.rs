@@ -241,17 +241,13 @@ fn cwbvh_depth(nodes: &[CwBvhNode]) -> usize {
 /// balanced subtree. The tree is correct whatever boxes shaped it, because every node box is
 /// refitted from the true ones; only its quality near such a group can suffer, and there is
 /// nothing to gain among identical boxes anyway.
-pub(crate) fn separate_identical_boxes(aabbs: &mut [Aabb]) -> (Option<Vec<Aabb>>, usize) {
-    let groups = duplicate_groups(aabbs.len(), |i| {
-        let b = &aabbs[i];
-        [b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z].map(f32::to_bits)
-    });
+pub(crate) fn separate_identical_boxes(aabbs: &mut [Aabb], groups: &[Vec<u32>]) -> (Option<Vec<Aabb>>, usize) {
     if groups.is_empty() {
         return (None, 1);
     }
     let largest = groups.iter().map(Vec::len).max().unwrap_or(1);
     let true_boxes = aabbs.to_vec();
-    for members in &groups {
+    for members in groups {
         let b = true_boxes[members[0] as usize];
         // A cube of n³ ≥ G cells, each the box's size (a flat axis takes the largest extent):
         // neighbours' union areas then differ by whole boxes, not by rounding.
@@ -309,6 +305,9 @@ pub(crate) fn duplicate_groups<const K: usize>(n: usize, key: impl Fn(usize) -> 
     groups
 }
 
+/// Largest group of identical boxes left to PLOC as they are (see [`separate_identical_boxes`]).
+pub(crate) const MAX_GROUP_WITHOUT_STAND_INS: usize = 4;
+
 /// Largest group of identical boxes the reinsertion optimizer still runs on (see
 /// [`separate_identical_boxes`]).
 pub(crate) const MAX_GROUP_FOR_REINSERTION: usize = 64;
@@ -322,22 +321,69 @@ pub(crate) const MAX_GROUP_FOR_REINSERTION: usize = 64;
 /// boxes: every merge cost ties, one pair merges per pass, the build is quadratic and the
 /// tree a chain too deep to traverse (measured in BENCHMARKS.md, "Degenerate inputs").
 /// Shared by every obvhs-built accelerator (BVH2/CWBVH here, the wide BVH).
-pub(crate) fn distinct_hittable_triangles(geometry: &Geometry) -> Vec<u32> {
+pub(crate) fn distinct_hittable_triangles(geometry: &Geometry) -> DistinctTriangles {
+    use rayon::prelude::*;
     let hittable = geometry.hittable_triangles_par();
-    let groups = duplicate_groups(hittable.len(), |k| {
-        let t = &geometry.triangles[hittable[k] as usize];
-        std::array::from_fn::<u32, 9, _>(|j| t[j / 3][j % 3].to_bits())
-    });
-    if groups.is_empty() {
-        return hittable;
-    }
+    let mut aabbs: Vec<Aabb> =
+        hittable.par_iter().map(|&i| aabb_of_triangle(&geometry.triangles[i as usize])).collect();
+    // Equal triangles have equal boxes: one grouping by box finds both the duplicates (within a
+    // box group) and the identical boxes PLOC needs separated (see `separate_identical_boxes`).
+    let box_groups = duplicate_groups(aabbs.len(), |i| box_key(&aabbs[i]));
+    let tri_key = |k: u32| -> [u32; 9] {
+        let t = &geometry.triangles[hittable[k as usize] as usize];
+        std::array::from_fn(|j| t[j / 3][j % 3].to_bits())
+    };
     let mut keep = vec![true; hittable.len()];
-    for g in &groups {
-        for &k in &g[1..] {
-            keep[k as usize] = false;
+    let mut any_removed = false;
+    for g in &box_groups {
+        let mut by_tri: Vec<([u32; 9], u32)> = g.iter().map(|&k| (tri_key(k), k)).collect();
+        by_tri.sort_unstable();
+        for same in by_tri.chunk_by(|a, b| a.0 == b.0) {
+            for &(_, k) in &same[1..] {
+                keep[k as usize] = false;
+                any_removed = true;
+            }
         }
     }
-    hittable.into_iter().zip(keep).filter_map(|(i, k)| k.then_some(i)).collect()
+    if !any_removed {
+        return DistinctTriangles { tri_ids: hittable, aabbs, box_groups };
+    }
+    // Renumber: position among the kept triangles.
+    let mut new_index = vec![u32::MAX; hittable.len()];
+    let mut n = 0;
+    for (k, &kept) in keep.iter().enumerate() {
+        if kept {
+            new_index[k] = n;
+            n += 1;
+        }
+    }
+    let box_groups = box_groups
+        .iter()
+        .map(|g| g.iter().filter(|&&k| keep[k as usize]).map(|&k| new_index[k as usize]).collect::<Vec<u32>>())
+        .filter(|g| g.len() > 1)
+        .collect();
+    let tri_ids = hittable.iter().zip(&keep).filter_map(|(&i, &k)| k.then_some(i)).collect();
+    let mut k = 0;
+    aabbs.retain(|_| {
+        k += 1;
+        keep[k - 1]
+    });
+    DistinctTriangles { tri_ids, aabbs, box_groups }
+}
+
+/// The bit pattern of a box, for [`duplicate_groups`].
+fn box_key(b: &Aabb) -> [u32; 6] {
+    [b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z].map(f32::to_bits)
+}
+
+/// The result of [`distinct_hittable_triangles`].
+pub(crate) struct DistinctTriangles {
+    /// Scene indices of the distinct hittable triangles, in order.
+    pub(crate) tri_ids: Vec<u32>,
+    /// Their boxes.
+    pub(crate) aabbs: Vec<Aabb>,
+    /// Groups (positions in `tri_ids`) of bitwise-equal boxes.
+    pub(crate) box_groups: Vec<Vec<u32>>,
 }
 
 /// obvhs's BVH2 over a geometry's hittable primitives, as every obvhs-built accelerator starts
@@ -363,17 +409,13 @@ pub struct Bvh2Build {
 /// uncollapsed tree). The degenerate-input guards (`distinct_hittable_triangles`,
 /// `separate_identical_boxes`) live here, once, for every structure built on it.
 pub(crate) fn build_obvhs_tree(geometry: &Geometry, quality: BvhQuality, collapse: bool) -> Bvh2Build {
-    let tri_ids = distinct_hittable_triangles(geometry);
+    let DistinctTriangles { tri_ids, mut aabbs, box_groups } = distinct_hittable_triangles(geometry);
     let sphere_ids: Vec<u32> = (0..geometry.spheres.len())
         .filter(|&j| geometry.spheres[j].is_valid())
         .map(|j| geometry.sphere_prim(j))
         .collect();
     let n_tri = tri_ids.len();
     let first_sphere = geometry.triangles.len() as u32;
-    let mut aabbs: Vec<Aabb> = {
-        use rayon::prelude::*;
-        tri_ids.par_iter().map(|&i| aabb_of_triangle(&geometry.triangles[i as usize])).collect()
-    };
     let mut indices: Vec<u32> = (0..n_tri as u32).collect();
     let params = quality.params();
     let start = std::time::Instant::now();
@@ -410,7 +452,22 @@ pub(crate) fn build_obvhs_tree(geometry: &Geometry, quality: BvhQuality, collaps
     }
     // Without pre-splits, leaf i holds primitive i, so builder boxes can be swapped for
     // stand-ins and the true ones put back before anything reads them.
-    let (true_boxes, largest_group) = if params.pre_split { (None, 1) } else { separate_identical_boxes(&mut aabbs) };
+    let (true_boxes, largest_group) = if params.pre_split {
+        (None, 1)
+    } else {
+        // Triangle groups from above; sphere groups (few spheres: only the built-in scenes have any)
+        // among themselves, at their positions after the triangles.
+        let n_s = sphere_ids.len();
+        let sphere_groups = duplicate_groups(n_s, |j| box_key(&aabbs[n_tri + j]));
+        let mut groups = box_groups;
+        groups.extend(sphere_groups.into_iter().map(|g| g.into_iter().map(|j| j + n_tri as u32).collect()));
+        // Small groups need no stand-ins: two or a few equal boxes are each other's nearest
+        // neighbours and merge at once. Leaving them (e.g. the ~1000 pairs of quad halves in the
+        // 1 M-triangle knot) also spares the refit of the whole tree (~20 ms there).
+        let largest = groups.iter().map(Vec::len).max().unwrap_or(1);
+        groups.retain(|g| g.len() > MAX_GROUP_WITHOUT_STAND_INS);
+        (separate_identical_boxes(&mut aabbs, &groups).0, largest)
+    };
     let mut bvh2: Bvh2 = PlocBuilder::with_capacity(aabbs.len()).build(
         params.ploc_search_distance,
         &aabbs,
