@@ -97,7 +97,7 @@ impl std::fmt::Display for WideBuildError {
 impl std::error::Error for WideBuildError {}
 
 /// The BVH2 the wide layout is converted from: obvhs's PLOC + reinsertion tree *before* its leaf
-/// collapse ([`build_obvhs_tree`] with `collapse = false`, one primitive per leaf). The wide
+/// collapse (`accel::bvh::build_obvhs_tree` with `collapse = false`, one primitive per leaf). The wide
 /// conversion forms its own leaves ([`collapse`]), so obvhs's SAH collapse, its second
 /// reinsertion and its reordering — ~25 % of a medium build on the 1 M-triangle knot — are not run.
 pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality) -> Bvh2Build {

@@ -4,11 +4,14 @@
 //! Why: a BVH2 step tests two boxes and touches one or two cache lines for one level of the tree;
 //! a wide node tests 4 or 8 boxes in the same few instructions and skips one or two levels
 //! (Wald, Benthin, Boulos 2008, "Getting rid of packets"; Embree's BVH4/BVH8). The tree itself is
-//! still obvhs's ([`build::build_bvh2`]); only the layout and the traversal are ours.
+//! still obvhs's ([`build::build_bvh2`]); the leaves, the layout and the traversal are ours:
+//! leaves of at most 4 primitives in SoA blocks tested together (`leaves.rs`), closest-hit
+//! queries visiting hit children nearest first, any-hit queries in lane order.
 //!
 //! The identical-hits contract holds as for [`super::BvhAccelerator`]: the node test is the
-//! BVH2 traversal's conservative slab test lane by lane ([`simd`]), culling is inclusive, leaves
-//! call the same intersector on the same per-slot data, and the closest hit is chosen by
+//! BVH2 traversal's conservative slab test lane by lane ([`simd`]), culling is inclusive, a leaf's
+//! SIMD test only rejects lanes the scalar intersector would reject and every candidate is
+//! confirmed by that scalar test on the same triangle data, and the closest hit is chosen by
 //! [`Hit::is_closer_than`] — so the visiting order (and the SIMD width) cannot change a result.
 //!
 //! The instruction set is chosen once per build ([`WideIsa::detect`]) and stored, so a query costs
