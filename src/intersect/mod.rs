@@ -67,7 +67,13 @@ pub type Lanes = [f32; BLOCK_LANES];
 /// scalar value (Rust never contracts `a*b + c` into an FMA).
 #[inline(always)]
 pub(crate) fn lanes(f: impl Fn(usize) -> f32) -> Lanes {
-    std::array::from_fn(f)
+    // A plain loop: `std::array::from_fn` was left as out-of-line calls here (perf: ~8 % of the
+    // primary-ray time in `try_map` / `call_mut`).
+    let mut out = [0.0; BLOCK_LANES];
+    for (k, o) in out.iter_mut().enumerate() {
+        *o = f(k);
+    }
+    out
 }
 
 /// The bit mask of the lanes where `f` holds.

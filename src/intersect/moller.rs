@@ -113,7 +113,7 @@ impl TriangleIntersector for MollerTrumbore {
         ];
         let det = lanes(|k| e1[0][k] * p[0][k] + e1[1][k] * p[1][k] + e1[2][k] * p[2][k]);
         let inv = lanes(|k| 1.0 / det[k]);
-        let s = [0, 1, 2].map(|a| lanes(|k| o[a] - b.v0[a][k]));
+        let s = [lanes(|k| o.x - b.v0[0][k]), lanes(|k| o.y - b.v0[1][k]), lanes(|k| o.z - b.v0[2][k])];
         let v = lanes(|k| (s[0][k] * p[0][k] + s[1][k] * p[1][k] + s[2][k] * p[2][k]) * inv[k]);
         let q = [
             lanes(|k| s[1][k] * e1[2][k] - e1[1][k] * s[2][k]),

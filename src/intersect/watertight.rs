@@ -37,6 +37,7 @@ pub struct ShearedRay {
 
 impl ShearedRay {
     /// The permutation `(kx, ky, kz)` and shear `(Sx, Sy, Sz)` of Woop et al. 2013, sec. 3.1.
+    #[inline(always)]
     fn permutation(d: Vec3A) -> ([usize; 3], [f32; 3]) {
         let a = d.abs();
         let kz = if a.x > a.y {
@@ -82,13 +83,27 @@ impl TriangleIntersector for Watertight {
     #[inline(always)]
     fn prepare_ray(ray: &Ray) -> ShearedRay {
         let ([kx, ky, kz], [sx, sy, sz]) = ShearedRay::permutation(ray.dir);
-        let mut rows = [[0f32; 3]; 3];
-        rows[0][kx] = 1.0;
-        rows[0][kz] = -sx;
-        rows[1][ky] = 1.0;
-        rows[1][kz] = -sy;
-        rows[2][kz] = sz;
-        let col = |i: usize| Vec3A::new(rows[0][i], rows[1][i], rows[2][i]);
+        // Column i of M, entry by entry with selects (kx, ky ≠ kz). Not through a 3×3 array
+        // written at run-time indices and read back as vectors: that store-to-load round trip
+        // stalled (perf: 12 % of the bunny's primary-ray time on the first vector load).
+        let col = |i: usize| {
+            let x = if i == kx {
+                1.0
+            } else if i == kz {
+                -sx
+            } else {
+                0.0
+            };
+            let y = if i == ky {
+                1.0
+            } else if i == kz {
+                -sy
+            } else {
+                0.0
+            };
+            let z = if i == kz { sz } else { 0.0 };
+            Vec3A::new(x, y, z)
+        };
         ShearedRay { cols: [col(0), col(1), col(2)] }
     }
 
@@ -154,11 +169,16 @@ impl TriangleIntersector for Watertight {
     fn block_candidates(b: &VertexBlock, ray: &Ray, s: &ShearedRay, t_max: f32) -> u32 {
         let o = ray.origin;
         let m = &s.cols;
+        #[inline(always)]
+        fn row(m: &[Vec3A; 3], j: usize, px: &Lanes, py: &Lanes, pz: &Lanes) -> Lanes {
+            lanes(|k| m[0][j] * px[k] + m[1][j] * py[k] + m[2][j] * pz[k])
+        }
+        // (Written out, not with `[0, 1, 2].map`: that was not inlined.)
         let sheared = |i: usize| -> [Lanes; 3] {
             let px = lanes(|k| b.v[i][0][k] - o.x);
             let py = lanes(|k| b.v[i][1][k] - o.y);
             let pz = lanes(|k| b.v[i][2][k] - o.z);
-            [0, 1, 2].map(|j| lanes(|k| m[0][j] * px[k] + m[1][j] * py[k] + m[2][j] * pz[k]))
+            [row(m, 0, &px, &py, &pz), row(m, 1, &px, &py, &pz), row(m, 2, &px, &py, &pz)]
         };
         let (a, bb, c) = (sheared(0), sheared(1), sheared(2));
         let u = lanes(|k| c[0][k] * bb[1][k] - c[1][k] * bb[0][k]);
