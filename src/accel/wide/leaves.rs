@@ -107,7 +107,9 @@ impl<I: TriangleIntersector> LeafBlocks<I> {
     /// True when any primitive of blocks `first..first + n` is hit within `[t_min, t_max]`.
     #[inline(always)]
     pub(crate) fn any(&self, first: u32, n: u32, ray: &Ray, rd: &I::RayData) -> bool {
-        self.blocks[first as usize..(first + n) as usize].iter().any(|b| {
+        // A plain loop: `Iter::any` with this closure stayed an out-of-line call (perf: 39 % of
+        // the bunny's shadow-ray time in a separate `any`, compiled without AVX).
+        for b in &self.blocks[first as usize..(first + n) as usize] {
             let mut m = I::block_candidates(&b.tris, ray, rd, ray.t_max) | b.sphere_lanes;
             while m != 0 {
                 let lane = m.trailing_zeros() as usize;
@@ -116,8 +118,8 @@ impl<I: TriangleIntersector> LeafBlocks<I> {
                     return true;
                 }
             }
-            false
-        })
+        }
+        false
     }
 
     /// Address and size of blocks `first..first + n` (for prefetching).
