@@ -261,8 +261,13 @@ fn check_every_intersector(g: &Geometry, rays: &[Ray]) -> Result<(), String> {
     check::<Watertight>(g, rays)
 }
 
+/// Cases of the proptest below: 48 in CI; `PRTRACER_HITS_CASES=2000` for a longer hunt.
+fn cases() -> u32 {
+    std::env::var("PRTRACER_HITS_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(48)
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: cases(), failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
     fn bvh_returns_the_lists_hits(
