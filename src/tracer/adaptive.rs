@@ -49,7 +49,7 @@ use rayon::prelude::*;
 pub struct AdaptiveSettings {
     /// `base × base` coarse samples in every pixel (≥ 1).
     pub base: u32,
-    /// `max × max` samples at most; a multiple of `base`, at most [`MAX_N`].
+    /// `max × max` samples at most; a multiple of `base`, at most `MAX_N`.
     pub max: u32,
     /// Display-space contrast (0..1) above which a pixel is refined further.
     pub threshold: f32,
