@@ -1,0 +1,47 @@
+#!/usr/bin/env python3
+"""Summarises the output of benches/sitting/run.sh as the Markdown table of BENCHMARKS.md: per mesh,
+thread count and accelerator the best of the rounds (build: the smallest), and each round's ratio to
+Embree of the same round (the range over rounds). Usage: table.py OUTPUT"""
+import json,re,sys,collections
+rows=collections.defaultdict(list)   # (mesh,T,accel) -> list of dict per round
+emb={}
+cur=None
+for line in open(sys.argv[1]):
+    m=re.match(r"### round (\d+) mesh (\w+) T (\d+)",line)
+    if m: cur=(int(m.group(1)),m.group(2),int(m.group(3))); continue
+    if line.startswith("RESULT"):
+        kv=dict(x.split("=") for x in line.split()[1:])
+        T=cur[2]; suf="" 
+        e={"primary":float(kv["primary_mrays"]),"shadow":float(kv["shadow_mrays"]),"incoherent":float(kv["incoherent_mrays"]),"build":float(kv["build_ms"])}
+        emb[cur]=e
+        rows[(cur[1],cur[2],"Embree")].append((cur[0],e))
+        continue
+    if line.startswith("JSON "):
+        j=json.loads(line[5:])
+        name=j["accel"]+("" if j["accel"]!="bvh-wide" else " "+j["layout"])
+        key=(cur[1],cur[2],name)
+        lst=rows[key]
+        if not lst or lst[-1][0]!=cur[0]: lst.append((cur[0],{"build":j["build_ms"]}))
+        lst[-1][1][j["rays"]]=j["mrays_per_s"]
+print("| mesh | T | accel | primary | shadow | incoherent | build ms | primary ×Embree | shadow ×Embree | incoh. ×Embree | build ×Embree |")
+print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+order=["Embree","bvh","bvh-obvhs","bvh-wide avx8","bvh-wide sse4"]
+for mesh in ["knot","bunny"]:
+    for T in [1,2]:
+        for a in order:
+            rs=rows.get((mesh,T,a))
+            if not rs: continue
+            def fmt(k):
+                v=[r[k] for _,r in rs]; return "%.2f"%max(v) if k!="build" else "%.0f"%min(v)
+            def ratio(k):
+                v=[]
+                for rnd,r in rs:
+                    e=emb.get((rnd,mesh,T))
+                    if e: v.append(r[k]/e[k])
+                if not v: return ""
+                lo,hi=min(v),max(v)
+                return ("%.2f"%lo) if abs(hi-lo)<0.005 else "%.2f–%.2f"%(lo,hi)
+            cells=[fmt("primary"),fmt("shadow"),fmt("incoherent"),fmt("build")]
+            rat=[ratio("primary"),ratio("shadow"),ratio("incoherent"),ratio("build")] if a!="Embree" else ["1","1","1","1"]
+            label = "**%s**"%a if a=="bvh-wide avx8" else a
+            print("| %s | %d | %s | %s | %s |"%(mesh if mesh=="bunny" else "knot1m",T,label," | ".join(cells)," | ".join(rat)))
