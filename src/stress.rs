@@ -306,6 +306,7 @@ fn watertight_cell<I: TriangleIntersector>(mesh: &TestMesh, accel_kind: AccelKin
             (b - a).cross(c - a)
         })
         .collect();
+    let mut skipped_silhouettes = 0u64;
     for i in 0..rays {
         let category = i % 4;
         if category == 3 && mesh.star_shaped {
@@ -326,17 +327,18 @@ fn watertight_cell<I: TriangleIntersector>(mesh: &TestMesh, accel_kind: AccelKin
         let inside = mesh.star_shaped && category < 2;
         // A target on a shared vertex (exactly) or a shared edge (a + s·(b − a) in f32), and the
         // triangles that meet there.
-        let (target, fan): (Vec3A, &[u32]) = if (category + (i / 4) as u32 as u64) % 2 == 0 && !used.is_empty() {
-            let v = used[rng.below(used.len())];
-            (mesh.positions[v as usize], &fans[v as usize])
-        } else if !shared.is_empty() {
-            let ((a, b), ts) = &shared[rng.below(shared.len())];
-            let (pa, pb) = (mesh.positions[*a as usize], mesh.positions[*b as usize]);
-            let s = if rng.below(4) == 0 { 0.5 } else { rng.f32() };
-            (pa + (pb - pa) * s, ts)
-        } else {
-            continue;
-        };
+        let (target, fan, edge): (Vec3A, &[u32], Option<(Vec3A, Vec3A)>) =
+            if (category + (i / 4) as u32 as u64) % 2 == 0 && !used.is_empty() {
+                let v = used[rng.below(used.len())];
+                (mesh.positions[v as usize], &fans[v as usize], None)
+            } else if !shared.is_empty() {
+                let ((a, b), ts) = &shared[rng.below(shared.len())];
+                let (pa, pb) = (mesh.positions[*a as usize], mesh.positions[*b as usize]);
+                let s = if rng.below(4) == 0 { 0.5 } else { rng.f32() };
+                (pa + (pb - pa) * s, ts, Some((pa, pb)))
+            } else {
+                continue;
+            };
         let o = if inside {
             // Near the centre: a star-shaped mesh is crossed once, transversally, at the target.
             centre + rng.direction() * (0.02 * size * rng.f32())
@@ -350,6 +352,36 @@ fn watertight_cell<I: TriangleIntersector>(mesh: &TestMesh, accel_kind: AccelKin
             // on other parts of the mesh before the target are legitimate.
             let n = fan.iter().map(|&t| face_n[t as usize]).sum::<Vec3A>().normalize_or(Vec3A::Y);
             let d = (-n + rng.direction() * 0.2).normalize_or(-n);
+            // Even so, a sharp fold (a thin fin, a crease of more than ~160°) can be a silhouette
+            // from this direction: the ray then grazes past the fold and may rightly miss every
+            // triangle there. Such targets are skipped (and counted in the note): the ray must
+            // cross the surface transversally — at an edge, its two triangles' third vertices on
+            // opposite sides of the plane through the edge and the ray; at a vertex, every
+            // triangle of the fan facing the ray the same way.
+            let transversal = match edge {
+                Some((pa, pb)) if fan.len() == 2 => {
+                    let plane = (pb - pa).cross(d);
+                    let third = |t: u32| {
+                        let [x, y, z] = mesh.triangle(t as usize);
+                        [x, y, z].into_iter().map(|p| plane.dot(p - pa)).fold(0f32, |m, v| {
+                            if v.abs() > m.abs() {
+                                v
+                            } else {
+                                m
+                            }
+                        })
+                    };
+                    third(fan[0]) * third(fan[1]) < 0.0
+                }
+                _ => {
+                    let signs = fan.iter().map(|&t| face_n[t as usize].dot(d));
+                    signs.clone().all(|x| x < 0.0) || signs.clone().all(|x| x > 0.0)
+                }
+            };
+            if !transversal {
+                skipped_silhouettes += 1;
+                continue;
+            }
             target - d * size
         };
         let to = target - o;
@@ -389,6 +421,11 @@ fn watertight_cell<I: TriangleIntersector>(mesh: &TestMesh, accel_kind: AccelKin
         let rd = I::prepare_ray(&r);
         let n_fan = fan.iter().filter(|&&t| I::intersect(&tris[t as usize], &r, &rd, f32::INFINITY).is_some()).count();
         row.double_hits += (n_fan >= 2) as u64;
+    }
+    if skipped_silhouettes > 0 {
+        row.rays -= skipped_silhouettes;
+        let sep = if row.note.is_empty() { "" } else { "; " };
+        row.note += &format!("{sep}{skipped_silhouettes} targets skipped: silhouettes from the sampled direction");
     }
     row.test = format!("watertight {}", mesh.name);
     row.seconds = start.elapsed().as_secs_f64();
