@@ -227,9 +227,9 @@ fn cwbvh_depth(nodes: &[CwBvhNode]) -> usize {
     max
 }
 
-/// Gives bitwise-identical boxes distinct stand-ins for the PLOC build; returns the true boxes
-/// when it changed any (the caller restores them in the leaves and refits), and the size of the
-/// largest group of identical boxes.
+/// Gives the boxes of each group (bitwise-identical boxes, from [`duplicate_groups`]) distinct
+/// stand-ins for the PLOC build; returns the true boxes when it changed any (the caller restores
+/// them in the leaves and refits).
 ///
 /// PLOC (Meister, Bittner 2018) merges clusters that are each other's nearest neighbour by the
 /// surface area of their union. Among many identical boxes — distinct triangles with one
@@ -241,11 +241,10 @@ fn cwbvh_depth(nodes: &[CwBvhNode]) -> usize {
 /// balanced subtree. The tree is correct whatever boxes shaped it, because every node box is
 /// refitted from the true ones; only its quality near such a group can suffer, and there is
 /// nothing to gain among identical boxes anyway.
-pub(crate) fn separate_identical_boxes(aabbs: &mut [Aabb], groups: &[Vec<u32>]) -> (Option<Vec<Aabb>>, usize) {
+pub(crate) fn separate_identical_boxes(aabbs: &mut [Aabb], groups: &[Vec<u32>]) -> Option<Vec<Aabb>> {
     if groups.is_empty() {
-        return (None, 1);
+        return None;
     }
-    let largest = groups.iter().map(Vec::len).max().unwrap_or(1);
     let true_boxes = aabbs.to_vec();
     for members in groups {
         let b = true_boxes[members[0] as usize];
@@ -259,7 +258,7 @@ pub(crate) fn separate_identical_boxes(aabbs: &mut [Aabb], groups: &[Vec<u32>]) 
             aabbs[i as usize] = Aabb::new(b.min + at * cell, b.min + at * cell + d);
         }
     }
-    (Some(true_boxes), largest)
+    Some(true_boxes)
 }
 
 /// The groups of two or more indices in `0..n` whose keys are bitwise equal, each group in
@@ -466,7 +465,7 @@ pub(crate) fn build_obvhs_tree(geometry: &Geometry, quality: BvhQuality, collaps
         // 1 M-triangle knot) also spares the refit of the whole tree (~20 ms there).
         let largest = groups.iter().map(Vec::len).max().unwrap_or(1);
         groups.retain(|g| g.len() > MAX_GROUP_WITHOUT_STAND_INS);
-        (separate_identical_boxes(&mut aabbs, &groups).0, largest)
+        (separate_identical_boxes(&mut aabbs, &groups), largest)
     };
     let mut bvh2: Bvh2 = PlocBuilder::with_capacity(aabbs.len()).build(
         params.ploc_search_distance,

@@ -1,5 +1,5 @@
-//! The primitives of an obvhs-built tree in the tree's slot order, shared by the BVH2/CWBVH
-//! accelerator and the wide one.
+//! The primitives of an obvhs-built tree in the tree's slot order, as the BVH2/CWBVH accelerator
+//! tests them (the wide BVH packs its leaves into SoA blocks instead: `wide/leaves.rs`).
 
 use crate::geometry::{Geometry, Sphere};
 use crate::intersect::TriangleIntersector;

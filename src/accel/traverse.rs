@@ -327,17 +327,33 @@ pub fn traverse_pairs(
         } else if leaf(current.index, current.count, &mut t_best) {
             return;
         }
-        loop {
-            if sp == 0 {
-                return;
-            }
-            sp -= 1;
-            // SAFETY: entries 0..sp were written by the push above before sp was raised past them.
-            let (link, t) = unsafe { stack[sp].assume_init() };
-            if t <= t_best {
-                current = link;
-                break;
-            }
+        // SAFETY: entries 0..sp were written by the pushes above before sp was raised past them.
+        match unsafe { pop_within(&stack, &mut sp, t_best) } {
+            Some(link) => current = link,
+            None => return,
         }
     }
+}
+
+/// Pops stack entries `(subtree, entry distance)` until one can still hold a hit no farther than
+/// `t_best` (inclusive, as the box test culls), and returns that subtree; `None` when the stack is
+/// empty. Shared by the BVH2 and the wide traversal.
+///
+/// # Safety
+/// Entries `0..*sp` of `stack` must have been written.
+#[inline(always)]
+pub(crate) unsafe fn pop_within<T: Copy>(
+    stack: &[std::mem::MaybeUninit<(T, f32)>],
+    sp: &mut usize,
+    t_best: f32,
+) -> Option<T> {
+    while *sp > 0 {
+        *sp -= 1;
+        // SAFETY: below the initial `*sp`, so written (the caller's guarantee).
+        let (subtree, t) = unsafe { stack[*sp].assume_init() };
+        if t <= t_best {
+            return Some(subtree);
+        }
+    }
+    None
 }

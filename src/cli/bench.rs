@@ -14,7 +14,7 @@ use glam::Vec3A;
 use prtracer::accel::raysets::{incoherent_rays, primary_rays, shadow_rays};
 use prtracer::accel::{BvhOptions, BvhQuality};
 use prtracer::plot::{write_loglog_png, PlotPanel, PlotPoint, PlotSeries};
-use prtracer::{AccelConfig, Accelerator, Ray, RayAccelerator};
+use prtracer::{AccelConfig, Accelerator, PreparedScene, Ray, RayAccelerator};
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
 
@@ -75,6 +75,40 @@ fn subset(rays: Vec<Ray>, limit: Option<usize>) -> Vec<Ray> {
     }
 }
 
+/// A named ray set: `(name, rays, any-hit)`.
+type RaySet = (&'static str, Vec<Ray>, bool);
+
+/// Loads and prepares the scene with `config` and makes the `--rays` sets, in the order given
+/// (the shadow rays go towards the first `--light`, else the scene's default light).
+fn prepare_ray_sets(args: &BenchArgs, config: &AccelConfig) -> Result<(String, PreparedScene, Vec<RaySet>)> {
+    let scene = super::render::load(&args.scene, args.json)?;
+    let camera = super::render::camera(&scene, &args.view)?;
+    let light = match args.view.lights.first() {
+        Some(&(p, _)) => Vec3A::from(p),
+        None => match scene.default_light() {
+            Some(prtracer::Light::Point(l)) => l.position,
+            _ => Vec3A::ZERO,
+        },
+    };
+    let name = scene.name.clone();
+    let prepared = scene.prepare(config)?;
+    let (w, h) = args.size;
+    let primary = primary_rays(&camera, w, h);
+    let shadow = shadow_rays(&prepared.geometry, &prepared.accel, &primary, light);
+    let incoherent = incoherent_rays(&prepared.geometry, args.incoherent, args.seed);
+    let sets = args
+        .rays
+        .iter()
+        .map(|k| match k.as_str() {
+            "primary" => Ok(("primary", subset(primary.clone(), args.ray_limit), false)),
+            "shadow" => Ok(("shadow", subset(shadow.clone(), args.ray_limit), true)),
+            "incoherent" => Ok(("incoherent", subset(incoherent.clone(), args.ray_limit), false)),
+            other => Err(anyhow::anyhow!("--rays: unknown ray set '{other}' (expected primary, shadow or incoherent)")),
+        })
+        .collect::<Result<_>>()?;
+    Ok((name, prepared, sets))
+}
+
 /// Runs `bench`.
 pub fn run(args: &BenchArgs) -> Result<()> {
     let pool = rayon::ThreadPoolBuilder::new()
@@ -89,18 +123,8 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
     if args.sweep_quality {
         return sweep_quality(args, threads);
     }
-    let scene = super::render::load(&args.scene, args.json)?;
-    let camera = super::render::camera(&scene, &args.view)?;
-    let name = scene.name.clone();
     let config = AccelConfig { kind: args.accel, intersector: args.intersector, bvh: args.bvh.options() };
-    let light = match args.view.lights.first() {
-        Some(&(p, _)) => Vec3A::from(p),
-        None => match scene.default_light() {
-            Some(prtracer::Light::Point(l)) => l.position,
-            _ => Vec3A::ZERO,
-        },
-    };
-    let prepared = scene.prepare(&config)?;
+    let (name, prepared, sets) = prepare_ray_sets(args, &config)?;
     // Build time: the median of `--build-repeats` fresh builds (the first is the scene's own).
     let mut builds = vec![prepared.build_time];
     for _ in 1..args.build_repeats.max(1) {
@@ -111,22 +135,9 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
     builds.sort();
     let build: Duration = builds[builds.len() / 2];
     let (w, h) = args.size;
-    let primary = primary_rays(&camera, w, h);
-    let shadow = shadow_rays(&prepared.geometry, &prepared.accel, &primary, light);
-    let incoherent = incoherent_rays(&prepared.geometry, args.incoherent, args.seed);
     let accel = &prepared.accel;
-    let mut figures = Vec::new();
-    for kind in &args.rays {
-        let f = match kind.as_str() {
-            "primary" => time_set(accel, "primary", &subset(primary.clone(), args.ray_limit), false, args.min_time),
-            "shadow" => time_set(accel, "shadow", &subset(shadow.clone(), args.ray_limit), true, args.min_time),
-            "incoherent" => {
-                time_set(accel, "incoherent", &subset(incoherent.clone(), args.ray_limit), false, args.min_time)
-            }
-            other => anyhow::bail!("--rays: unknown ray set '{other}' (expected primary, shadow or incoherent)"),
-        };
-        figures.push(f);
-    }
+    let figures: Vec<RayFigure> =
+        sets.iter().map(|(set, rays, any)| time_set(accel, set, rays, *any, args.min_time)).collect();
     let c = prepared.counts;
     let (layout, quality) = match (accel.bvh_info(), accel.wide_info()) {
         (Some((o, _)), _) => (o.layout.name(), o.quality.name()),
@@ -201,32 +212,8 @@ fn median_min_max(v: &[f64]) -> (f64, f64, f64) {
 
 /// `bench --sweep-quality`: every obvhs preset, alternating within each round, on the same rays.
 fn sweep_quality(args: &BenchArgs, threads: usize) -> Result<()> {
-    let scene = super::render::load(&args.scene, args.json)?;
-    let camera = super::render::camera(&scene, &args.view)?;
-    let light = match args.view.lights.first() {
-        Some(&(p, _)) => Vec3A::from(p),
-        None => match scene.default_light() {
-            Some(prtracer::Light::Point(l)) => l.position,
-            _ => Vec3A::ZERO,
-        },
-    };
     let base = AccelConfig { kind: args.accel, intersector: args.intersector, bvh: args.bvh.options() };
-    let scene_name = scene.name.clone();
-    let prepared = scene.prepare(&base)?;
-    let (w, h) = args.size;
-    let primary = primary_rays(&camera, w, h);
-    let shadow = shadow_rays(&prepared.geometry, &prepared.accel, &primary, light);
-    let incoherent = incoherent_rays(&prepared.geometry, args.incoherent, args.seed);
-    let sets: Vec<(&'static str, Vec<Ray>, bool)> = args
-        .rays
-        .iter()
-        .map(|k| match k.as_str() {
-            "primary" => Ok(("primary", subset(primary.clone(), args.ray_limit), false)),
-            "shadow" => Ok(("shadow", subset(shadow.clone(), args.ray_limit), true)),
-            "incoherent" => Ok(("incoherent", subset(incoherent.clone(), args.ray_limit), false)),
-            other => Err(anyhow::anyhow!("--rays: unknown ray set '{other}' (expected primary, shadow or incoherent)")),
-        })
-        .collect::<Result<_>>()?;
+    let (scene_name, prepared, sets) = prepare_ray_sets(args, &base)?;
     let mut runs: Vec<PresetRuns> = BvhQuality::ALL
         .into_iter()
         .map(|quality| PresetRuns { quality, build_ms: vec![], trace_ms: vec![], mrays: vec![] })

@@ -95,17 +95,10 @@ pub fn traverse<const W: usize, T: BoxTest<W>, const ORDERED: bool>(
             }
         }
         // Pop the next subtree that can still hold a hit no farther than t_best (inclusive).
-        loop {
-            if sp == 0 {
-                return;
-            }
-            sp -= 1;
-            // SAFETY: every entry below sp was written before sp passed it.
-            let (c, t) = unsafe { stack[sp].assume_init() };
-            if t <= t_best {
-                current = c;
-                break;
-            }
+        // SAFETY: every entry below sp was written before sp passed it.
+        match unsafe { crate::accel::traverse::pop_within(&stack, &mut sp, t_best) } {
+            Some(c) => current = c,
+            None => return,
         }
     }
 }
