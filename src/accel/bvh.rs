@@ -168,6 +168,10 @@ pub struct BvhStats {
     pub slots: usize,
     /// Depth of the tree (root = 1).
     pub depth: usize,
+    /// Leaves of the tree (primitive slots / leaves = the mean leaf size).
+    pub leaves: usize,
+    /// SAH cost in Embree's convention, where computed (the wide BVH: [`super::wide::build::Collapsed::sah`]).
+    pub sah: Option<f32>,
     /// obvhs's core build time (PLOC, reinsertion, collapse/conversion), without our data layout.
     pub core_build: Duration,
 }
@@ -535,11 +539,18 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
             return Err(BvhBuildError::TooDeep { depth });
         }
         let prims = PrimitiveSlots::new(geometry, &primitive_indices, &tri_ids, &sphere_ids);
+        let leaf_count = match &nodes {
+            Nodes::Bvh2(b, _, _) => b.nodes.iter().filter(|n| n.is_leaf()).count(),
+            Nodes::Cwbvh(b) => {
+                b.nodes.iter().map(|n| (0..8).filter(|&c| !n.is_child_empty(c) && n.is_leaf(c)).count()).sum()
+            }
+        };
         let node_count = match &nodes {
             Nodes::Bvh2(b, _, _) => b.nodes.len(),
             Nodes::Cwbvh(b) => b.nodes.len(),
         };
-        let stats = BvhStats { nodes: node_count, slots: prims.len(), depth, core_build };
+        let stats =
+            BvhStats { nodes: node_count, slots: prims.len(), depth, leaves: leaf_count, sah: None, core_build };
         Ok(BvhAccelerator { nodes, prims, magnitude, options, stats })
     }
 

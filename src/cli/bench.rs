@@ -178,7 +178,15 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
             builds.len()
         );
         if let Some(s) = accel.bvh_info().map(|(_, s)| s).or(accel.wide_info().map(|(_, _, s)| s)) {
-            println!("  tree: {} nodes, {} primitive slots, depth {}", s.nodes, s.slots, s.depth);
+            println!(
+                "  tree: {} nodes, {} leaves, {} primitive slots ({:.2} per leaf), depth {}{}",
+                s.nodes,
+                s.leaves,
+                s.slots,
+                s.slots as f64 / s.leaves.max(1) as f64,
+                s.depth,
+                s.sah.map(|v| format!(", SAH {v:.2} (Embree's convention)")).unwrap_or_default()
+            );
         }
         println!(
             "  {:<11} {:>10} {:>10} {:>7} {:>8} {:>10}",

@@ -1,17 +1,25 @@
 //! Building the wide tree: obvhs's BVH2 (PLOC + reinsertion, the same pipeline as
 //! [`crate::accel::BvhAccelerator`]'s, stopped before obvhs's leaf collapse), collapsed into
-//! `W`-wide nodes with leaves of at most one SIMD block of primitives.
+//! `W`-wide nodes with leaves of one or two SIMD blocks of primitives.
 //!
-//! The collapse is the usual greedy one (e.g. Wald, Benthin, Boulos 2008, "Getting rid of packets",
-//! sec. 3; Ylitie, Karras, Laine 2017 use an SAH-optimal variant): a wide node starts with the two
-//! children of a BVH2 node and repeatedly replaces its inner child of largest surface area by that
-//! child's two children, until it has `W` children or only leaves. A leaf is any subtree of at
-//! most [`LEAF_PRIMS`] primitives ([`LEAF_PRIMS`] says why); its primitives are gathered into
-//! consecutive SoA blocks in depth-first order, so neighbouring leaves sit side by side in memory.
+//! The collapse is SAH-optimal over the cuts of the BVH2 (Ylitie, Karras, Laine 2017, sec. 4.1):
+//! a dynamic program, children first, finds for every BVH2 subtree and every number of slots
+//! `i ≤ W` the cheapest way to fill them — as one leaf, as one wide node, or by sharing the slots
+//! between its two children — under an SAH whose leaf cost counts SIMD blocks (a block costs
+//! about the same for 1 to 4 triangles), as Embree's BVH8 builder does. Subtrees of at most
+//! [`BLOCK_LANES`] primitives are always leaves (Embree's `minLeafSize`); leaves hold at most
+//! [`MAX_LEAF_PRIMS`]. A leaf's primitives are gathered into consecutive SoA blocks in
+//! depth-first order, so neighbouring leaves sit side by side in memory.
+//!
+//! Measured on the 1 M-triangle knot against the greedy collapse it replaced (open the largest
+//! child until `W` children, every subtree of ≤ 4 primitives a leaf): 106,548 → 55,872 nodes
+//! (4.1 → 6.6 children per node; Embree's BVH8: 58,749 nodes), primary +6 %, incoherent +11 %,
+//! same build time (the program runs in parallel over the top subtrees; BENCHMARKS.md, issue 7).
 
 use crate::accel::bvh::build_obvhs_tree;
 pub use crate::accel::bvh::Bvh2Build;
 use obvhs::bvh2::node::Bvh2Node;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::accel::BvhQuality;
 use crate::geometry::Geometry;
@@ -104,15 +112,6 @@ pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality) -> Bvh2Build {
     build_obvhs_tree(geometry, quality, false)
 }
 
-/// Most primitives of a wide-BVH leaf: one SIMD block ([`BLOCK_LANES`]).
-///
-/// Why this rule and not obvhs's SAH collapse: testing a block costs about the same for 1 to 4
-/// triangles, so with the SAH's leaf cost ∝ blocks rather than primitives, any subtree of at
-/// most 4 primitives is cheapest as one leaf (splitting it costs at least two blocks plus a box
-/// test), and a larger one needs two blocks anyway — the wide node's lanes test those boxes
-/// for free.
-pub const LEAF_PRIMS: u32 = BLOCK_LANES as u32;
-
 /// A wide tree with its leaves: `leaf_prims` holds build-primitive indices leaf after leaf,
 /// and `blocks[b] = (start, len)` is block `b`'s run of it (`len` ≤ [`BLOCK_LANES`]); a leaf
 /// [`ChildRef`] names its first block and its primitive count.
@@ -127,58 +126,190 @@ pub struct Collapsed<const W: usize> {
     pub blocks: Vec<(u32, u32)>,
 }
 
-/// Primitives below each node of a BVH2.
-///
-/// PLOC writes every parent before its children (children at higher indices), so one reverse
-/// sweep suffices; reinsertion can break that order, and then an iterative post-order (degenerate
-/// trees can be deep) does the same job. Checking which case holds is one pass over the nodes.
-fn subtree_counts(nodes: &[Bvh2Node]) -> Vec<u32> {
-    let mut count = vec![0u32; nodes.len()];
-    let parents_first = nodes.iter().enumerate().all(|(i, n)| n.prim_count != 0 || n.first_index as usize > i);
-    if parents_first {
-        for i in (0..nodes.len()).rev() {
-            let n = &nodes[i];
-            count[i] = if n.prim_count != 0 {
-                n.prim_count
-            } else {
-                count[n.first_index as usize] + count[n.first_index as usize + 1]
-            };
+impl<const W: usize> Collapsed<W> {
+    /// The tree's SAH cost in Embree's convention (its `verbose=2` statistics): every node's and
+    /// leaf's surface area relative to the root's, times [`NODE_COST`] for a node and
+    /// [`BLOCK_COST`] per block for a leaf. Embree's BVH8 of the 1 M-triangle knot: 32.7.
+    pub fn sah(&self) -> f32 {
+        let area = |b: [[f32; 3]; 2]| {
+            let d = [b[1][0] - b[0][0], b[1][1] - b[0][1], b[1][2] - b[0][2]];
+            d[0] * d[1] + d[1] * d[2] + d[2] * d[0]
+        };
+        let lane_box = |n: &WideNode<W>, i: usize| {
+            [[n.bounds[0][i], n.bounds[2][i], n.bounds[4][i]], [n.bounds[1][i], n.bounds[3][i], n.bounds[5][i]]]
+        };
+        let node_box = |n: &WideNode<W>| {
+            let mut b = [[f32::INFINITY; 3], [f32::NEG_INFINITY; 3]];
+            for i in (0..W).filter(|&i| n.bounds[0][i] <= n.bounds[1][i]) {
+                let l = lane_box(n, i);
+                for a in 0..3 {
+                    b[0][a] = b[0][a].min(l[0][a]);
+                    b[1][a] = b[1][a].max(l[1][a]);
+                }
+            }
+            b
+        };
+        let Some(root) = self.nodes.first() else { return 0.0 };
+        let root_area = area(node_box(root)) as f64;
+        if root_area <= 0.0 {
+            return 0.0;
         }
-        return count;
-    }
-    let mut todo = vec![(0usize, false)];
-    while let Some((i, children_done)) = todo.pop() {
-        let n = &nodes[i];
-        if n.prim_count != 0 {
-            count[i] = n.prim_count;
-        } else if children_done {
-            let f = n.first_index as usize;
-            count[i] = count[f] + count[f + 1];
-        } else {
-            todo.push((i, true));
-            todo.push((n.first_index as usize, false));
-            todo.push((n.first_index as usize + 1, false));
+        let mut sum = 0f64;
+        for n in &self.nodes {
+            sum += area(node_box(n)) as f64 * NODE_COST as f64;
+            for i in (0..W).filter(|&i| n.bounds[0][i] <= n.bounds[1][i]) {
+                let r = ChildRef(n.child[i]);
+                if r.is_leaf() {
+                    let blocks = r.slots().1.div_ceil(BLOCK_LANES as u32);
+                    sum += area(lane_box(n, i)) as f64 * (BLOCK_COST * blocks as f32) as f64;
+                }
+            }
         }
+        (sum / root_area) as f32
     }
-    count
 }
 
+/// SAH cost of testing one wide node (all its child boxes), relative to one block test — 1:1 as in
+/// Embree's BVH8 builder (0.7 and 1.5 for the block were within the noise on the knot).
+const NODE_COST: f32 = 1.0;
+/// SAH cost of testing one leaf block.
+const BLOCK_COST: f32 = 1.0;
+
+/// The value of the collapse's dynamic program (Ylitie, Karras, Laine 2017, "Efficient incoherent
+/// ray traversal on GPUs through compressed wide BVHs", sec. 4.1) for one BVH2 subtree, with our
+/// leaf model: `cost[i − 1]` is its least SAH cost when it may occupy at most `i` child slots of
+/// the parent wide node.
+#[derive(Clone, Copy)]
+struct SlotCost<const W: usize> {
+    count: u32,
+    cost: [f32; W],
+}
+
+/// The decisions behind a [`SlotCost`], packed in 4 bits each so that parallel tasks can store
+/// them in a shared `Vec<AtomicU64>` without locks (bits `4(i − 1)..4i`: the choice for `i` slots;
+/// bits 32..36: the split of a wide node made from the subtree). Choice for 1 slot: [`AS_LEAF`]
+/// or [`AS_NODE`]; for `i ≥ 2`: [`FEWER`] (the plan for `i − 1` slots) or `j ≥ 1`, the left child
+/// gets `j` slots and the right child `i − j`.
+#[derive(Clone, Copy)]
+struct Decision(u64);
+
+const AS_NODE: u8 = 0;
+const AS_LEAF: u8 = 1;
+const FEWER: u8 = 0;
+
+impl Decision {
+    fn choice(self, slots: usize) -> u8 {
+        ((self.0 >> (4 * (slots - 1))) & 0xf) as u8
+    }
+    fn node_split(self) -> usize {
+        ((self.0 >> 32) & 0xf) as usize
+    }
+}
+
+/// Plans BVH2 node `n` from its children's values (`None` for a BVH2 leaf).
+#[inline]
+fn plan_node<const W: usize>(n: &Bvh2Node, children: Option<(&SlotCost<W>, &SlotCost<W>)>) -> (SlotCost<W>, Decision) {
+    let area = n.aabb.half_area();
+    let Some((l, r)) = children else {
+        // A BVH2 leaf cannot be split: a wide leaf whatever the slots.
+        let leaf_cost = area * BLOCK_COST * n.prim_count.div_ceil(BLOCK_LANES as u32) as f32;
+        return (SlotCost { count: n.prim_count, cost: [leaf_cost; W] }, Decision(AS_LEAF as u64));
+    };
+    let count = l.count + r.count;
+    let leaf_cost = area * BLOCK_COST * count.div_ceil(BLOCK_LANES as u32) as f32;
+    if count <= MIN_LEAF_PRIMS {
+        // Embree's minLeafSize: a block costs about the same for 1 to 4 triangles.
+        return (SlotCost { count, cost: [leaf_cost; W] }, Decision(AS_LEAF as u64));
+    }
+    // dist[i − 1]: the best split of i slots between the two children.
+    let mut dist = [f32::INFINITY; W];
+    let mut dist_j = [0u8; W];
+    for i in 2..=W {
+        for j in 1..i {
+            let c = l.cost[j - 1] + r.cost[i - j - 1];
+            if c < dist[i - 1] {
+                dist[i - 1] = c;
+                dist_j[i - 1] = j as u8;
+            }
+        }
+    }
+    let node_cost = dist[W - 1] + area * NODE_COST;
+    let mut v = SlotCost { count, cost: [0.0; W] };
+    let mut bits = (dist_j[W - 1] as u64) << 32;
+    let first =
+        if count <= MAX_LEAF_PRIMS && leaf_cost <= node_cost { (leaf_cost, AS_LEAF) } else { (node_cost, AS_NODE) };
+    v.cost[0] = first.0;
+    bits |= first.1 as u64;
+    for i in 2..=W {
+        let (c, ch) = if dist[i - 1] < v.cost[i - 2] { (dist[i - 1], dist_j[i - 1]) } else { (v.cost[i - 2], FEWER) };
+        v.cost[i - 1] = c;
+        bits |= (ch as u64) << (4 * (i - 1));
+    }
+    (v, Decision(bits))
+}
+
+/// Tree levels below the root planned as parallel tasks (2⁶ subtrees).
+const PARALLEL_LEVELS: usize = 6;
+
+/// Plans subtree `k` (children first), storing every node's decision; returns its value. The top
+/// [`PARALLEL_LEVELS`] levels fork; below, an iterative post-order with a value stack (degenerate
+/// trees can be deep), so children's values never round-trip through memory.
+fn plan_subtree<const W: usize>(nodes: &[Bvh2Node], k: usize, level: usize, out: &[AtomicU64]) -> SlotCost<W> {
+    let n = &nodes[k];
+    if n.prim_count == 0 && level < PARALLEL_LEVELS {
+        let f = n.first_index as usize;
+        let (l, r) = rayon::join(
+            || plan_subtree::<W>(nodes, f, level + 1, out),
+            || plan_subtree::<W>(nodes, f + 1, level + 1, out),
+        );
+        let (v, d) = plan_node(n, Some((&l, &r)));
+        out[k].store(d.0, Ordering::Relaxed);
+        return v;
+    }
+    let mut todo: Vec<(u32, bool)> = vec![(k as u32, false)];
+    let mut values: Vec<SlotCost<W>> = Vec::with_capacity(64);
+    while let Some((i, children_done)) = todo.pop() {
+        let n = &nodes[i as usize];
+        let (v, d) = if n.prim_count != 0 {
+            plan_node(n, None)
+        } else if children_done {
+            let (r, l) = (values.pop().unwrap(), values.pop().unwrap());
+            plan_node(n, Some((&l, &r)))
+        } else {
+            // Right pushed first: the left child is finished (and its value pushed) first.
+            todo.extend([(i, true), (n.first_index + 1, false), (n.first_index, false)]);
+            continue;
+        };
+        out[i as usize].store(d.0, Ordering::Relaxed);
+        values.push(v);
+    }
+    values.pop().unwrap()
+}
+
+/// Subtrees of at most this many primitives are always leaves (one block).
+const MIN_LEAF_PRIMS: u32 = BLOCK_LANES as u32;
+
+/// Largest leaf the collapse forms: two blocks (one-block leaves, 4, traced 5 % slower on the knot's
+/// primary rays; 12 changed nothing there).
+pub const MAX_LEAF_PRIMS: u32 = 2 * BLOCK_LANES as u32;
+
 /// Collapses an uncollapsed BVH2 (`nodes[0]` the root, leaf primitives in `primitive_indices`)
-/// into `W`-wide nodes in depth-first order. Every subtree of at most [`LEAF_PRIMS`] primitives
-/// becomes a leaf (its primitives gathered into consecutive blocks); larger ones are opened,
-/// largest surface area first, until the node has `W` children. A tree of at most
-/// [`LEAF_PRIMS`] primitives becomes a root with one leaf child.
+/// into `W`-wide nodes in depth-first order, choosing for every wide node the set of BVH2
+/// descendants that minimises the SAH ([`plan_subtree`]): leaves of up to [`MAX_LEAF_PRIMS`]
+/// primitives in blocks of [`BLOCK_LANES`], costed per block (a block costs about the same for 1
+/// to 4 triangles). A root that is best as a leaf becomes a root with one leaf child.
 pub fn collapse<const W: usize>(nodes: &[Bvh2Node], primitive_indices: &[u32]) -> Result<Collapsed<W>, WideBuildError> {
     assert!((2..=8).contains(&W));
     let mut c = Collapsed { nodes: Vec::new(), depth: 0, leaf_prims: Vec::new(), blocks: Vec::new() };
     if nodes.is_empty() {
         return Ok(c);
     }
-    let count = subtree_counts(nodes);
-    c.nodes.reserve(primitive_indices.len() / (LEAF_PRIMS as usize * (W - 1)) + 1);
+    let plan: Vec<AtomicU64> = (0..nodes.len()).map(|_| AtomicU64::new(0)).collect();
+    plan_subtree::<W>(nodes, 0, 0, &plan);
+    let plan: Vec<Decision> = plan.into_iter().map(|d| Decision(d.into_inner())).collect();
+    c.nodes.reserve(primitive_indices.len() / (BLOCK_LANES * (W - 1)) + 1);
     c.leaf_prims.reserve(primitive_indices.len());
-    c.blocks.reserve(primitive_indices.len() / LEAF_PRIMS as usize + 1);
-    let is_leaf = |k: usize| count[k] <= LEAF_PRIMS || nodes[k].prim_count != 0;
+    c.blocks.reserve(primitive_indices.len() / BLOCK_LANES + 1);
     // Gathers subtree `k`'s primitives into new blocks; returns its ChildRef.
     let mut todo_leaf: Vec<usize> = Vec::with_capacity(64);
     let mut gather = |c: &mut Collapsed<W>, k: usize| -> Result<ChildRef, WideBuildError> {
@@ -207,38 +338,35 @@ pub fn collapse<const W: usize>(nodes: &[Bvh2Node], primitive_indices: &[u32]) -
     };
     c.nodes.push(WideNode::EMPTY);
     c.depth = 1;
-    if is_leaf(0) {
+    if plan[0].choice(1) == AS_LEAF {
         let r = gather(&mut c, 0)?;
         set_lane(&mut c.nodes[0], 0, &nodes[0], r);
         return Ok(c);
     }
-    // (BVH2 inner node, wide node to fill, depth)
+    // (BVH2 node, wide node to fill, depth)
     let mut todo = vec![(0usize, 0usize, 1usize)];
     let mut kids: Vec<usize> = Vec::with_capacity(W);
+    let mut expand: Vec<(usize, usize)> = Vec::with_capacity(2 * W);
     while let Some((b, slot, depth)) = todo.pop() {
         c.depth = c.depth.max(depth);
-        let first = nodes[b].first_index as usize;
+        // The slots of this node: the plan's split of W between b's children, unfolded.
+        let (first, j) = (nodes[b].first_index as usize, plan[b].node_split());
         kids.clear();
-        kids.extend([first, first + 1]);
-        while kids.len() < W {
-            // The openable child of largest surface area (first in order on ties: deterministic).
-            let mut best: Option<(usize, f32)> = None;
-            for (i, &k) in kids.iter().enumerate() {
-                if !is_leaf(k) {
-                    let a = nodes[k].aabb.half_area();
-                    if best.is_none_or(|(_, ba)| a > ba) {
-                        best = Some((i, a));
-                    }
+        expand.clear();
+        expand.extend([(first + 1, W - j), (first, j)]);
+        while let Some((k, i)) = expand.pop() {
+            match (i, plan[k].choice(i)) {
+                (1, _) => kids.push(k),
+                (_, FEWER) => expand.push((k, i - 1)),
+                (_, j) => {
+                    let f = nodes[k].first_index as usize;
+                    expand.extend([(f + 1, i - j as usize), (f, j as usize)]);
                 }
             }
-            let Some((i, _)) = best else { break };
-            let f = nodes[kids[i]].first_index as usize;
-            kids[i] = f;
-            kids.insert(i + 1, f + 1);
         }
         let mut node = WideNode::EMPTY;
         for (lane, &k) in kids.iter().enumerate() {
-            let r = if is_leaf(k) {
+            let r = if plan[k].choice(1) == AS_LEAF {
                 gather(&mut c, k)?
             } else {
                 c.nodes.push(WideNode::EMPTY);
@@ -267,16 +395,102 @@ mod tests {
     use super::*;
 
     #[test]
-    fn subtree_counts_agree_in_either_node_order() {
+    fn planning_counts_primitives_in_either_node_order() {
         use obvhs::aabb::Aabb;
         let leaf = |first: u32, count: u32| Bvh2Node::new(Aabb::empty(), count, first);
         let inner = |first: u32| Bvh2Node::new(Aabb::empty(), 0, first);
         // Parents first: 0 -> (1, 2), 1 -> (3, 4); leaves hold 1, 2, 3 primitives.
         let a = [inner(1), inner(3), leaf(0, 3), leaf(3, 1), leaf(4, 2)];
-        assert_eq!(subtree_counts(&a), vec![6, 3, 3, 1, 2]);
+        let plan = |nodes: &[Bvh2Node]| {
+            let out: Vec<AtomicU64> = nodes.iter().map(|_| AtomicU64::new(u64::MAX)).collect();
+            let root = plan_subtree::<8>(nodes, 0, 0, &out);
+            assert!(out.iter().all(|d| d.load(Ordering::Relaxed) != u64::MAX), "every node planned");
+            root.count
+        };
+        assert_eq!(plan(&a), 6);
         // A child before its parent: 0 -> (3, 4), 3 inner -> (1, 2).
         let b = [inner(3), leaf(0, 1), leaf(1, 2), inner(1), leaf(3, 3)];
-        assert_eq!(subtree_counts(&b), vec![6, 1, 2, 3, 3]);
+        assert_eq!(plan(&b), 6);
+    }
+
+    /// Exhaustive check of the dynamic program: on small random BVH2s, the SAH of the built wide
+    /// tree (measured on its nodes) equals the minimum over every wide tree whose nodes are cuts
+    /// of the BVH2 — enumerated here set by set, independently of the program.
+    #[test]
+    fn collapse_is_sah_optimal_over_all_cuts() {
+        let mut s = 7u64;
+        let mut f = move || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for case in 0..40 {
+            let n = 9 + case % 23;
+            let mut tris = Vec::new();
+            for _ in 0..n {
+                let c = glam::Vec3A::new(f(), f(), f());
+                let e = 0.01 + 0.3 * f();
+                tris.push([c, c + glam::Vec3A::new(f(), f(), f()) * e, c + glam::Vec3A::new(f(), f(), f()) * e]);
+            }
+            let g = Geometry { triangles: tris, spheres: vec![] };
+            let b = build_bvh2(&g, BvhQuality::Medium);
+            let nodes = &b.bvh2.nodes;
+            let count = |k: usize| -> u32 {
+                let mut todo = vec![k];
+                let mut c = 0;
+                while let Some(i) = todo.pop() {
+                    if nodes[i].prim_count != 0 {
+                        c += nodes[i].prim_count;
+                    } else {
+                        todo.extend([nodes[i].first_index as usize, nodes[i].first_index as usize + 1]);
+                    }
+                }
+                c
+            };
+            // Every cut of subtree k with at most `w` members that keeps subtrees of at most
+            // MIN_LEAF_PRIMS whole.
+            fn cuts(nodes: &[Bvh2Node], k: usize, w: usize, count: &dyn Fn(usize) -> u32) -> Vec<Vec<usize>> {
+                let mut out = vec![vec![k]];
+                if nodes[k].prim_count == 0 && count(k) > MIN_LEAF_PRIMS {
+                    let f = nodes[k].first_index as usize;
+                    for a in cuts(nodes, f, w, count) {
+                        for b in cuts(nodes, f + 1, w, count) {
+                            if a.len() + b.len() <= w {
+                                out.push([a.clone(), b].concat());
+                            }
+                        }
+                    }
+                }
+                out
+            }
+            fn brute<const W: usize>(nodes: &[Bvh2Node], k: usize, count: &dyn Fn(usize) -> u32) -> f32 {
+                let slot = |c: usize| {
+                    let (p, a) = (count(c), nodes[c].aabb.half_area());
+                    let leaf = a * BLOCK_COST * p.div_ceil(BLOCK_LANES as u32) as f32;
+                    if nodes[c].prim_count != 0 || p <= MIN_LEAF_PRIMS {
+                        leaf
+                    } else if p <= MAX_LEAF_PRIMS {
+                        leaf.min(brute::<W>(nodes, c, count))
+                    } else {
+                        brute::<W>(nodes, c, count)
+                    }
+                };
+                let best = cuts(nodes, k, W, count)
+                    .into_iter()
+                    .filter(|c| c != &[k])
+                    .map(|c| c.iter().map(|&x| slot(x)).sum::<f32>())
+                    .fold(f32::INFINITY, f32::min);
+                nodes[k].aabb.half_area() * NODE_COST + best
+            }
+            fn check<const W: usize>(b: &Bvh2Build, count: &dyn Fn(usize) -> u32) {
+                let nodes = &b.bvh2.nodes;
+                let c = collapse::<W>(nodes, &b.bvh2.primitive_indices).unwrap();
+                let want = brute::<W>(nodes, 0, count) / nodes[0].aabb.half_area();
+                let got = c.sah();
+                assert!((got - want).abs() <= 1e-4 * want, "W={W}: built {got}, best {want}");
+            }
+            check::<4>(&b, &count);
+            check::<8>(&b, &count);
+        }
     }
 
     #[test]
@@ -290,7 +504,7 @@ mod tests {
     }
 
     /// Every primitive of the BVH2 appears exactly once in the wide tree's leaves, every leaf
-    /// holds at most `LEAF_PRIMS`, and every wide node is reachable exactly once.
+    /// holds at most `MAX_LEAF_PRIMS`, and every wide node is reachable exactly once.
     #[test]
     fn collapse_keeps_every_primitive_once() {
         let mut tris = Vec::new();
@@ -320,11 +534,13 @@ mod tests {
                     }
                     if r.is_leaf() {
                         let (first, count) = r.slots();
-                        assert!(count <= LEAF_PRIMS);
-                        let (start, len) = c.blocks[first as usize];
-                        assert_eq!(len, count);
-                        for &p in &c.leaf_prims[start as usize..(start + len) as usize] {
-                            seen[p as usize] += 1;
+                        assert!(count <= MAX_LEAF_PRIMS);
+                        let blocks = &c.blocks[first as usize..(first + count.div_ceil(BLOCK_LANES as u32)) as usize];
+                        assert_eq!(blocks.iter().map(|b| b.1).sum::<u32>(), count);
+                        for &(start, len) in blocks {
+                            for &p in &c.leaf_prims[start as usize..(start + len) as usize] {
+                                seen[p as usize] += 1;
+                            }
                         }
                     } else {
                         todo.push(r.0 as usize);

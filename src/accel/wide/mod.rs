@@ -129,23 +129,31 @@ impl<I: TriangleIntersector> WideBvh<I> {
             _ => WideIsa::Scalar4,
         };
         let b = build_bvh2(geometry, quality);
-        let (tree, depth, nodes, leaf_prims, blocks) = match isa.width() {
+        let (tree, depth, nodes, sah, leaf_prims, blocks) = match isa.width() {
             4 => {
                 let c = collapse::<4>(&b.bvh2.nodes, &b.bvh2.primitive_indices)?;
-                let len = c.nodes.len();
-                (Tree::W4(c.nodes), c.depth, len, c.leaf_prims, c.blocks)
+                let (len, sah) = (c.nodes.len(), c.sah());
+                (Tree::W4(c.nodes), c.depth, len, sah, c.leaf_prims, c.blocks)
             }
             _ => {
                 let c = collapse::<8>(&b.bvh2.nodes, &b.bvh2.primitive_indices)?;
-                let len = c.nodes.len();
-                (Tree::W8(c.nodes), c.depth, len, c.leaf_prims, c.blocks)
+                let (len, sah) = (c.nodes.len(), c.sah());
+                (Tree::W8(c.nodes), c.depth, len, sah, c.leaf_prims, c.blocks)
             }
         };
         if depth * (isa.width() - 1) + 1 > STACK_SIZE {
             return Err(WideBuildError::TooDeep { depth });
         }
+        let leaf_count = count_leaves(&tree);
         let leaves = LeafBlocks::new(geometry, &leaf_prims, &blocks, &b.tri_ids, &b.sphere_ids);
-        let stats = BvhStats { nodes, slots: leaf_prims.len(), depth, core_build: b.core_build };
+        let stats = BvhStats {
+            nodes,
+            slots: leaf_prims.len(),
+            depth,
+            leaves: leaf_count,
+            sah: Some(sah),
+            core_build: b.core_build,
+        };
         Ok(WideBvh { tree, isa, leaves, magnitude: b.magnitude, quality, stats })
     }
 
@@ -237,6 +245,20 @@ impl<I: TriangleIntersector> WideBvh<I> {
     #[target_feature(enable = "avx")]
     fn occluded_avx(&self, nodes: &[WideNode<8>], ray: &Ray) -> bool {
         self.occluded_with::<8, simd::Avx>(nodes, ray)
+    }
+}
+
+/// Leaf children of all nodes.
+fn count_leaves(tree: &Tree) -> usize {
+    fn count<const W: usize>(nodes: &[WideNode<W>]) -> usize {
+        let lanes = |n: &WideNode<W>| {
+            (0..W).filter(|&i| n.bounds[0][i] <= n.bounds[1][i] && ChildRef(n.child[i]).is_leaf()).count()
+        };
+        nodes.iter().map(lanes).sum()
+    }
+    match tree {
+        Tree::W4(n) => count(n),
+        Tree::W8(n) => count(n),
     }
 }
 
