@@ -7,6 +7,7 @@
 //! costs one predictable branch per ray and the triangle test inside is statically dispatched.
 
 mod bvh;
+pub mod huge_pages;
 mod list;
 pub mod raysets;
 mod slots;

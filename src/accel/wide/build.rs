@@ -221,11 +221,14 @@ fn plan_node<const W: usize>(n: &Bvh2Node, children: Option<(&SlotCost<W>, &Slot
         // Embree's minLeafSize: a block costs about the same for 1 to 4 triangles.
         return (SlotCost { count, cost: [leaf_cost; W] }, Decision(AS_LEAF as u64));
     }
-    // dist[i − 1]: the best split of i slots between the two children.
+    // dist[i − 1]: the best split of i slots between the two children. It starts from j = 1, so
+    // that a valid split is chosen even when the costs are not finite (boxes whose area
+    // overflows f32 give inf or NaN costs, and no comparison would ever succeed).
     let mut dist = [f32::INFINITY; W];
-    let mut dist_j = [0u8; W];
+    let mut dist_j = [1u8; W];
     for i in 2..=W {
-        for j in 1..i {
+        dist[i - 1] = l.cost[0] + r.cost[i - 2];
+        for j in 2..i {
             let c = l.cost[j - 1] + r.cost[i - j - 1];
             if c < dist[i - 1] {
                 dist[i - 1] = c;
@@ -490,6 +493,34 @@ mod tests {
             }
             check::<4>(&b, &count);
             check::<8>(&b, &count);
+        }
+    }
+
+    /// Boxes whose area overflows f32 (inf costs, and inf − inf = NaN in sums): the plan must
+    /// still make a valid tree (found by tests/loader_fuzz.rs, where the collapse looped forever
+    /// on a fuzzed OBJ; built here directly as a BVH2 of 64 leaves under such boxes).
+    #[test]
+    fn collapse_terminates_when_areas_overflow() {
+        use obvhs::aabb::Aabb;
+        let huge = Aabb::new(glam::Vec3A::splat(-3e38), glam::Vec3A::splat(3e38));
+        let nan = Aabb::new(glam::Vec3A::splat(f32::NEG_INFINITY), glam::Vec3A::splat(f32::INFINITY));
+        // A complete binary tree, parents first: node i has children 2i + 1, 2i + 2.
+        let leaves = 64u32;
+        let inner = leaves - 1;
+        let nodes: Vec<Bvh2Node> = (0..inner + leaves)
+            .map(|i| {
+                let b = if i % 3 == 0 { nan } else { huge };
+                if i < inner {
+                    Bvh2Node::new(b, 0, 2 * i + 1)
+                } else {
+                    Bvh2Node::new(b, 1, i - inner)
+                }
+            })
+            .collect();
+        let prims: Vec<u32> = (0..leaves).collect();
+        for c in [collapse::<8>(&nodes, &prims).map(|c| c.blocks), collapse::<4>(&nodes, &prims).map(|c| c.blocks)] {
+            let blocks = c.unwrap();
+            assert_eq!(blocks.iter().map(|b| b.1).sum::<u32>(), leaves);
         }
     }
 

@@ -9,6 +9,7 @@
 //! construction. Why blocks: on the 1 M-triangle knot, one leaf of the old layout was up to 8
 //! 64-byte slots tested one by one; a block is 4 triangles in 176 bytes (BENCHMARKS.md, issue 7).
 
+use crate::accel::huge_pages::HugePageArray;
 use crate::geometry::{Geometry, Sphere};
 use crate::intersect::{TriangleIntersector, BLOCK_LANES};
 use crate::ray::{Hit, Ray};
@@ -27,7 +28,7 @@ pub(crate) struct LeafBlock<I: TriangleIntersector> {
 
 /// Every leaf block of a wide BVH, in tree order.
 pub(crate) struct LeafBlocks<I: TriangleIntersector> {
-    pub(crate) blocks: Vec<LeafBlock<I>>,
+    pub(crate) blocks: HugePageArray<LeafBlock<I>>,
     spheres: Vec<Sphere>,
     first_sphere: u32,
 }
@@ -42,11 +43,10 @@ impl<I: TriangleIntersector> LeafBlocks<I> {
         tri_ids: &[u32],
         sphere_ids: &[u32],
     ) -> Self {
-        use rayon::prelude::*;
         let n_tri = tri_ids.len();
-        let blocks = blocks
-            .par_iter()
-            .map(|&(start, len)| {
+        let blocks = HugePageArray::from_fn(blocks.len(), |b| {
+            let (start, len) = blocks[b];
+            {
                 let mut tris = [[Vec3A::NAN; 3]; BLOCK_LANES];
                 let mut prim = [u32::MAX; BLOCK_LANES];
                 let mut sphere_lanes = 0;
@@ -61,8 +61,8 @@ impl<I: TriangleIntersector> LeafBlocks<I> {
                     }
                 }
                 LeafBlock { tris: I::prepare_block(&tris[..len as usize]), prim, sphere_lanes }
-            })
-            .collect();
+            }
+        });
         LeafBlocks { blocks, spheres: geometry.spheres.clone(), first_sphere: geometry.triangles.len() as u32 }
     }
 

@@ -25,6 +25,7 @@ mod traverse;
 use self::build::{build_bvh2, collapse, ChildRef, WideBuildError, WideNode};
 use self::leaves::LeafBlocks;
 use self::simd::{NodeRay, Scalar};
+use super::huge_pages::HugePageArray;
 use super::{BvhQuality, BvhStats, RayAccelerator};
 use crate::geometry::Geometry;
 use crate::intersect::TriangleIntersector;
@@ -99,8 +100,8 @@ impl WideIsa {
 }
 
 enum Tree {
-    W4(Vec<WideNode<4>>),
-    W8(Vec<WideNode<8>>),
+    W4(HugePageArray<WideNode<4>>),
+    W8(HugePageArray<WideNode<8>>),
 }
 
 /// The wide BVH accelerator (see the module docs).
@@ -133,12 +134,12 @@ impl<I: TriangleIntersector> WideBvh<I> {
             4 => {
                 let c = collapse::<4>(&b.bvh2.nodes, &b.bvh2.primitive_indices)?;
                 let (len, sah) = (c.nodes.len(), c.sah());
-                (Tree::W4(c.nodes), c.depth, len, sah, c.leaf_prims, c.blocks)
+                (Tree::W4(HugePageArray::from_slice(&c.nodes)), c.depth, len, sah, c.leaf_prims, c.blocks)
             }
             _ => {
                 let c = collapse::<8>(&b.bvh2.nodes, &b.bvh2.primitive_indices)?;
                 let (len, sah) = (c.nodes.len(), c.sah());
-                (Tree::W8(c.nodes), c.depth, len, sah, c.leaf_prims, c.blocks)
+                (Tree::W8(HugePageArray::from_slice(&c.nodes)), c.depth, len, sah, c.leaf_prims, c.blocks)
             }
         };
         if depth * (isa.width() - 1) + 1 > STACK_SIZE {
