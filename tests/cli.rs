@@ -148,7 +148,7 @@ fn bench_reports_the_wide_tree_and_sweeps_every_preset() {
     for l in &lines {
         assert_eq!(l["accel"], "bvh-wide");
         assert_ne!(l["layout"], "-", "the wide tree's ISA is reported");
-        assert_eq!(l["quality"], "medium");
+        assert_eq!(l["quality"], prtracer::accel::wide::DEFAULT_QUALITY.name(), "the wide BVH's own default preset");
     }
     let args = [
         &["bench", "--accel", "bvh-wide", "--sweep-quality", "--rounds", "1", "--plot", "s.png", "--json"][..],

@@ -117,7 +117,7 @@ impl std::str::FromStr for AccelKind {
 }
 
 /// How to build the accelerator of a render.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AccelConfig {
     /// The structure.
     pub kind: AccelKind,
@@ -125,6 +125,18 @@ pub struct AccelConfig {
     pub intersector: IntersectorKind,
     /// Layout and build preset when the structure is a BVH.
     pub bvh: BvhOptions,
+}
+
+impl Default for AccelConfig {
+    /// `auto` (the wide BVH for any scene a BVH serves) with the wide BVH's preset,
+    /// [`wide::DEFAULT_QUALITY`].
+    fn default() -> Self {
+        AccelConfig {
+            kind: AccelKind::default(),
+            intersector: IntersectorKind::default(),
+            bvh: BvhOptions { quality: wide::DEFAULT_QUALITY, ..BvhOptions::default() },
+        }
+    }
 }
 
 /// One accelerator for one intersector.

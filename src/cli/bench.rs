@@ -123,7 +123,7 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
     if args.sweep_quality {
         return sweep_quality(args, threads);
     }
-    let config = AccelConfig { kind: args.accel, intersector: args.intersector, bvh: args.bvh.options() };
+    let config = AccelConfig { kind: args.accel, intersector: args.intersector, bvh: args.bvh.options_for(args.accel) };
     let (name, prepared, sets) = prepare_ray_sets(args, &config)?;
     // Build time: the median of `--build-repeats` fresh builds (the first is the scene's own).
     let mut builds = vec![prepared.build_time];
@@ -220,7 +220,7 @@ fn median_min_max(v: &[f64]) -> (f64, f64, f64) {
 
 /// `bench --sweep-quality`: every obvhs preset, alternating within each round, on the same rays.
 fn sweep_quality(args: &BenchArgs, threads: usize) -> Result<()> {
-    let base = AccelConfig { kind: args.accel, intersector: args.intersector, bvh: args.bvh.options() };
+    let base = AccelConfig { kind: args.accel, intersector: args.intersector, bvh: args.bvh.options_for(args.accel) };
     let (scene_name, prepared, sets) = prepare_ray_sets(args, &base)?;
     let mut runs: Vec<PresetRuns> = BvhQuality::ALL
         .into_iter()

@@ -164,16 +164,23 @@ pub struct BvhArgs {
     /// BVH node layout: bvh2 or cwbvh (default: the measured fastest, see BENCHMARKS.md).
     #[arg(long = "bvh-layout", value_parser = |s: &str| s.parse::<BvhLayout>(), value_name = "LAYOUT")]
     pub layout: Option<BvhLayout>,
-    /// BVH build preset: fastest, fast, medium or slow (default: medium).
+    /// BVH build preset: fastest, fast, medium or slow (default: fast for bvh-wide and auto,
+    /// medium for bvh and bvh-obvhs).
     #[arg(long = "bvh-quality", value_parser = |s: &str| s.parse::<BvhQuality>(), value_name = "PRESET")]
     pub quality: Option<BvhQuality>,
 }
 
 impl BvhArgs {
-    /// The options, defaults filled in.
-    pub fn options(&self) -> BvhOptions {
+    /// The options for accelerator `kind`, defaults filled in: the preset defaults to
+    /// [`prtracer::accel::wide::DEFAULT_QUALITY`] for the wide BVH (and `auto`, which picks it for any scene a
+    /// BVH serves), to [`BvhOptions::default`]'s for the BVH2 paths.
+    pub fn options_for(&self, kind: AccelKind) -> BvhOptions {
         let d = BvhOptions::default();
-        BvhOptions { layout: self.layout.unwrap_or(d.layout), quality: self.quality.unwrap_or(d.quality) }
+        let quality = match kind {
+            AccelKind::BvhWide | AccelKind::Auto => prtracer::accel::wide::DEFAULT_QUALITY,
+            AccelKind::List | AccelKind::Bvh | AccelKind::BvhObvhs => d.quality,
+        };
+        BvhOptions { layout: self.layout.unwrap_or(d.layout), quality: self.quality.unwrap_or(quality) }
     }
 }
 

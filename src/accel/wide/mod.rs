@@ -32,6 +32,13 @@ use crate::intersect::TriangleIntersector;
 use crate::intersect::BLOCK_LANES;
 use crate::ray::{Hit, Ray};
 
+/// The obvhs preset used unless one is asked for: `fast` (PLOC search distance 6, 2 %
+/// reinsertion). With the SAH-optimal collapse it traces as fast as `medium` on the knot,
+/// the bunny and Sponza (3 alternating rounds, within ±4 %) and builds 16–28 % faster;
+/// `fastest` traces 27 % slower on Sponza (BENCHMARKS.md, issue 7, "Build time against trace
+/// time per obvhs preset").
+pub const DEFAULT_QUALITY: BvhQuality = BvhQuality::Fast;
+
 /// Entries of the traversal's fixed stack: a tree is accepted when depth × (W − 1) fits.
 pub const STACK_SIZE: usize = 256;
 
