@@ -265,6 +265,13 @@ impl PreparedScene {
         self.accel.closest_hit(ray)
     }
 
+    /// Closest-hit queries of many rays at once (the accelerator's packet path, where it has one):
+    /// `hits[i]` = `closest_hit(&rays[i])`.
+    #[inline]
+    pub fn closest_hits(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        self.accel.closest_hits(rays, hits)
+    }
+
     /// Closest-hit query: the shading record of the nearest hit.
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<Intersection<'_>> {

@@ -110,6 +110,29 @@ fn make_geometry(rng: &mut Rng, kind: u8, n: usize, spheres: usize, scale: f32, 
     Geometry { triangles: tris, spheres }
 }
 
+/// Packets of 64 rays from one origin (the wide BVH's packet path, `closest_hits`): towards
+/// nearby points of the mesh (directions of one sign: the interval test runs), towards points all
+/// over it (mixed signs: the packet falls back to single rays), and an axis-grazing packet with a
+/// −0.0 component in every ray.
+fn make_packets(rng: &mut Rng, g: &Geometry) -> Vec<Ray> {
+    let b = g.bounds();
+    let ext = (b.max - b.min).max(Vec3A::splat(1e-6));
+    let mut rays = Vec::new();
+    for k in 0..4 {
+        let o = b.center() + Vec3A::new(rng.range(-1.5, 1.5), rng.range(-1.5, 1.5), rng.range(-1.5, 1.5)) * ext;
+        let target = if g.triangles.is_empty() { b.center() } else { g.triangles[rng.below(g.triangles.len())][0] };
+        for _ in 0..64 {
+            let d = match k {
+                0 | 1 => (target + rng.dir() * ext * 0.05 * (k + 1) as f32 - o).normalize_or_zero(),
+                2 => rng.dir(),
+                _ => Vec3A::new(rng.range(0.01, 0.2), -1.0, -0.0),
+            };
+            rays.push(Ray::new(o, if d == Vec3A::ZERO { Vec3A::X } else { d }));
+        }
+    }
+    rays
+}
+
 /// Rays of every hard kind for `g`.
 fn make_rays(rng: &mut Rng, g: &Geometry, count: usize) -> Vec<Ray> {
     let b = g.bounds();
@@ -226,6 +249,13 @@ fn compare(
     rays: &[Ray],
     expected: &[(Option<Hit>, bool)],
 ) -> Result<(), String> {
+    let mut hits = vec![None; rays.len()];
+    accel.closest_hits(rays, &mut hits);
+    for ((r, &(hit, _)), &got) in rays.iter().zip(expected).zip(&hits) {
+        if !same(hit, got) {
+            return Err(format!("{name}: closest_hits: {r}: list {hit:?}, accelerator {got:?}"));
+        }
+    }
     for (r, &(hit, occ)) in rays.iter().zip(expected) {
         let got = accel.closest_hit(r);
         if !same(hit, got) {
@@ -282,7 +312,8 @@ proptest! {
         let scale = 10f32.powi(scale_exp);
         let offset = if far { Vec3A::new(1.0, -2.0, 0.5) * scale * 100.0 } else { Vec3A::ZERO };
         let g = make_geometry(&mut rng, kind, n, spheres, scale, offset);
-        let rays = make_rays(&mut rng, &g, 160);
+        let mut rays = make_packets(&mut rng, &g);
+        rays.extend(make_rays(&mut rng, &g, 160));
         let r = check_every_intersector(&g, &rays);
         prop_assert!(r.is_ok(), "{}", r.unwrap_err());
     }
@@ -297,7 +328,8 @@ fn bvh_returns_the_lists_hits_on_a_larger_mesh() {
     let soup = make_geometry(&mut rng, 0, 2000, 6, 1.0, Vec3A::ZERO);
     g.triangles.extend(soup.triangles);
     g.spheres = soup.spheres;
-    let rays = make_rays(&mut rng, &g, 1500);
+    let mut rays = make_packets(&mut rng, &g);
+    rays.extend(make_rays(&mut rng, &g, 1500));
     check_every_intersector(&g, &rays).unwrap();
 }
 

@@ -33,6 +33,15 @@ pub trait RayAccelerator: Send + Sync {
     fn closest_hit(&self, ray: &Ray) -> Option<Hit>;
     /// True when anything is hit.
     fn occluded(&self, ray: &Ray) -> bool;
+    /// `hits[i] = self.closest_hit(&rays[i])` for every ray (`hits.len() == rays.len()`).
+    /// Accelerators with a packet path ([`WideBvh`]) trace coherent runs of rays together; the
+    /// answers are the same as one by one.
+    fn closest_hits(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        assert_eq!(rays.len(), hits.len());
+        for (r, h) in rays.iter().zip(hits) {
+            *h = self.closest_hit(r);
+        }
+    }
 }
 
 /// Which accelerator structure to build.
@@ -214,6 +223,15 @@ impl<I: TriangleIntersector> RayAccelerator for AccelFor<I> {
         }
     }
     #[inline]
+    fn closest_hits(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        match self {
+            AccelFor::List(a) => a.closest_hits(rays, hits),
+            AccelFor::Bvh(a) => a.closest_hits(rays, hits),
+            AccelFor::BvhObvhs(a) => a.closest_hits(rays, hits),
+            AccelFor::Wide(a) => a.closest_hits(rays, hits),
+        }
+    }
+    #[inline]
     fn occluded(&self, ray: &Ray) -> bool {
         match self {
             AccelFor::List(a) => a.occluded(ray),
@@ -300,6 +318,14 @@ impl RayAccelerator for Accelerator {
             Accelerator::Plane(a) => a.closest_hit(ray),
             Accelerator::Moller(a) => a.closest_hit(ray),
             Accelerator::Watertight(a) => a.closest_hit(ray),
+        }
+    }
+    #[inline]
+    fn closest_hits(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        match self {
+            Accelerator::Plane(a) => a.closest_hits(rays, hits),
+            Accelerator::Moller(a) => a.closest_hits(rays, hits),
+            Accelerator::Watertight(a) => a.closest_hits(rays, hits),
         }
     }
     #[inline]

@@ -1,17 +1,19 @@
 //! `prtracer bench`: accelerator build time and ray throughput on fixed ray sets.
 //!
 //! The ray sets follow the Embree reference tool's conventions (../shared/tools/embree_ref/README.md)
-//! so the figures can be set side by side: primary rays through every pixel centre in row order;
+//! so the figures can be set side by side: primary rays through every pixel centre (traced in 8×8
+//! tiles, 64 rays per `closest_hits` call: the wide BVH's packet path);
 //! one shadow ray per primary hit (origin `p + 1e-4·t·n` on the light's side of the geometric
 //! normal, towards a point light, `t_max` = the distance to it); incoherent rays from splitmix64
 //! (origins uniform in the scene's bounding box, directions uniform on the sphere, seed 1). Only the
-//! accelerator queries are timed (`closest_hit` for primary and incoherent rays, `occluded` for
+//! accelerator queries are timed (`closest_hits` for primary and incoherent rays, `occluded` for
 //! shadow rays), over whole passes repeated until `--min-time`, after one untimed warm-up pass.
 
 use super::BenchArgs;
 use anyhow::{Context, Result};
 use glam::Vec3A;
 use prtracer::accel::raysets::{incoherent_rays, primary_rays, shadow_rays};
+use prtracer::accel::wide::PACKET;
 use prtracer::accel::{BvhOptions, BvhQuality};
 use prtracer::plot::{write_loglog_png, PlotPanel, PlotPoint, PlotSeries};
 use prtracer::{AccelConfig, Accelerator, PreparedScene, Ray, RayAccelerator};
@@ -22,13 +24,33 @@ use std::time::{Duration, Instant};
 const CHUNK: usize = 4096;
 
 /// One pass over `rays`; returns the number of hits (closest) or occluded rays (any-hit).
+/// `rays` (row-major, `w × h`) reordered tile by tile (`tile × tile` pixels, row-major inside).
+fn tile_order(rays: &[Ray], w: u32, h: u32, tile: u32) -> Vec<Ray> {
+    let mut out = Vec::with_capacity(rays.len());
+    for ty in (0..h).step_by(tile as usize) {
+        for tx in (0..w).step_by(tile as usize) {
+            for y in ty..(ty + tile).min(h) {
+                out.extend_from_slice(&rays[(y * w + tx) as usize..(y * w + (tx + tile).min(w)) as usize]);
+            }
+        }
+    }
+    out
+}
+
 fn pass(accel: &Accelerator, rays: &[Ray], any_hit: bool) -> usize {
     rays.par_chunks(CHUNK)
         .map(|c| {
             if any_hit {
                 c.iter().filter(|r| accel.occluded(r)).count()
             } else {
-                c.iter().filter(|r| accel.closest_hit(r).is_some()).count()
+                // Packets of consecutive rays (the accelerator's packet path, where it has one).
+                let mut hits = [None; PACKET];
+                c.chunks(PACKET)
+                    .map(|p| {
+                        accel.closest_hits(p, &mut hits[..p.len()]);
+                        hits[..p.len()].iter().filter(|h| h.is_some()).count()
+                    })
+                    .sum()
             }
         })
         .sum()
@@ -95,6 +117,9 @@ fn prepare_ray_sets(args: &BenchArgs, config: &AccelConfig) -> Result<(String, P
     let (w, h) = args.size;
     let primary = primary_rays(&camera, w, h);
     let shadow = shadow_rays(&prepared.geometry, &prepared.accel, &primary, light);
+    // Camera rays are traced in 8×8-pixel tiles, as a renderer traces them (the wide BVH's packet
+    // path takes 64 consecutive rays); the set is embree_ref's, and the shadow rays keep its order.
+    let primary = tile_order(&primary, w, h, 8);
     let incoherent = incoherent_rays(&prepared.geometry, args.incoherent, args.seed);
     let sets = args
         .rays

@@ -10,7 +10,7 @@ use crate::camera::Camera;
 use crate::color::Color;
 use crate::intersection::Intersection;
 use crate::material::fresnel_schlick;
-use crate::ray::Ray;
+use crate::ray::{Hit, Ray};
 use crate::scene::PreparedScene;
 use rayon::prelude::*;
 
@@ -82,7 +82,7 @@ impl<'s> WhittedTracer<'s> {
             .into_par_iter()
             .map(|y| {
                 let mut counts = RayCounts::default();
-                let row = (0..w).map(|x| self.trace_pixel(x, y, &mut counts)).collect();
+                let row = self.trace_row(y, &mut counts);
                 if let Some(f) = on_row {
                     f();
                 }
@@ -96,6 +96,43 @@ impl<'s> WhittedTracer<'s> {
             counts += c;
         }
         (film, counts)
+    }
+
+    /// Row `y`: every pixel's [`Self::trace_pixel`], with the camera rays of runs of neighbouring
+    /// pixels traced together ([`PreparedScene::closest_hits`], up to 64 rays: the wide BVH's
+    /// packet path). Bitwise the same colours as pixel by pixel: each pixel's samples come from its
+    /// own random stream in the same order, the hits are the one-by-one hits, and each pixel's
+    /// sum runs over its samples in the same order.
+    pub fn trace_row(&self, y: u32, counts: &mut RayCounts) -> Vec<Color> {
+        let s = &self.settings;
+        let sampler = StratifiedSampler { n: s.samples.max(1), jitter: s.jitter };
+        let per_pixel = (sampler.n * sampler.n) as usize;
+        let run = (64 / per_pixel).max(1) as u32;
+        let mut rays: Vec<Ray> = Vec::with_capacity(run as usize * per_pixel);
+        let mut hits: Vec<Option<Hit>> = Vec::with_capacity(run as usize * per_pixel);
+        let mut row = Vec::with_capacity(s.width as usize);
+        for x0 in (0..s.width).step_by(run as usize) {
+            let x1 = (x0 + run).min(s.width);
+            rays.clear();
+            for x in x0..x1 {
+                let mut rng = PixelRng::new(s.seed, x, y);
+                sampler.for_each_sample(&mut rng, |sx, sy| {
+                    rays.push(self.camera.generate_ray(x, y, sx, sy, s.width, s.height));
+                });
+            }
+            hits.clear();
+            hits.resize(rays.len(), None);
+            self.scene.closest_hits(&rays, &mut hits);
+            counts.camera += rays.len() as u64;
+            for (ray_px, hit_px) in rays.chunks(per_pixel).zip(hits.chunks(per_pixel)) {
+                let mut sum = Color::BLACK;
+                for (r, hit) in ray_px.iter().zip(hit_px) {
+                    sum += self.shade(r, hit.as_ref(), 0, 1.0, counts);
+                }
+                row.push(sum / per_pixel as f32);
+            }
+        }
+        row
     }
 
     /// The box-filtered average of the pixel's N×N stratified samples.
@@ -124,7 +161,12 @@ impl<'s> WhittedTracer<'s> {
     /// for a non-zero mirror or Fresnel weight, secondary rays only while the path weight stays
     /// above `min_throughput` and the depth below `max_depth`.
     pub fn trace(&self, ray: &Ray, depth: u32, throughput: f32, counts: &mut RayCounts) -> Color {
-        let Some(is) = self.scene.intersect(ray) else {
+        self.shade(ray, self.scene.closest_hit(ray).as_ref(), depth, throughput, counts)
+    }
+
+    /// [`Self::trace`] for a ray whose closest hit is already known (`None`: a miss).
+    pub fn shade(&self, ray: &Ray, hit: Option<&Hit>, depth: u32, throughput: f32, counts: &mut RayCounts) -> Color {
+        let Some(is) = hit.map(|h| self.scene.intersection(ray, h)) else {
             return self.scene.scene.background;
         };
         let m = is.material;

@@ -24,7 +24,7 @@ mod traverse;
 
 use self::build::{build_bvh2, collapse, ChildRef, WideBuildError, WideNode};
 use self::leaves::LeafBlocks;
-use self::simd::{NodeRay, Scalar};
+use self::simd::{NodeRay, PacketRay, Scalar};
 use super::huge_pages::HugePageArray;
 use super::{BvhQuality, BvhStats, RayAccelerator};
 use crate::geometry::Geometry;
@@ -38,6 +38,14 @@ use crate::ray::{Hit, Ray};
 /// `fastest` traces 27 % slower on Sponza (BENCHMARKS.md, issue 7, "Build time against trace
 /// time per obvhs preset").
 pub const DEFAULT_QUALITY: BvhQuality = BvhQuality::Fast;
+
+/// Most rays traced together by [`RayAccelerator::closest_hits`].
+pub const PACKET: usize = 64;
+/// Levels of the tree a packet walks together (one interval box test per node for all its rays)
+/// before each of its rays continues alone from the subtrees the packet reached. Measured on the
+/// knot's camera rays in 8×8 tiles, 2 threads, 3 rounds (BENCHMARKS.md, issue 7): 2 levels
+/// 19.4, 3 levels 19.8, 4 levels 21.5 [15.8, 22.0], 5 levels 17.2 Mrays/s, against 15.1 one by one.
+const PACKET_LEVELS: u8 = 3;
 
 /// Entries of the traversal's fixed stack: a tree is accepted when depth × (W − 1) fits.
 pub const STACK_SIZE: usize = 256;
@@ -211,6 +219,7 @@ impl<I: TriangleIntersector> WideBvh<I> {
         let mut best: Option<Hit> = None;
         traverse::traverse::<W, T, true>(
             nodes,
+            ChildRef(0),
             &nr,
             ray.t_max,
             |first, count, t_best| {
@@ -229,6 +238,7 @@ impl<I: TriangleIntersector> WideBvh<I> {
         let mut hit = false;
         traverse::traverse::<W, T, false>(
             nodes,
+            ChildRef(0),
             &nr,
             ray.t_max,
             |first, count, _| {
@@ -238,6 +248,108 @@ impl<I: TriangleIntersector> WideBvh<I> {
             |c| self.prefetch(nodes, c),
         );
         hit
+    }
+
+    /// Closest hits of up to [`PACKET`] valid rays: the top [`PACKET_LEVELS`] levels walked once
+    /// for the packet with the interval test of [`PacketRay`] (a packet of camera rays that misses
+    /// the model's boxes costs one or a few node tests instead of one traversal per ray), then
+    /// every ray alone from each reached subtree, nearest subtree first, with its own `t_best`.
+    /// Rays that are not a packet (different origins or direction signs) go one by one. The
+    /// answers are each ray's `closest_with`: every subtree that holds a hit of a ray is visited
+    /// for it (the interval test is conservative for each ray, culling is inclusive), and the
+    /// closest hit is chosen by [`Hit::is_closer_than`], whatever the order.
+    #[inline(always)]
+    fn closest_packet_with<const W: usize, T: simd::BoxTest<W>>(
+        &self,
+        nodes: &[WideNode<W>],
+        rays: &[Ray],
+        hits: &mut [Option<Hit>],
+    ) {
+        let n = rays.len();
+        debug_assert!((1..=PACKET).contains(&n) && hits.len() == n);
+        let (o, t_min) = (rays[0].origin, rays[0].t_min);
+        if rays.iter().any(|r| r.origin != o || r.t_min != t_min) {
+            // Not a packet (e.g. incoherent rays): one by one, without the packet's set-up.
+            for (h, r) in hits.iter_mut().zip(rays) {
+                *h = self.closest_with::<W, T>(nodes, r);
+            }
+            return;
+        }
+        let mut nr = [NodeRay::new(&rays[0], self.magnitude); PACKET];
+        for (k, r) in rays.iter().enumerate().skip(1) {
+            nr[k] = NodeRay::new(r, self.magnitude);
+        }
+        let Some(packet) = PacketRay::new(&nr[..n]) else {
+            for (h, r) in hits.iter_mut().zip(rays) {
+                *h = self.closest_with::<W, T>(nodes, r);
+            }
+            return;
+        };
+        hits.fill(None);
+        let mut t_best = [0f32; PACKET];
+        for (t, r) in t_best.iter_mut().zip(rays) {
+            *t = r.t_max;
+        }
+        let mut rd: [Option<I::RayData>; PACKET] = [None; PACKET];
+        // (subtree, lower bound of its entry distance for every ray, level); depth-first, each
+        // level pops one entry and pushes at most W.
+        let mut stack = [(ChildRef(0), f32::NEG_INFINITY, 0u8); PACKET_LEVELS as usize * 8 + 1];
+        let mut sp = 1;
+        let mut t_lo = [0f32; W];
+        while sp > 0 {
+            sp -= 1;
+            let (c, entry, level) = stack[sp];
+            let t_max_all = t_best[..n].iter().fold(f32::NEG_INFINITY, |m, &t| m.max(t));
+            if entry > t_max_all {
+                continue;
+            }
+            if c.is_leaf() || level == PACKET_LEVELS {
+                for k in 0..n {
+                    if entry > t_best[k] {
+                        continue;
+                    }
+                    let (ray, hit) = (&rays[k], &mut hits[k]);
+                    let rdk = rd[k].get_or_insert_with(|| I::prepare_ray(ray));
+                    traverse::traverse::<W, T, true>(
+                        nodes,
+                        c,
+                        &nr[k],
+                        t_best[k],
+                        |first, count, tb| {
+                            self.leaves.closest(first, count.div_ceil(BLOCK_LANES as u32), ray, rdk, tb, hit);
+                            false
+                        },
+                        |ch| self.prefetch(nodes, ch),
+                    );
+                    if let Some(h) = hit {
+                        t_best[k] = h.t;
+                    }
+                }
+                continue;
+            }
+            let node = &nodes[c.0 as usize];
+            let mut m = packet.test(node, t_max_all, &mut t_lo);
+            // Push by decreasing entry bound (stable), so the nearest subtree is popped first.
+            let base = sp;
+            while m != 0 {
+                let i = m.trailing_zeros() as usize;
+                m &= m - 1;
+                let e = (ChildRef(node.child[i]), t_lo[i], level + 1);
+                let mut j = sp;
+                while j > base && stack[j - 1].1 < e.1 {
+                    stack[j] = stack[j - 1];
+                    j -= 1;
+                }
+                stack[j] = e;
+                sp += 1;
+            }
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn closest_packet_avx(&self, nodes: &[WideNode<8>], rays: &[Ray], hits: &mut [Option<Hit>]) {
+        self.closest_packet_with::<8, simd::Avx>(nodes, rays, hits)
     }
 
     /// The AVX path: the whole traversal (box tests and triangle tests) is compiled with AVX
@@ -289,6 +401,30 @@ impl<I: TriangleIntersector> RayAccelerator for WideBvh<I> {
             (Tree::W8(n), WideIsa::Avx8) => unsafe { self.closest_avx(n, ray) },
             (Tree::W4(n), _) => self.closest_with::<4, Scalar>(n, ray),
             (Tree::W8(n), _) => self.closest_with::<8, Scalar>(n, ray),
+        }
+    }
+
+    fn closest_hits(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        assert_eq!(rays.len(), hits.len());
+        // PRT_NO_PACKETS (for benchmarking): every ray alone.
+        static ONE_BY_ONE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        let np = *ONE_BY_ONE.get_or_init(|| std::env::var_os("PRT_NO_PACKETS").is_some());
+        for (rays, hits) in rays.chunks(PACKET).zip(hits.chunks_mut(PACKET)) {
+            if np || !rays.iter().all(ray_is_valid) {
+                for (h, r) in hits.iter_mut().zip(rays) {
+                    *h = self.closest_hit(r);
+                }
+                continue;
+            }
+            match (&self.tree, self.isa) {
+                #[cfg(target_arch = "x86_64")]
+                (Tree::W4(n), WideIsa::Sse4) => self.closest_packet_with::<4, simd::Sse>(n, rays, hits),
+                // SAFETY: as in `closest_hit`.
+                #[cfg(target_arch = "x86_64")]
+                (Tree::W8(n), WideIsa::Avx8) => unsafe { self.closest_packet_avx(n, rays, hits) },
+                (Tree::W4(n), _) => self.closest_packet_with::<4, Scalar>(n, rays, hits),
+                (Tree::W8(n), _) => self.closest_packet_with::<8, Scalar>(n, rays, hits),
+            }
         }
     }
 

@@ -56,6 +56,75 @@ impl NodeRay {
     }
 }
 
+/// The interval form of [`NodeRay`] for a packet of rays that share their origin, `t_min` and
+/// the signs of their direction components (so the same δ-shifted origins and the same near and
+/// far planes): per axis the range `[inv_lo, inv_hi]` of the rays' `1/d`, all of one sign.
+///
+/// Its test is conservative for every ray of the packet, bit for bit: each ray's plane distance
+/// is `fl(fl(b − o′) · inv)` with the same `fl(b − o′)` for all rays, and rounding is monotone,
+/// so `min(fl(d · inv_lo), fl(d · inv_hi)) ≤ fl(d · inv) ≤ max(…)`; a lane the packet test
+/// culls (`max` of the lower entry bounds beyond `min` of the upper exit bounds) is culled by
+/// every ray's own test (Reshetov, Soupikov, Hurley 2005, "Multi-level ray tracing algorithm",
+/// interval form of the slab test).
+#[derive(Clone, Copy, Debug)]
+pub struct PacketRay {
+    near: [usize; 3],
+    far: [usize; 3],
+    o_near: [f32; 3],
+    o_far: [f32; 3],
+    inv_lo: [f32; 3],
+    inv_hi: [f32; 3],
+    t_min: f32,
+}
+
+impl PacketRay {
+    /// The packet of `rays` (at least one), or `None` when they do not share origin, `t_min` and
+    /// direction signs.
+    pub fn new(rays: &[NodeRay]) -> Option<Self> {
+        let r0 = &rays[0];
+        let mut p = PacketRay {
+            near: r0.near,
+            far: r0.far,
+            o_near: r0.o_near,
+            o_far: r0.o_far,
+            inv_lo: r0.inv,
+            inv_hi: r0.inv,
+            t_min: r0.t_min,
+        };
+        for r in &rays[1..] {
+            if r.near != r0.near || r.o_near != r0.o_near || r.o_far != r0.o_far || r.t_min != r0.t_min {
+                return None;
+            }
+            for a in 0..3 {
+                p.inv_lo[a] = p.inv_lo[a].min(r.inv[a]);
+                p.inv_hi[a] = p.inv_hi[a].max(r.inv[a]);
+            }
+        }
+        Some(p)
+    }
+
+    /// The lanes some ray of the packet may hit, for rays whose `t_best` is at most `t_best_max`
+    /// (a superset of every such ray's [`BoxTest`] mask); `t_lo` gets a lower bound of every
+    /// ray's entry distance per lane.
+    #[inline(always)]
+    pub fn test<const W: usize>(&self, node: &WideNode<W>, t_best_max: f32, t_lo: &mut [f32; W]) -> u32 {
+        let b = &node.bounds;
+        let mut mask = 0;
+        for i in 0..W {
+            let (mut tn, mut tf) = (self.t_min, t_best_max);
+            for a in 0..3 {
+                let dn = b[self.near[a]][i] - self.o_near[a];
+                let df = b[self.far[a]][i] - self.o_far[a];
+                tn = tn.max((dn * self.inv_lo[a]).min(dn * self.inv_hi[a]));
+                tf = tf.min((df * self.inv_lo[a]).max(df * self.inv_hi[a]));
+            }
+            t_lo[i] = tn;
+            mask |= ((tn <= tf) as u32) << i;
+        }
+        mask
+    }
+}
+
 /// A way to test the `W` child boxes of a node: returns the mask of children whose enlarged box
 /// overlaps `[t_min, t_best]` and writes every lane's entry distance to `t_near`.
 pub trait BoxTest<const W: usize> {

@@ -7,7 +7,7 @@ use super::build::{ChildRef, WideNode};
 use super::simd::{BoxTest, NodeRay};
 use super::STACK_SIZE;
 
-/// Walks `nodes` (`nodes[0]` the root) with the box test `T`. `leaf(first_slot, count, &mut t_best)`
+/// Walks the subtree `start` of `nodes` (`ChildRef(0)`: the whole tree) with the box test `T`. `leaf(first_slot, count, &mut t_best)`
 /// tests a leaf, may lower `t_best`, and returns true to stop (any-hit). Subtrees are visited when
 /// their box is entered no later than `t_best` (inclusive, as in [`crate::accel::traverse`]: an
 /// equal-`t` hit with a smaller primitive index must still be found).
@@ -26,6 +26,7 @@ use super::STACK_SIZE;
 #[inline(always)]
 pub fn traverse<const W: usize, T: BoxTest<W>, const ORDERED: bool>(
     nodes: &[WideNode<W>],
+    start: ChildRef,
     ray: &NodeRay,
     mut t_best: f32,
     mut leaf: impl FnMut(u32, u32, &mut f32) -> bool,
@@ -36,7 +37,7 @@ pub fn traverse<const W: usize, T: BoxTest<W>, const ORDERED: bool>(
     }
     let mut stack: [MaybeUninit<(ChildRef, f32)>; STACK_SIZE] = [const { MaybeUninit::uninit() }; STACK_SIZE];
     let mut sp = 0usize;
-    let mut current = ChildRef(0);
+    let mut current = start;
     let mut t_near = [0f32; W];
     loop {
         if !current.is_leaf() {
