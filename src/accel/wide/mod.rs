@@ -4,9 +4,15 @@
 //! Why: a BVH2 step tests two boxes and touches one or two cache lines for one level of the tree;
 //! a wide node tests 4 or 8 boxes in the same few instructions and skips one or two levels
 //! (Wald, Benthin, Boulos 2008, "Getting rid of packets"; Embree's BVH4/BVH8). The tree itself is
-//! still obvhs's ([`build::build_bvh2`]); the leaves, the layout and the traversal are ours:
-//! leaves of at most 4 primitives in SoA blocks tested together (`leaves.rs`), closest-hit
-//! queries visiting hit children nearest first, any-hit queries in lane order.
+//! still obvhs's ([`build::build_bvh2`]); the collapse, the leaves, the layout and the traversal
+//! are ours: an SAH-optimal collapse ([`build::collapse`]), leaves of one or two SoA blocks of 4
+//! triangles tested together (`leaves.rs`), node and leaf arrays on huge pages
+//! ([`super::huge_pages`]), closest-hit queries visiting hit children nearest first, any-hit
+//! queries in lane order, and packets of camera rays (up to [`PACKET`] rays from one origin,
+//! [`RayAccelerator::closest_hits`]) walking the top of the tree together.
+//!
+//! `PRT_WIDE_ISA=scalar4|scalar8|sse4|avx8` and `PRT_NO_PACKETS=1` (environment, for
+//! benchmarking) force an instruction set and turn the packet path off.
 //!
 //! The identical-hits contract holds as for [`super::BvhAccelerator`]: the node test is the
 //! BVH2 traversal's conservative slab test lane by lane ([`simd`]), culling is inclusive, a leaf's
