@@ -128,8 +128,8 @@ pub struct Collapsed<const W: usize> {
 
 impl<const W: usize> Collapsed<W> {
     /// The tree's SAH cost in Embree's convention (its `verbose=2` statistics): every node's and
-    /// leaf's surface area relative to the root's, times [`NODE_COST`] for a node and
-    /// [`BLOCK_COST`] per block for a leaf. Embree's BVH8 of the 1 M-triangle knot: 32.7.
+    /// leaf's surface area relative to the root's, times `NODE_COST` for a node and
+    /// `BLOCK_COST` per block for a leaf. Embree's BVH8 of the 1 M-triangle knot: 32.7.
     pub fn sah(&self) -> f32 {
         let area = |b: [[f32; 3]; 2]| {
             let d = [b[1][0] - b[0][0], b[1][1] - b[0][1], b[1][2] - b[0][2]];
@@ -298,7 +298,7 @@ pub const MAX_LEAF_PRIMS: u32 = 2 * BLOCK_LANES as u32;
 
 /// Collapses an uncollapsed BVH2 (`nodes[0]` the root, leaf primitives in `primitive_indices`)
 /// into `W`-wide nodes in depth-first order, choosing for every wide node the set of BVH2
-/// descendants that minimises the SAH ([`plan_subtree`]): leaves of up to [`MAX_LEAF_PRIMS`]
+/// descendants that minimises the SAH (`plan_subtree`): leaves of up to [`MAX_LEAF_PRIMS`]
 /// primitives in blocks of [`BLOCK_LANES`], costed per block (a block costs about the same for 1
 /// to 4 triangles). A root that is best as a leaf becomes a root with one leaf child.
 pub fn collapse<const W: usize>(nodes: &[Bvh2Node], primitive_indices: &[u32]) -> Result<Collapsed<W>, WideBuildError> {
