@@ -6,6 +6,7 @@ use super::adaptive::AdaptiveSettings;
 use super::film::Film;
 use super::sampler::{PixelRng, StratifiedSampler};
 use super::stats::RayCounts;
+use crate::accel::wide::PACKET;
 use crate::camera::Camera;
 use crate::color::Color;
 use crate::intersection::Intersection;
@@ -99,15 +100,15 @@ impl<'s> WhittedTracer<'s> {
     }
 
     /// Row `y`: every pixel's [`Self::trace_pixel`], with the camera rays of runs of neighbouring
-    /// pixels traced together ([`PreparedScene::closest_hits`], up to 64 rays: the wide BVH's
-    /// packet path). Bitwise the same colours as pixel by pixel: each pixel's samples come from its
+    /// pixels traced together ([`PreparedScene::closest_hits`], up to [`PACKET`] rays: the wide
+    /// BVH's packet path). Bitwise the same colours as pixel by pixel: each pixel's samples come from its
     /// own random stream in the same order, the hits are the one-by-one hits, and each pixel's
     /// sum runs over its samples in the same order.
     pub fn trace_row(&self, y: u32, counts: &mut RayCounts) -> Vec<Color> {
         let s = &self.settings;
         let sampler = StratifiedSampler { n: s.samples.max(1), jitter: s.jitter };
         let per_pixel = (sampler.n * sampler.n) as usize;
-        let run = (64 / per_pixel).max(1) as u32;
+        let run = (PACKET / per_pixel).max(1) as u32;
         let mut rays: Vec<Ray> = Vec::with_capacity(run as usize * per_pixel);
         let mut hits: Vec<Option<Hit>> = Vec::with_capacity(run as usize * per_pixel);
         let mut row = Vec::with_capacity(s.width as usize);

@@ -43,6 +43,11 @@ impl<const W: usize> WideNode<W> {
         let (lo, hi) = ([f32::INFINITY; W], [f32::NEG_INFINITY; W]);
         WideNode { bounds: [lo, hi, lo, hi, lo, hi], child: [0; W] }
     };
+
+    /// The lanes that hold a child (unused ones keep the empty box).
+    fn used_lanes(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..W).filter(|&i| self.bounds[0][i] <= self.bounds[1][i])
+    }
 }
 
 /// A child reference packed in 32 bits: bit 31 set = a leaf with `count − 1` in bits 27..31 and
@@ -127,6 +132,11 @@ pub struct Collapsed<const W: usize> {
 }
 
 impl<const W: usize> Collapsed<W> {
+    /// Leaf children over all nodes.
+    pub fn leaf_count(&self) -> usize {
+        self.nodes.iter().map(|n| n.used_lanes().filter(|&i| ChildRef(n.child[i]).is_leaf()).count()).sum()
+    }
+
     /// The tree's SAH cost in Embree's convention (its `verbose=2` statistics): every node's and
     /// leaf's surface area relative to the root's, times `NODE_COST` for a node and
     /// `BLOCK_COST` per block for a leaf. Embree's BVH8 of the 1 M-triangle knot: 32.7.
@@ -140,7 +150,7 @@ impl<const W: usize> Collapsed<W> {
         };
         let node_box = |n: &WideNode<W>| {
             let mut b = [[f32::INFINITY; 3], [f32::NEG_INFINITY; 3]];
-            for i in (0..W).filter(|&i| n.bounds[0][i] <= n.bounds[1][i]) {
+            for i in n.used_lanes() {
                 let l = lane_box(n, i);
                 for a in 0..3 {
                     b[0][a] = b[0][a].min(l[0][a]);
@@ -157,7 +167,7 @@ impl<const W: usize> Collapsed<W> {
         let mut sum = 0f64;
         for n in &self.nodes {
             sum += area(node_box(n)) as f64 * NODE_COST as f64;
-            for i in (0..W).filter(|&i| n.bounds[0][i] <= n.bounds[1][i]) {
+            for i in n.used_lanes() {
                 let r = ChildRef(n.child[i]);
                 if r.is_leaf() {
                     let blocks = r.slots().1.div_ceil(BLOCK_LANES as u32);

@@ -151,22 +151,21 @@ impl<I: TriangleIntersector> WideBvh<I> {
             _ => WideIsa::Scalar4,
         };
         let b = build_bvh2(geometry, quality);
-        let (tree, depth, nodes, sah, leaf_prims, blocks) = match isa.width() {
+        let (tree, depth, nodes, leaf_count, sah, leaf_prims, blocks) = match isa.width() {
             4 => {
                 let c = collapse::<4>(&b.bvh2.nodes, &b.bvh2.primitive_indices)?;
-                let (len, sah) = (c.nodes.len(), c.sah());
-                (Tree::W4(HugePageArray::from_slice(&c.nodes)), c.depth, len, sah, c.leaf_prims, c.blocks)
+                let (len, leaves, sah) = (c.nodes.len(), c.leaf_count(), c.sah());
+                (Tree::W4(HugePageArray::from_slice(&c.nodes)), c.depth, len, leaves, sah, c.leaf_prims, c.blocks)
             }
             _ => {
                 let c = collapse::<8>(&b.bvh2.nodes, &b.bvh2.primitive_indices)?;
-                let (len, sah) = (c.nodes.len(), c.sah());
-                (Tree::W8(HugePageArray::from_slice(&c.nodes)), c.depth, len, sah, c.leaf_prims, c.blocks)
+                let (len, leaves, sah) = (c.nodes.len(), c.leaf_count(), c.sah());
+                (Tree::W8(HugePageArray::from_slice(&c.nodes)), c.depth, len, leaves, sah, c.leaf_prims, c.blocks)
             }
         };
         if depth * (isa.width() - 1) + 1 > STACK_SIZE {
             return Err(WideBuildError::TooDeep { depth });
         }
-        let leaf_count = count_leaves(&tree);
         let leaves = LeafBlocks::new(geometry, &leaf_prims, &blocks, &b.tri_ids, &b.sphere_ids);
         let stats = BvhStats {
             nodes,
@@ -273,19 +272,19 @@ impl<I: TriangleIntersector> WideBvh<I> {
     ) {
         let n = rays.len();
         debug_assert!((1..=PACKET).contains(&n) && hits.len() == n);
-        let (o, t_min) = (rays[0].origin, rays[0].t_min);
-        if rays.iter().any(|r| r.origin != o || r.t_min != t_min) {
-            // Not a packet (e.g. incoherent rays): one by one, without the packet's set-up.
-            for (h, r) in hits.iter_mut().zip(rays) {
-                *h = self.closest_with::<W, T>(nodes, r);
-            }
-            return;
-        }
         let mut nr = [NodeRay::new(&rays[0], self.magnitude); PACKET];
-        for (k, r) in rays.iter().enumerate().skip(1) {
-            nr[k] = NodeRay::new(r, self.magnitude);
-        }
-        let Some(packet) = PacketRay::new(&nr[..n]) else {
+        let (o, t_min) = (rays[0].origin, rays[0].t_min);
+        // Different origins (e.g. incoherent rays) are told apart before the per-ray set-up.
+        let packet = if rays.iter().all(|r| r.origin == o && r.t_min == t_min) {
+            for (k, r) in rays.iter().enumerate().skip(1) {
+                nr[k] = NodeRay::new(r, self.magnitude);
+            }
+            PacketRay::new(&nr[..n])
+        } else {
+            None
+        };
+        let Some(packet) = packet else {
+            // Not a packet: one by one.
             for (h, r) in hits.iter_mut().zip(rays) {
                 *h = self.closest_with::<W, T>(nodes, r);
             }
@@ -371,20 +370,6 @@ impl<I: TriangleIntersector> WideBvh<I> {
     #[target_feature(enable = "avx")]
     fn occluded_avx(&self, nodes: &[WideNode<8>], ray: &Ray) -> bool {
         self.occluded_with::<8, simd::Avx>(nodes, ray)
-    }
-}
-
-/// Leaf children of all nodes.
-fn count_leaves(tree: &Tree) -> usize {
-    fn count<const W: usize>(nodes: &[WideNode<W>]) -> usize {
-        let lanes = |n: &WideNode<W>| {
-            (0..W).filter(|&i| n.bounds[0][i] <= n.bounds[1][i] && ChildRef(n.child[i]).is_leaf()).count()
-        };
-        nodes.iter().map(lanes).sum()
-    }
-    match tree {
-        Tree::W4(n) => count(n),
-        Tree::W8(n) => count(n),
     }
 }
 

@@ -68,29 +68,18 @@ impl NodeRay {
 /// interval form of the slab test).
 #[derive(Clone, Copy, Debug)]
 pub struct PacketRay {
-    near: [usize; 3],
-    far: [usize; 3],
-    o_near: [f32; 3],
-    o_far: [f32; 3],
+    /// The first ray's constants: the planes, shifted origins and `t_min` every ray shares.
+    shared: NodeRay,
     inv_lo: [f32; 3],
     inv_hi: [f32; 3],
-    t_min: f32,
 }
 
 impl PacketRay {
     /// The packet of `rays` (at least one), or `None` when they do not share origin, `t_min` and
     /// direction signs.
     pub fn new(rays: &[NodeRay]) -> Option<Self> {
-        let r0 = &rays[0];
-        let mut p = PacketRay {
-            near: r0.near,
-            far: r0.far,
-            o_near: r0.o_near,
-            o_far: r0.o_far,
-            inv_lo: r0.inv,
-            inv_hi: r0.inv,
-            t_min: r0.t_min,
-        };
+        let r0 = rays[0];
+        let mut p = PacketRay { shared: r0, inv_lo: r0.inv, inv_hi: r0.inv };
         for r in &rays[1..] {
             if r.near != r0.near || r.o_near != r0.o_near || r.o_far != r0.o_far || r.t_min != r0.t_min {
                 return None;
@@ -108,13 +97,13 @@ impl PacketRay {
     /// ray's entry distance per lane.
     #[inline(always)]
     pub fn test<const W: usize>(&self, node: &WideNode<W>, t_best_max: f32, t_lo: &mut [f32; W]) -> u32 {
-        let b = &node.bounds;
+        let (b, r) = (&node.bounds, &self.shared);
         let mut mask = 0;
         for i in 0..W {
-            let (mut tn, mut tf) = (self.t_min, t_best_max);
+            let (mut tn, mut tf) = (r.t_min, t_best_max);
             for a in 0..3 {
-                let dn = b[self.near[a]][i] - self.o_near[a];
-                let df = b[self.far[a]][i] - self.o_far[a];
+                let dn = b[r.near[a]][i] - r.o_near[a];
+                let df = b[r.far[a]][i] - r.o_far[a];
                 tn = tn.max((dn * self.inv_lo[a]).min(dn * self.inv_hi[a]));
                 tf = tf.min((df * self.inv_lo[a]).max(df * self.inv_hi[a]));
             }
