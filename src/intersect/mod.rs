@@ -3,6 +3,7 @@
 //! An intersector is chosen once per render; accelerators are generic over it, so the inner loop
 //! calls a concrete, inlinable function (no dynamic dispatch per triangle test).
 
+mod lane_mask;
 mod moller;
 mod plane;
 mod watertight;
@@ -74,16 +75,6 @@ pub(crate) fn lanes(f: impl Fn(usize) -> f32) -> Lanes {
         *o = f(k);
     }
     out
-}
-
-/// The bit mask of the lanes where `f` holds.
-#[inline(always)]
-pub(crate) fn mask(f: impl Fn(usize) -> bool) -> u32 {
-    let mut m = 0;
-    for k in 0..BLOCK_LANES {
-        m |= (f(k) as u32) << k;
-    }
-    m
 }
 
 /// The three vertices of up to [`BLOCK_LANES`] triangles in SoA (`v[vertex][axis][lane]`); unused

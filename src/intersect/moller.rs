@@ -1,6 +1,7 @@
 //! Möller–Trumbore: the Cramer's-rule ray–triangle test.
 
-use super::{lanes, mask, Lanes, TriangleIntersector, BLOCK_LANES};
+use super::lane_mask::F4;
+use super::{lanes, Lanes, TriangleIntersector, BLOCK_LANES};
 use crate::ray::Ray;
 use glam::Vec3A;
 
@@ -122,11 +123,12 @@ impl TriangleIntersector for MollerTrumbore {
         ];
         let w = lanes(|k| (d.x * q[0][k] + d.y * q[1][k] + d.z * q[2][k]) * inv[k]);
         let t = lanes(|k| (e2[0][k] * q[0][k] + e2[1][k] * q[1][k] + e2[2][k] * q[2][k]) * inv[k]);
-        mask(|k| {
-            let det_ok = (det[k] != 0.0) & det[k].is_finite();
-            let v_ok = (v[k] >= 0.0) & (v[k] <= 1.0);
-            let w_ok = (w[k] >= 0.0) & (v[k] + w[k] <= 1.0);
-            det_ok & v_ok & w_ok & (t[k] >= ray.t_min) & (t[k] <= t_max)
-        })
+        let vw = lanes(|k| v[k] + w[k]);
+        let (det, v, w, vw, t) = (F4::load(&det), F4::load(&v), F4::load(&w), F4::load(&vw), F4::load(&t));
+        let (zero, one) = (F4::splat(0.0), F4::splat(1.0));
+        let det_ok = det.ne(zero) & det.is_finite();
+        let v_ok = v.ge(zero) & v.le(one);
+        let w_ok = w.ge(zero) & vw.le(one);
+        (det_ok & v_ok & w_ok & t.ge(F4::splat(ray.t_min)) & t.le(F4::splat(t_max))).bits()
     }
 }

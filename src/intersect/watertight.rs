@@ -1,6 +1,7 @@
 //! The watertight ray–triangle test of Woop, Benthin and Wald 2013.
 
-use super::{lanes, mask, Lanes, TriangleIntersector, VertexBlock, BLOCK_LANES};
+use super::lane_mask::F4;
+use super::{lanes, Lanes, TriangleIntersector, VertexBlock, BLOCK_LANES};
 use crate::ray::Ray;
 use glam::Vec3A;
 
@@ -186,12 +187,12 @@ impl TriangleIntersector for Watertight {
         let w = lanes(|k| bb[0][k] * a[1][k] - bb[1][k] * a[0][k]);
         let det = lanes(|k| u[k] + v[k] + w[k]);
         let t = lanes(|k| (u[k] * a[2][k] + v[k] * bb[2][k] + w[k] * c[2][k]) * (1.0 / det[k]));
-        mask(|k| {
-            let zero = (u[k] == 0.0) | (v[k] == 0.0) | (w[k] == 0.0);
-            let mixed = ((u[k] < 0.0) | (v[k] < 0.0) | (w[k] < 0.0)) & ((u[k] > 0.0) | (v[k] > 0.0) | (w[k] > 0.0));
-            let det_ok = (det[k] != 0.0) & det[k].is_finite();
-            zero | (!mixed & det_ok & (t[k] >= ray.t_min) & (t[k] <= t_max))
-        })
+        let (u, v, w, det, t) = (F4::load(&u), F4::load(&v), F4::load(&w), F4::load(&det), F4::load(&t));
+        let z = F4::splat(0.0);
+        let zero = u.eq(z) | v.eq(z) | w.eq(z);
+        let mixed = (u.lt(z) | v.lt(z) | w.lt(z)) & (u.gt(z) | v.gt(z) | w.gt(z));
+        let det_ok = det.ne(z) & det.is_finite();
+        (zero | (!mixed & det_ok & t.ge(F4::splat(ray.t_min)) & t.le(F4::splat(t_max)))).bits()
     }
 }
 

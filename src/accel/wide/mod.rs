@@ -227,10 +227,12 @@ impl<I: TriangleIntersector> WideBvh<I> {
             ChildRef(0),
             &nr,
             ray.t_max,
+            #[inline(always)]
             |first, count, t_best| {
                 self.leaves.closest(first, count.div_ceil(BLOCK_LANES as u32), ray, &rd, t_best, &mut best);
                 false
             },
+            #[inline(always)]
             |c| self.prefetch(nodes, c),
         );
         best
@@ -246,10 +248,12 @@ impl<I: TriangleIntersector> WideBvh<I> {
             ChildRef(0),
             &nr,
             ray.t_max,
+            #[inline(always)]
             |first, count, _| {
                 hit = self.leaves.any(first, count.div_ceil(BLOCK_LANES as u32), ray, &rd);
                 hit
             },
+            #[inline(always)]
             |c| self.prefetch(nodes, c),
         );
         hit
@@ -320,10 +324,12 @@ impl<I: TriangleIntersector> WideBvh<I> {
                         c,
                         &nr[k],
                         t_best[k],
+                        #[inline(always)]
                         |first, count, tb| {
                             self.leaves.closest(first, count.div_ceil(BLOCK_LANES as u32), ray, rdk, tb, hit);
                             false
                         },
+                        #[inline(always)]
                         |ch| self.prefetch(nodes, ch),
                     );
                     if let Some(h) = hit {
