@@ -120,6 +120,16 @@ impl WideIsa {
     }
 }
 
+thread_local! {
+    /// This thread's last occluding leaf: (the tree's [`WideBvh::id`], the leaf's `ChildRef`).
+    /// A `Cell` of plain integers per thread: no lock, no allocation per ray.
+    static LAST_OCCLUDER: std::cell::Cell<(u64, u32)> = const { std::cell::Cell::new((u64::MAX, 0)) };
+}
+
+/// Source of [`WideBvh::id`]: a tree's id is never reused, so a thread's cached leaf cannot be
+/// taken for a leaf of another tree.
+static NEXT_TREE_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
 enum Tree {
     W4(HugePageArray<WideNode<4>>),
     W8(HugePageArray<WideNode<8>>),
@@ -134,6 +144,11 @@ pub struct WideBvh<I: TriangleIntersector> {
     magnitude: f32,
     quality: BvhQuality,
     stats: BvhStats,
+    /// Unique per build (keys [`LAST_OCCLUDER`]).
+    id: u64,
+    /// Whether occluded queries try the last occluding leaf first (`PRT_NO_SHADOW_CACHE` turns it
+    /// off, for benchmarking).
+    shadow_cache: bool,
 }
 
 impl<I: TriangleIntersector> WideBvh<I> {
@@ -175,7 +190,9 @@ impl<I: TriangleIntersector> WideBvh<I> {
             sah: Some(sah),
             core_build: b.core_build,
         };
-        Ok(WideBvh { tree, isa, leaves, magnitude: b.magnitude, quality, stats })
+        let id = NEXT_TREE_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let shadow_cache = std::env::var_os("PRT_NO_SHADOW_CACHE").is_none();
+        Ok(WideBvh { tree, isa, leaves, magnitude: b.magnitude, quality, stats, id, shadow_cache })
     }
 
     /// The instruction set in use.
@@ -238,9 +255,22 @@ impl<I: TriangleIntersector> WideBvh<I> {
         best
     }
 
+    /// Any hit in `[t_min, t_max]`. The leaf that answered this thread's last occluded query on
+    /// this tree is tested first ([`LAST_OCCLUDER`]): consecutive shadow rays towards one light
+    /// from neighbouring points are mostly blocked by the same few triangles (the "shadow cache"
+    /// of Haines and Greenberg 1986, "The light buffer"), and one leaf test is much cheaper than a
+    /// traversal from the root. The answer is the same either way: a hit in that leaf is a hit of
+    /// the ray, found by the same exact test, and a miss there falls through to the full query.
     #[inline(always)]
     fn occluded_with<const W: usize, T: simd::BoxTest<W>>(&self, nodes: &[WideNode<W>], ray: &Ray) -> bool {
         let rd = I::prepare_ray(ray);
+        let (tree, last) = LAST_OCCLUDER.get();
+        if tree == self.id && self.shadow_cache {
+            let (first, count) = ChildRef(last).slots();
+            if self.leaves.any(first, count.div_ceil(BLOCK_LANES as u32), ray, &rd) {
+                return true;
+            }
+        }
         let nr = NodeRay::new(ray, self.magnitude);
         let mut hit = false;
         traverse::traverse::<W, T, false>(
@@ -251,6 +281,9 @@ impl<I: TriangleIntersector> WideBvh<I> {
             #[inline(always)]
             |first, count, _| {
                 hit = self.leaves.any(first, count.div_ceil(BLOCK_LANES as u32), ray, &rd);
+                if hit && self.shadow_cache {
+                    LAST_OCCLUDER.set((self.id, ChildRef::leaf(first, count).0));
+                }
                 hit
             },
             #[inline(always)]
@@ -438,5 +471,84 @@ impl<I: TriangleIntersector> RayAccelerator for WideBvh<I> {
             (Tree::W4(n), _) => self.occluded_with::<4, Scalar>(n, ray),
             (Tree::W8(n), _) => self.occluded_with::<8, Scalar>(n, ray),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::accel::ListAccelerator;
+    use crate::intersect::{MollerTrumbore, Watertight};
+    use glam::Vec3A;
+
+    /// A ground of 2×2-unit quads and, above it, a sparse grid of small occluders; shadow rays from
+    /// a raster of ground points towards a light, in row order (as the tracer and the bench send
+    /// them), with every other ray repeated and some rays aimed past the occluders.
+    fn shadow_scene() -> (Geometry, Vec<Ray>) {
+        let mut triangles = Vec::new();
+        for i in 0..20 {
+            for j in 0..20 {
+                let (x, z) = (i as f32 * 2.0 - 20.0, j as f32 * 2.0 - 20.0);
+                let [a, b, c, d] = [
+                    Vec3A::new(x, 0.0, z),
+                    Vec3A::new(x + 2.0, 0.0, z),
+                    Vec3A::new(x + 2.0, 0.0, z + 2.0),
+                    Vec3A::new(x, 0.0, z + 2.0),
+                ];
+                triangles.push([a, b, c]);
+                triangles.push([a, c, d]);
+                if (i + j) % 2 == 0 {
+                    let y = 3.0 + (i % 4) as f32;
+                    triangles.push([Vec3A::new(x, y, z), Vec3A::new(x + 2.5, y, z), Vec3A::new(x, y + 0.2, z + 2.5)]);
+                }
+            }
+        }
+        let light = Vec3A::new(1.0, 30.0, -2.0);
+        let mut rays = Vec::new();
+        for j in 0..60 {
+            for i in 0..60 {
+                let p = Vec3A::new(i as f32 * 0.66 - 19.7, 1e-3, j as f32 * 0.66 - 19.7);
+                let d = light - p;
+                let r = Ray::with_range(p, d.normalize(), 0.0, d.length());
+                rays.push(r);
+                if i % 2 == 0 {
+                    rays.push(r);
+                }
+            }
+        }
+        (Geometry { triangles, spheres: Vec::new() }, rays)
+    }
+
+    fn shadow_cache_answers_equal_the_list<I: TriangleIntersector>() {
+        let (geometry, rays) = shadow_scene();
+        let list = ListAccelerator::<I>::build(&geometry);
+        for isa in WideIsa::ALL {
+            let mut cached = WideBvh::<I>::build_with(&geometry, BvhQuality::Fast, isa).unwrap();
+            cached.shadow_cache = true;
+            let mut plain = WideBvh::<I>::build_with(&geometry, BvhQuality::Fast, isa).unwrap();
+            plain.shadow_cache = false;
+            let want: Vec<bool> = rays.iter().map(|r| list.occluded(r)).collect();
+            for (r, &w) in rays.iter().zip(&want) {
+                assert_eq!(plain.occluded(r), w, "{isa:?} {r}");
+            }
+            assert_ne!(LAST_OCCLUDER.get().0, plain.id, "a tree without the cache must not fill it");
+            for (r, &w) in rays.iter().zip(&want) {
+                assert_eq!(cached.occluded(r), w, "{isa:?} {r}");
+                if w {
+                    assert_eq!(LAST_OCCLUDER.get().0, cached.id, "{isa:?} {r}: the occluder was not cached");
+                }
+            }
+            let occluded = want.iter().filter(|&&w| w).count();
+            assert!(occluded > rays.len() / 10 && occluded < rays.len() * 9 / 10, "{occluded} of {}", rays.len());
+        }
+    }
+
+    /// The last-occluder cache changes no answer: shadow rays in raster order, each repeated ray
+    /// answered from the cache, and unoccluded rays after occluded ones (the cached leaf misses and
+    /// the query falls through), for two intersectors and every instruction set.
+    #[test]
+    fn shadow_cache_answers_equal_the_list_answers() {
+        shadow_cache_answers_equal_the_list::<Watertight>();
+        shadow_cache_answers_equal_the_list::<MollerTrumbore>();
     }
 }
