@@ -8,11 +8,13 @@
 //! are ours: an SAH-optimal collapse ([`build::collapse`]), leaves of one or two SoA blocks of 4
 //! triangles tested together (`leaves.rs`), node and leaf arrays on huge pages
 //! ([`super::huge_pages`]), closest-hit queries visiting hit children nearest first, any-hit
-//! queries in lane order, and packets of camera rays (up to [`PACKET`] rays from one origin,
-//! [`RayAccelerator::closest_hits`]) walking the top of the tree together.
+//! queries in lane order after this thread's last occluding leaf (a shadow cache), and packets
+//! of camera rays (up to [`PACKET`] rays from one origin, [`RayAccelerator::closest_hits`])
+//! walking the top of the tree together.
 //!
-//! `PRT_WIDE_ISA=scalar4|scalar8|sse4|avx8` and `PRT_NO_PACKETS=1` (environment, for
-//! benchmarking) force an instruction set and turn the packet path off.
+//! `PRT_WIDE_ISA=scalar4|scalar8|sse4|avx8`, `PRT_NO_PACKETS=1` and `PRT_NO_SHADOW_CACHE=1`
+//! (environment, for benchmarking) force an instruction set, turn the packet path off and turn
+//! the shadow cache off.
 //!
 //! The identical-hits contract holds as for [`super::BvhAccelerator`]: the node test is the
 //! BVH2 traversal's conservative slab test lane by lane ([`simd`]), culling is inclusive, a leaf's
