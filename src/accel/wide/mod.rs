@@ -8,7 +8,7 @@
 //! are ours: an SAH-optimal collapse ([`build::collapse`]), leaves of one or two SoA blocks of 4
 //! triangles tested together (`leaves.rs`), node and leaf arrays on huge pages
 //! ([`super::huge_pages`]), closest-hit queries visiting hit children nearest first, any-hit
-//! queries in lane order after this thread's last occluding leaf (a shadow cache), and packets
+//! queries in lane order after the subtree of this thread's last occluder (a shadow cache), and packets
 //! of camera rays (up to [`PACKET`] rays from one origin, [`RayAccelerator::closest_hits`])
 //! walking the top of the tree together.
 //!
@@ -123,7 +123,8 @@ impl WideIsa {
 }
 
 thread_local! {
-    /// This thread's last occluding leaf: (the tree's [`WideBvh::id`], the leaf's `ChildRef`).
+    /// This thread's last occluder: (the tree's [`WideBvh::id`], the index of the inner node its
+    /// leaf hangs from).
     /// A `Cell` of plain integers per thread: no lock, no allocation per ray.
     static LAST_OCCLUDER: std::cell::Cell<(u64, u32)> = const { std::cell::Cell::new((u64::MAX, 0)) };
 }
@@ -241,7 +242,7 @@ impl<I: TriangleIntersector> WideBvh<I> {
         let rd = I::prepare_ray(ray);
         let nr = NodeRay::new(ray, self.magnitude);
         let mut best: Option<Hit> = None;
-        traverse::traverse::<W, T, true>(
+        traverse::traverse::<W, T>(
             nodes,
             ChildRef(0),
             &nr,
@@ -257,41 +258,52 @@ impl<I: TriangleIntersector> WideBvh<I> {
         best
     }
 
-    /// Any hit in `[t_min, t_max]`. The leaf that answered this thread's last occluded query on
-    /// this tree is tested first ([`LAST_OCCLUDER`]): consecutive shadow rays towards one light
-    /// from neighbouring points are mostly blocked by the same few triangles (the "shadow cache"
-    /// of Haines and Greenberg 1986, "The light buffer"), and one leaf test is much cheaper than a
-    /// traversal from the root. The answer is the same either way: a hit in that leaf is a hit of
-    /// the ray, found by the same exact test, and a miss there falls through to the full query.
+    /// Any hit in `[t_min, t_max]`. The subtree of the node whose leaf answered this thread's last
+    /// occluded query on this tree is searched first ([`LAST_OCCLUDER`]): consecutive shadow rays
+    /// towards one light from neighbouring points are mostly blocked by nearby triangles (the
+    /// "shadow cache" of Haines and Greenberg 1986, "The light buffer"), and one node's subtree is
+    /// much cheaper to search than the tree from its root. The answer is the same either way: a
+    /// hit there is a hit of the ray, found by the same exact test, and a miss falls through to the
+    /// full query. Why the leaf's parent node: caching the leaf alone gained 14 % on the bunny's
+    /// shadow rays and nothing on the knot, whose triangles are smaller than a pixel's footprint;
+    /// the parent (up to 8 leaves) gains on both, the grandparent less (BENCHMARKS.md, issue 7).
     #[inline(always)]
     fn occluded_with<const W: usize, T: simd::BoxTest<W>>(&self, nodes: &[WideNode<W>], ray: &Ray) -> bool {
         let rd = I::prepare_ray(ray);
+        let nr = NodeRay::new(ray, self.magnitude);
+        let any = |first: u32, count: u32| self.leaves.any(first, count.div_ceil(BLOCK_LANES as u32), ray, &rd);
         let (tree, last) = LAST_OCCLUDER.get();
         if tree == self.id && self.shadow_cache {
-            let (first, count) = ChildRef(last).slots();
-            if self.leaves.any(first, count.div_ceil(BLOCK_LANES as u32), ray, &rd) {
+            let hit = traverse::traverse_any::<W, T>(
+                nodes,
+                ChildRef(last),
+                &nr,
+                ray.t_max,
+                #[inline(always)]
+                |first, count, _| any(first, count),
+                #[inline(always)]
+                |c| self.prefetch(nodes, c),
+            );
+            if hit {
                 return true;
             }
         }
-        let nr = NodeRay::new(ray, self.magnitude);
-        let mut hit = false;
-        traverse::traverse::<W, T, false>(
+        traverse::traverse_any::<W, T>(
             nodes,
             ChildRef(0),
             &nr,
             ray.t_max,
             #[inline(always)]
-            |first, count, _| {
-                hit = self.leaves.any(first, count.div_ceil(BLOCK_LANES as u32), ray, &rd);
+            |first, count, parent| {
+                let hit = any(first, count);
                 if hit && self.shadow_cache {
-                    LAST_OCCLUDER.set((self.id, ChildRef::leaf(first, count).0));
+                    LAST_OCCLUDER.set((self.id, parent));
                 }
                 hit
             },
             #[inline(always)]
             |c| self.prefetch(nodes, c),
-        );
-        hit
+        )
     }
 
     /// Closest hits of up to [`PACKET`] valid rays: the top [`PACKET_LEVELS`] levels walked once
@@ -354,7 +366,7 @@ impl<I: TriangleIntersector> WideBvh<I> {
                     }
                     let (ray, hit) = (&rays[k], &mut hits[k]);
                     let rdk = rd[k].get_or_insert_with(|| I::prepare_ray(ray));
-                    traverse::traverse::<W, T, true>(
+                    traverse::traverse::<W, T>(
                         nodes,
                         c,
                         &nr[k],

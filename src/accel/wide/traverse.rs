@@ -8,7 +8,7 @@ use super::simd::{BoxTest, NodeRay};
 use super::STACK_SIZE;
 
 /// Walks the subtree `start` of `nodes` (`ChildRef(0)`: the whole tree) with the box test `T`. `leaf(first_slot, count, &mut t_best)`
-/// tests a leaf, may lower `t_best`, and returns true to stop (any-hit). Subtrees are visited when
+/// tests a leaf, may lower `t_best`, and returns true to stop. Subtrees are visited when
 /// their box is entered no later than `t_best` (inclusive, as in [`crate::accel::traverse`]: an
 /// equal-`t` hit with a smaller primitive index must still be found).
 ///
@@ -20,11 +20,9 @@ use super::STACK_SIZE;
 /// The caller guarantees that the tree's depth × (W − 1) is at most [`STACK_SIZE`] (checked when
 /// the tree is built), so the stack cannot overflow.
 ///
-/// `ORDERED = false` (any-hit queries, whose `t_best` never falls) pushes the hit children in lane
-/// order without sorting them, as Embree's any-hit traversal does: any hit ends the query, so the
-/// order buys nothing worth a sort per node.
+/// Any-hit queries take [`traverse_any`].
 #[inline(always)]
-pub fn traverse<const W: usize, T: BoxTest<W>, const ORDERED: bool>(
+pub fn traverse<const W: usize, T: BoxTest<W>>(
     nodes: &[WideNode<W>],
     start: ChildRef,
     ray: &NodeRay,
@@ -58,16 +56,6 @@ pub fn traverse<const W: usize, T: BoxTest<W>, const ORDERED: bool>(
                 // Two or more children: push them all, sort the run by decreasing entry distance
                 // (insertion sort, stable: ties keep lane order, so traversal is deterministic),
                 // then continue with the nearest, on top.
-                if !ORDERED {
-                    while mask != 0 {
-                        let i = mask.trailing_zeros() as usize;
-                        mask &= mask - 1;
-                        stack[sp].write((ChildRef(node.child[i]), t_near[i]));
-                        sp += 1;
-                    }
-                    current = ChildRef(node.child[first]);
-                    continue;
-                }
                 let base = sp;
                 stack[sp].write((ChildRef(node.child[first]), t_near[first]));
                 sp += 1;
@@ -101,5 +89,65 @@ pub fn traverse<const W: usize, T: BoxTest<W>, const ORDERED: bool>(
             Some(c) => current = c,
             None => return,
         }
+    }
+}
+
+/// The any-hit walk of the subtree `start` with a fixed `t_max`. Hit children are not sorted, as
+/// in Embree's any-hit traversal: the first hit lane is visited next and the others are pushed in
+/// lane order (measured on the knot's shadow rays: nearest-first visits 4.25 leaf blocks per ray
+/// against 3.15, and is 20 % slower; BENCHMARKS.md, issue 7). The stack holds `(subtree, parent
+/// node)` — no entry can be culled when popped, as `t_max` never falls — so that
+/// `leaf(first_slot, count, parent)` knows the inner node the leaf hangs from (the shadow cache of
+/// [`super::WideBvh`] keeps it). Returns true when `leaf` did.
+#[inline(always)]
+pub fn traverse_any<const W: usize, T: BoxTest<W>>(
+    nodes: &[WideNode<W>],
+    start: ChildRef,
+    ray: &NodeRay,
+    t_max: f32,
+    mut leaf: impl FnMut(u32, u32, u32) -> bool,
+    prefetch: impl Fn(ChildRef),
+) -> bool {
+    if nodes.is_empty() {
+        return false;
+    }
+    let mut stack: [MaybeUninit<(ChildRef, u32)>; STACK_SIZE] = [const { MaybeUninit::uninit() }; STACK_SIZE];
+    let mut sp = 0usize;
+    let (mut current, mut parent) = (start, start.0);
+    let mut t_near = [0f32; W];
+    loop {
+        if !current.is_leaf() {
+            let node = &nodes[current.0 as usize];
+            let mut mask = T::test(node, ray, t_max, &mut t_near);
+            if mask != 0 {
+                let first = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let mut m = mask;
+                while m != 0 {
+                    prefetch(ChildRef(node.child[m.trailing_zeros() as usize]));
+                    m &= m - 1;
+                }
+                while mask != 0 {
+                    let i = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    stack[sp].write((ChildRef(node.child[i]), current.0));
+                    sp += 1;
+                }
+                parent = current.0;
+                current = ChildRef(node.child[first]);
+                continue;
+            }
+        } else {
+            let (first, count) = current.slots();
+            if leaf(first, count, parent) {
+                return true;
+            }
+        }
+        if sp == 0 {
+            return false;
+        }
+        sp -= 1;
+        // SAFETY: every entry below the old sp was written before sp passed it.
+        (current, parent) = unsafe { stack[sp].assume_init() };
     }
 }
