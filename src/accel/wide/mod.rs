@@ -124,13 +124,12 @@ impl WideIsa {
 
 thread_local! {
     /// This thread's last occluder: (the tree's [`WideBvh::id`], the index of the inner node its
-    /// leaf hangs from).
-    /// A `Cell` of plain integers per thread: no lock, no allocation per ray.
+    /// leaf hangs from). A `Cell` of plain integers per thread: no lock, no allocation per ray.
     static LAST_OCCLUDER: std::cell::Cell<(u64, u32)> = const { std::cell::Cell::new((u64::MAX, 0)) };
 }
 
-/// Source of [`WideBvh::id`]: a tree's id is never reused, so a thread's cached leaf cannot be
-/// taken for a leaf of another tree.
+/// Source of [`WideBvh::id`]: a tree's id is never reused, so a thread's cached node cannot be
+/// taken for a node of another tree.
 static NEXT_TREE_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 enum Tree {
@@ -149,8 +148,8 @@ pub struct WideBvh<I: TriangleIntersector> {
     stats: BvhStats,
     /// Unique per build (keys [`LAST_OCCLUDER`]).
     id: u64,
-    /// Whether occluded queries try the last occluding leaf first (`PRT_NO_SHADOW_CACHE` turns it
-    /// off, for benchmarking).
+    /// Whether occluded queries search the last occluder's subtree first (`PRT_NO_SHADOW_CACHE`
+    /// turns it off, for benchmarking).
     shadow_cache: bool,
 }
 
@@ -271,7 +270,6 @@ impl<I: TriangleIntersector> WideBvh<I> {
     fn occluded_with<const W: usize, T: simd::BoxTest<W>>(&self, nodes: &[WideNode<W>], ray: &Ray) -> bool {
         let rd = I::prepare_ray(ray);
         let nr = NodeRay::new(ray, self.magnitude);
-        let any = |first: u32, count: u32| self.leaves.any(first, count.div_ceil(BLOCK_LANES as u32), ray, &rd);
         let (tree, last) = LAST_OCCLUDER.get();
         if tree == self.id && self.shadow_cache {
             let hit = traverse::traverse_any::<W, T>(
@@ -280,7 +278,7 @@ impl<I: TriangleIntersector> WideBvh<I> {
                 &nr,
                 ray.t_max,
                 #[inline(always)]
-                |first, count, _| any(first, count),
+                |first, count, _| self.leaves.any(first, count.div_ceil(BLOCK_LANES as u32), ray, &rd),
                 #[inline(always)]
                 |c| self.prefetch(nodes, c),
             );
@@ -295,7 +293,7 @@ impl<I: TriangleIntersector> WideBvh<I> {
             ray.t_max,
             #[inline(always)]
             |first, count, parent| {
-                let hit = any(first, count);
+                let hit = self.leaves.any(first, count.div_ceil(BLOCK_LANES as u32), ray, &rd);
                 if hit && self.shadow_cache {
                     LAST_OCCLUDER.set((self.id, parent));
                 }
