@@ -188,3 +188,27 @@ fn golden_builtin_image() {
     // Tolerances allow last-bit differences from libm or compiler changes, not a shading change.
     assert!(max_diff < 1e-3 && rmse < 1e-4, "differs from the golden image: max {max_diff}, rmse {rmse}");
 }
+
+/// The tiled path (`compute_image` → `trace_band`, camera rays traced together in tiles) gives
+/// every pixel bitwise `trace_pixel`'s colour and the same ray counts, for sample counts whose
+/// tiles are 8×8, 4×4, 3×2, 2×2 and 1×1 pixels and an image size that leaves partial tiles at the
+/// right and bottom edges.
+#[test]
+fn tiled_image_equals_pixel_by_pixel() {
+    let scene = prepare(builtin_scene());
+    let cam = scene.scene.cameras[0];
+    for samples in [1, 2, 3, 4, 9] {
+        let (w, h) = (21, 13);
+        let tracer = WhittedTracer::new(&scene, cam, settings(w, h, samples, true));
+        let (film, counts) = tracer.compute_image(None);
+        let mut want_counts = Default::default();
+        for y in 0..h {
+            for x in 0..w {
+                let want = tracer.trace_pixel(x, y, &mut want_counts);
+                let got = film.pixels[(y * w + x) as usize];
+                assert!(got == want, "samples {samples}, pixel ({x}, {y}): {got:?} vs {want:?}");
+            }
+        }
+        assert_eq!(counts, want_counts, "samples {samples}");
+    }
+}

@@ -71,69 +71,89 @@ impl<'s> WhittedTracer<'s> {
         &self.settings
     }
 
-    /// Renders the whole image on the current rayon pool, rows in parallel. `on_row` is called
-    /// once per finished row (for progress bars). The result does not depend on the thread count:
-    /// each pixel's samples come from its own random stream.
+    /// Renders the whole image on the current rayon pool, bands of rows in parallel
+    /// ([`Self::trace_band`]). `on_row` is called once per finished row (for progress bars). The
+    /// result does not depend on the thread count: each pixel's samples come from its own random
+    /// stream.
     pub fn compute_image(&self, on_row: Option<&(dyn Fn() + Sync)>) -> (Film, RayCounts) {
         if let Some(a) = &self.settings.adaptive {
             return self.compute_image_adaptive(a, on_row);
         }
         let (w, h) = (self.settings.width, self.settings.height);
-        let rows: Vec<(Vec<Color>, RayCounts)> = (0..h)
+        let (_, tile_h) = self.tile();
+        let bands: Vec<(Vec<Color>, RayCounts)> = (0..h.div_ceil(tile_h))
             .into_par_iter()
-            .map(|y| {
+            .map(|b| {
                 let mut counts = RayCounts::default();
-                let row = self.trace_row(y, &mut counts);
+                let (y0, y1) = (b * tile_h, ((b + 1) * tile_h).min(h));
+                let band = self.trace_band(y0, y1, &mut counts);
                 if let Some(f) = on_row {
-                    f();
+                    (y0..y1).for_each(|_| f());
                 }
-                (row, counts)
+                (band, counts)
             })
             .collect();
         let mut film = Film { width: w, height: h, pixels: Vec::with_capacity((w * h) as usize) };
         let mut counts = RayCounts::default();
-        for (row, c) in rows {
-            film.pixels.extend(row);
+        for (band, c) in bands {
+            film.pixels.extend(band);
             counts += c;
         }
         (film, counts)
     }
 
-    /// Row `y`: every pixel's [`Self::trace_pixel`], with the camera rays of runs of neighbouring
-    /// pixels traced together ([`PreparedScene::closest_hits`], up to [`PACKET`] rays: the wide
-    /// BVH's packet path). Bitwise the same colours as pixel by pixel: each pixel's samples come from its
-    /// own random stream in the same order, the hits are the one-by-one hits, and each pixel's
-    /// sum runs over its samples in the same order.
-    pub fn trace_row(&self, y: u32, counts: &mut RayCounts) -> Vec<Color> {
+    /// Pixels (width, height) of the tiles whose camera rays [`Self::trace_band`] traces together:
+    /// at most [`PACKET`] rays, as square as the count allows (1 sample per pixel: 8×8; 4: 4×4;
+    /// 9: 3×2; 16: 2×2; ≥ 64: 1×1). Why square: the packet's interval test is tighter for a square
+    /// of neighbouring directions than for a strip — the bench's camera rays, 1 thread: 64×1 strips
+    /// +17 %, 8×8 tiles +32 % over one by one (BENCHMARKS.md, issue 7).
+    fn tile(&self) -> (u32, u32) {
+        let n = self.settings.samples.max(1);
+        let pixels = (PACKET as u32 / (n * n)).max(1);
+        let tile_h = pixels.isqrt();
+        (pixels / tile_h, tile_h)
+    }
+
+    /// Rows `y0..y1` (at most one tile high), row-major: every pixel's [`Self::trace_pixel`], with
+    /// the camera rays of each tile of neighbouring pixels traced together
+    /// ([`PreparedScene::closest_hits`], up to [`PACKET`] rays: the wide BVH's packet path).
+    /// Bitwise the same colours as pixel by pixel: each pixel's samples come from its own random
+    /// stream in the same order, the hits are the one-by-one hits, and each pixel's sum runs over
+    /// its samples in the same order.
+    pub fn trace_band(&self, y0: u32, y1: u32, counts: &mut RayCounts) -> Vec<Color> {
         let s = &self.settings;
         let sampler = StratifiedSampler { n: s.samples.max(1), jitter: s.jitter };
         let per_pixel = (sampler.n * sampler.n) as usize;
-        let run = (PACKET / per_pixel).max(1) as u32;
-        let mut rays: Vec<Ray> = Vec::with_capacity(run as usize * per_pixel);
-        let mut hits: Vec<Option<Hit>> = Vec::with_capacity(run as usize * per_pixel);
-        let mut row = Vec::with_capacity(s.width as usize);
-        for x0 in (0..s.width).step_by(run as usize) {
-            let x1 = (x0 + run).min(s.width);
+        let (tile_w, _) = self.tile();
+        let mut rays: Vec<Ray> = Vec::with_capacity(PACKET.max(per_pixel));
+        let mut hits: Vec<Option<Hit>> = Vec::with_capacity(PACKET.max(per_pixel));
+        let w = s.width as usize;
+        let mut band = vec![Color::BLACK; w * (y1 - y0) as usize];
+        for x0 in (0..s.width).step_by(tile_w as usize) {
+            let x1 = (x0 + tile_w).min(s.width);
             rays.clear();
-            for x in x0..x1 {
-                let mut rng = PixelRng::new(s.seed, x, y);
-                sampler.for_each_sample(&mut rng, |sx, sy| {
-                    rays.push(self.camera.generate_ray(x, y, sx, sy, s.width, s.height));
-                });
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    let mut rng = PixelRng::new(s.seed, x, y);
+                    sampler.for_each_sample(&mut rng, |sx, sy| {
+                        rays.push(self.camera.generate_ray(x, y, sx, sy, s.width, s.height));
+                    });
+                }
             }
             hits.clear();
             hits.resize(rays.len(), None);
             self.scene.closest_hits(&rays, &mut hits);
             counts.camera += rays.len() as u64;
-            for (ray_px, hit_px) in rays.chunks(per_pixel).zip(hits.chunks(per_pixel)) {
+            let pixels = (y0..y1).flat_map(|y| (x0..x1).map(move |x| (x, y)));
+            for ((x, y), (ray_px, hit_px)) in pixels.zip(rays.chunks(per_pixel).zip(hits.chunks(per_pixel))) {
                 let mut sum = Color::BLACK;
                 for (r, hit) in ray_px.iter().zip(hit_px) {
                     sum += self.shade(r, hit.as_ref(), 0, 1.0, counts);
                 }
-                row.push(sum / per_pixel as f32);
+                band[(y - y0) as usize * w + x as usize] = sum / per_pixel as f32;
             }
         }
-        row
+        band
     }
 
     /// The box-filtered average of the pixel's N×N stratified samples.
