@@ -24,6 +24,42 @@ pub(crate) struct F4(#[cfg(target_arch = "x86_64")] __m128, #[cfg(not(target_arc
 #[derive(Clone, Copy)]
 pub(crate) struct M4(#[cfg(target_arch = "x86_64")] __m128, #[cfg(not(target_arch = "x86_64"))] [bool; BLOCK_LANES]);
 
+/// The six comparisons, each the packed SSE compare with the scalar operator's semantics (or, off
+/// x86-64, the operator lane by lane).
+macro_rules! comparisons {
+    ($($(#[$doc:meta])* $name:ident, $sse:ident, $op:tt;)*) => {
+        impl F4 {
+            $(
+                $(#[$doc])*
+                #[inline(always)]
+                pub(crate) fn $name(self, b: F4) -> M4 {
+                    // SAFETY: SSE is enabled on every x86-64 target.
+                    #[cfg(target_arch = "x86_64")]
+                    let m = M4(unsafe { $sse(self.0, b.0) });
+                    #[cfg(not(target_arch = "x86_64"))]
+                    let m = M4(std::array::from_fn(|k| self.0[k] $op b.0[k]));
+                    m
+                }
+            )*
+        }
+    };
+}
+
+comparisons! {
+    /// `self < b`.
+    lt, _mm_cmplt_ps, <;
+    /// `self <= b`.
+    le, _mm_cmple_ps, <=;
+    /// `self > b`.
+    gt, _mm_cmpgt_ps, >;
+    /// `self >= b`.
+    ge, _mm_cmpge_ps, >=;
+    /// `self == b`.
+    eq, _mm_cmpeq_ps, ==;
+    /// `self != b` (true on NaN, as Rust's `!=`).
+    ne, _mm_cmpneq_ps, !=;
+}
+
 #[cfg(target_arch = "x86_64")]
 mod imp {
     use super::*;
@@ -40,42 +76,6 @@ mod imp {
         pub(crate) fn splat(x: f32) -> F4 {
             // SAFETY: SSE and SSE2 are enabled on every x86-64 target.
             F4(unsafe { _mm_set1_ps(x) })
-        }
-        /// `self < b`.
-        #[inline(always)]
-        pub(crate) fn lt(self, b: F4) -> M4 {
-            // SAFETY: SSE and SSE2 are enabled on every x86-64 target.
-            M4(unsafe { _mm_cmplt_ps(self.0, b.0) })
-        }
-        /// `self <= b`.
-        #[inline(always)]
-        pub(crate) fn le(self, b: F4) -> M4 {
-            // SAFETY: SSE and SSE2 are enabled on every x86-64 target.
-            M4(unsafe { _mm_cmple_ps(self.0, b.0) })
-        }
-        /// `self > b`.
-        #[inline(always)]
-        pub(crate) fn gt(self, b: F4) -> M4 {
-            // SAFETY: SSE and SSE2 are enabled on every x86-64 target.
-            M4(unsafe { _mm_cmpgt_ps(self.0, b.0) })
-        }
-        /// `self >= b`.
-        #[inline(always)]
-        pub(crate) fn ge(self, b: F4) -> M4 {
-            // SAFETY: SSE and SSE2 are enabled on every x86-64 target.
-            M4(unsafe { _mm_cmpge_ps(self.0, b.0) })
-        }
-        /// `self == b`.
-        #[inline(always)]
-        pub(crate) fn eq(self, b: F4) -> M4 {
-            // SAFETY: SSE and SSE2 are enabled on every x86-64 target.
-            M4(unsafe { _mm_cmpeq_ps(self.0, b.0) })
-        }
-        /// `self != b` (true on NaN, as Rust's `!=`).
-        #[inline(always)]
-        pub(crate) fn ne(self, b: F4) -> M4 {
-            // SAFETY: SSE and SSE2 are enabled on every x86-64 target.
-            M4(unsafe { _mm_cmpneq_ps(self.0, b.0) })
         }
         /// `self.is_finite()`: `|self| < ∞` (false on NaN and ±∞).
         #[inline(always)]
@@ -128,15 +128,6 @@ mod imp {
 mod imp {
     use super::*;
 
-    #[inline(always)]
-    fn cmp(a: F4, b: F4, f: impl Fn(f32, f32) -> bool) -> M4 {
-        let mut m = [false; BLOCK_LANES];
-        for k in 0..BLOCK_LANES {
-            m[k] = f(a.0[k], b.0[k]);
-        }
-        M4(m)
-    }
-
     impl F4 {
         #[inline(always)]
         pub(crate) fn load(a: &Lanes) -> F4 {
@@ -147,32 +138,8 @@ mod imp {
             F4([x; BLOCK_LANES])
         }
         #[inline(always)]
-        pub(crate) fn lt(self, b: F4) -> M4 {
-            cmp(self, b, |x, y| x < y)
-        }
-        #[inline(always)]
-        pub(crate) fn le(self, b: F4) -> M4 {
-            cmp(self, b, |x, y| x <= y)
-        }
-        #[inline(always)]
-        pub(crate) fn gt(self, b: F4) -> M4 {
-            cmp(self, b, |x, y| x > y)
-        }
-        #[inline(always)]
-        pub(crate) fn ge(self, b: F4) -> M4 {
-            cmp(self, b, |x, y| x >= y)
-        }
-        #[inline(always)]
-        pub(crate) fn eq(self, b: F4) -> M4 {
-            cmp(self, b, |x, y| x == y)
-        }
-        #[inline(always)]
-        pub(crate) fn ne(self, b: F4) -> M4 {
-            cmp(self, b, |x, y| x != y)
-        }
-        #[inline(always)]
         pub(crate) fn is_finite(self) -> M4 {
-            cmp(self, self, |x, _| x.is_finite())
+            M4(self.0.map(f32::is_finite))
         }
     }
 

@@ -44,11 +44,7 @@ pub fn traverse<const W: usize, T: BoxTest<W>>(
             if mask != 0 {
                 let first = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
-                let mut m = mask;
-                while m != 0 {
-                    prefetch(ChildRef(node.child[m.trailing_zeros() as usize]));
-                    m &= m - 1;
-                }
+                prefetch_children(node, mask, &prefetch);
                 if mask == 0 {
                     current = ChildRef(node.child[first]);
                     continue;
@@ -122,11 +118,7 @@ pub fn traverse_any<const W: usize, T: BoxTest<W>>(
             if mask != 0 {
                 let first = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
-                let mut m = mask;
-                while m != 0 {
-                    prefetch(ChildRef(node.child[m.trailing_zeros() as usize]));
-                    m &= m - 1;
-                }
+                prefetch_children(node, mask, &prefetch);
                 while mask != 0 {
                     let i = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
@@ -149,5 +141,15 @@ pub fn traverse_any<const W: usize, T: BoxTest<W>>(
         sp -= 1;
         // SAFETY: every entry below the old sp was written before sp passed it.
         (current, parent) = unsafe { stack[sp].assume_init() };
+    }
+}
+
+/// Calls `prefetch` for every child of `node` in `mask` (the hit children other than the one
+/// visited next; see [`traverse`] for why their loads start early).
+#[inline(always)]
+fn prefetch_children<const W: usize>(node: &WideNode<W>, mut mask: u32, prefetch: &impl Fn(ChildRef)) {
+    while mask != 0 {
+        prefetch(ChildRef(node.child[mask.trailing_zeros() as usize]));
+        mask &= mask - 1;
     }
 }
