@@ -1,7 +1,7 @@
 #!/bin/bash
 # One Embree sitting (BENCHMARKS.md, "Wide BVH, second sitting"): for each mesh and thread count,
 # Embree first, then every accelerator of ours on the same rays; 2 rounds. Output: embree_ref's
-# RESULT lines and `prtracer bench --json` lines, headed by "### round R mesh M T N load L".
+# RESULT lines (ROBUST for its robust mode) and `prtracer bench --json` lines, headed by "### round R mesh M T N load L".
 # Summarise with: python3 benches/sitting/table.py OUTPUT
 #
 # Needs: EMBREE_REF = the embree_ref binary (../shared/tools/embree_ref/build.sh),
@@ -23,9 +23,15 @@ for round in 1 2; do
     for T in 1 2; do
       echo "### round $round mesh $mesh T $T load $(cut -d' ' -f1 /proc/loadavg)"
       "$EMBREE_REF" "$M" $CAM --shadow-light $L --incoherent 1000000 --seed 1 --threads $T --bench 2>&1 | grep "^RESULT"
+      # Embree's robust mode (watertight Pluecker triangle test, robust node test): the like-for-like
+      # reference for our default watertight intersector.
+      "$EMBREE_REF" "$M" $CAM --shadow-light $L --incoherent 1000000 --seed 1 --threads $T --bench --robust 2>&1 \
+        | grep "^RESULT" | sed "s/^RESULT/ROBUST/"
       for a in bvh bvh-obvhs bvh-wide; do
         "$B" bench "$M" $CAM --light $L --accel $a --threads $T --json | sed "s/^/JSON /"
       done
+      # Moeller-Trumbore, the like-for-like match of Embree's default (non-robust) mode.
+      "$B" bench "$M" $CAM --light $L --accel bvh-wide --intersector moller --threads $T --json | sed "s/^/JSON /"
       PRT_WIDE_ISA=sse4 "$B" bench "$M" $CAM --light $L --accel bvh-wide --threads $T --json | sed "s/^/JSON /"
     done
   done

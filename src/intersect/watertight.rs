@@ -31,9 +31,19 @@ pub struct Watertight;
 /// forces the vectors through memory). Each row has one zero entry and a unit or `Sz` entry, so
 /// every component is rounded exactly once, as `a[kx] − Sx·a[kz]` is in the paper: the results are
 /// bitwise those of the indexed form (up to the sign of an exact zero, which no test reads).
+///
+/// The block test ([`Watertight::block_candidates`]) uses the indexed form itself — the block's
+/// SoA rows are picked by `kx, ky, kz` like the node test's near and far planes, so nothing goes
+/// through memory — and so also keeps the permutation, the shear and the permuted origin.
 #[derive(Clone, Copy, Debug)]
 pub struct ShearedRay {
     cols: [Vec3A; 3],
+    /// `(kx, ky, kz)`.
+    k: [usize; 3],
+    /// `(Sx, Sy, Sz)`.
+    shear: [f32; 3],
+    /// `(o[kx], o[ky], o[kz])`.
+    origin: [f32; 3],
 }
 
 impl ShearedRay {
@@ -105,7 +115,13 @@ impl TriangleIntersector for Watertight {
             let z = if i == kz { sz } else { 0.0 };
             Vec3A::new(x, y, z)
         };
-        ShearedRay { cols: [col(0), col(1), col(2)] }
+        let o = ray.origin;
+        ShearedRay {
+            cols: [col(0), col(1), col(2)],
+            k: [kx, ky, kz],
+            shear: [sx, sy, sz],
+            origin: [o[kx], o[ky], o[kz]],
+        }
     }
 
     #[inline(always)]
@@ -160,26 +176,25 @@ impl TriangleIntersector for Watertight {
         block.triangle(lane)
     }
 
-    /// [`Self::intersect`]'s arithmetic lane by lane, operation for operation (the shear as
-    /// `(M₀ⱼ·px + M₁ⱼ·py) + M₂ⱼ·pz`, glam's evaluation order), so every lane's edge functions and
-    /// `t` are bitwise the scalar ones: a lane is a candidate iff the scalar test passes its sign,
+    /// [`Self::intersect`]'s arithmetic lane by lane (the shear in the indexed form, whose every
+    /// component is the matrix form's rounded once the same way), so every lane's edge functions
+    /// and `t` are bitwise the scalar ones (up to the sign of an exact zero, which no check reads;
+    /// where a coordinate difference overflows to ±∞, the product's `0·∞` makes the scalar values
+    /// NaN and the scalar test rejects, so a lane the indexed form accepts is only confirmed away): a lane is a candidate iff the scalar test passes its sign,
     /// determinant and `t` checks, or an edge function is exactly zero (the f64 re-test of
     /// sec. 3.3 is left to the scalar confirmation). NaN lanes (unused, defective) fail the
     /// determinant check, as in the scalar test.
     #[inline(always)]
     fn block_candidates(b: &VertexBlock, ray: &Ray, s: &ShearedRay, t_max: f32) -> u32 {
-        let o = ray.origin;
-        let m = &s.cols;
-        #[inline(always)]
-        fn row(m: &[Vec3A; 3], j: usize, px: &Lanes, py: &Lanes, pz: &Lanes) -> Lanes {
-            lanes(|k| m[0][j] * px[k] + m[1][j] * py[k] + m[2][j] * pz[k])
-        }
-        // (Written out, not with `[0, 1, 2].map`: that was not inlined.)
+        let ([kx, ky, kz], [sx, sy, sz], [ox, oy, oz]) = (s.k, s.shear, s.origin);
+        // The indexed form, `(p[kx] − Sx·p[kz], p[ky] − Sy·p[kz], Sz·p[kz])` with `p = v − o`:
+        // bitwise the scalar's `M·p` (see [`ShearedRay`]), in 8 operations per vertex instead of
+        // the product's 18.
         let sheared = |i: usize| -> [Lanes; 3] {
-            let px = lanes(|k| b.v[i][0][k] - o.x);
-            let py = lanes(|k| b.v[i][1][k] - o.y);
-            let pz = lanes(|k| b.v[i][2][k] - o.z);
-            [row(m, 0, &px, &py, &pz), row(m, 1, &px, &py, &pz), row(m, 2, &px, &py, &pz)]
+            let px = lanes(|k| b.v[i][kx][k] - ox);
+            let py = lanes(|k| b.v[i][ky][k] - oy);
+            let pz = lanes(|k| b.v[i][kz][k] - oz);
+            [lanes(|k| px[k] - sx * pz[k]), lanes(|k| py[k] - sy * pz[k]), lanes(|k| sz * pz[k])]
         };
         let (a, bb, c) = (sheared(0), sheared(1), sheared(2));
         let u = lanes(|k| c[0][k] * bb[1][k] - c[1][k] * bb[0][k]);
