@@ -17,7 +17,7 @@ fn build(c: &mut Criterion) {
         group.throughput(Throughput::Elements(g.len() as u64));
         for layout in BvhLayout::ALL {
             for quality in BvhQuality::ALL {
-                let opt = BvhOptions { layout, quality };
+                let opt = BvhOptions { layout, quality, leaf_cluster: 1 };
                 group.bench_with_input(BenchmarkId::new(layout.name(), quality.name()), &g, |b, g| {
                     b.iter(|| black_box(BvhAccelerator::<Watertight>::build(g, opt).expect("buildable")))
                 });

@@ -229,7 +229,9 @@ fn same(a: Option<Hit>, b: Option<Hit>) -> bool {
 fn all_options() -> Vec<BvhOptions> {
     BvhLayout::ALL
         .into_iter()
-        .flat_map(|layout| BvhQuality::ALL.into_iter().map(move |quality| BvhOptions { layout, quality }))
+        .flat_map(|layout| {
+            BvhQuality::ALL.into_iter().map(move |quality| BvhOptions { layout, quality, leaf_cluster: 1 })
+        })
         .collect()
 }
 
@@ -281,6 +283,11 @@ fn check<I: TriangleIntersector>(g: &Geometry, rays: &[Ray]) -> Result<(), Strin
     for (quality, isa) in wide_variants() {
         let wide = WideBvh::<I>::build_with(g, quality, isa).map_err(|e| e.to_string())?;
         compare(&wide, &format!("{} wide {} {}", I::NAME, isa.name(), quality.name()), rays, &expected)?;
+    }
+    // PLOC over leaf clusters (small, odd and the largest size), this machine's instruction set.
+    for cluster in [2, 5, 16, 64] {
+        let wide = WideBvh::<I>::build_clustered(g, BvhQuality::Fast, cluster).map_err(|e| e.to_string())?;
+        compare(&wide, &format!("{} wide, leaf clusters of {cluster}", I::NAME), rays, &expected)?;
     }
     Ok(())
 }

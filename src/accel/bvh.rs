@@ -15,6 +15,7 @@ use obvhs::ray::{Ray as ObvhsRay, RayHit};
 use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
 
+use super::cluster::LeafClusters;
 use super::slots::PrimitiveSlots;
 use super::traverse::{traverse_cwbvh, traverse_pairs, Link, PairNode, SlabRay, WideRay, STACK_SIZE};
 use super::RayAccelerator;
@@ -122,6 +123,9 @@ pub struct BvhOptions {
     pub layout: BvhLayout,
     /// Build preset.
     pub quality: BvhQuality,
+    /// The wide BVH only: PLOC over Morton-order clusters of at most this many primitives
+    /// (`accel::cluster`), each split by the SAH below; 0 or 1 = over single primitives.
+    pub leaf_cluster: u32,
 }
 
 impl std::fmt::Display for BvhOptions {
@@ -411,7 +415,16 @@ pub struct Bvh2Build {
 /// reinsertion and depth-first reordering (the BVH2 and wide layouts; CWBVH converts the
 /// uncollapsed tree). The degenerate-input guards (`distinct_hittable_triangles`,
 /// `separate_identical_boxes`) live here, once, for every structure built on it.
-pub(crate) fn build_obvhs_tree(geometry: &Geometry, quality: BvhQuality, collapse: bool) -> Bvh2Build {
+///
+/// `leaf_cluster > 1` (only without pre-splits and collapse): PLOC and the reinsertion run over
+/// [`LeafClusters`] of that many primitives instead of single primitives, and each BVH2 leaf then
+/// holds one cluster (`prim_count` up to `leaf_cluster`).
+pub(crate) fn build_obvhs_tree(
+    geometry: &Geometry,
+    quality: BvhQuality,
+    collapse: bool,
+    leaf_cluster: usize,
+) -> Bvh2Build {
     let DistinctTriangles { tri_ids, mut aabbs, box_groups } = distinct_hittable_triangles(geometry);
     let sphere_ids: Vec<u32> = (0..geometry.spheres.len())
         .filter(|&j| geometry.spheres[j].is_valid())
@@ -453,23 +466,64 @@ pub(crate) fn build_obvhs_tree(geometry: &Geometry, quality: BvhQuality, collaps
     if aabbs.is_empty() {
         return Bvh2Build { bvh2: Bvh2::default(), tri_ids, sphere_ids, magnitude, core_build: start.elapsed() };
     }
+    if leaf_cluster > 1 && !params.pre_split && !collapse && aabbs.len() > leaf_cluster {
+        let clusters = LeafClusters::new(&aabbs, leaf_cluster);
+        let m = clusters.boxes.len();
+        let groups = duplicate_groups(m, |c| box_key(&clusters.boxes[c]));
+        let (mut bvh2, _) = ploc_reinserted(clusters.boxes.clone(), (0..m as u32).collect(), Some(groups), &params);
+        clusters.expand_leaves(&mut bvh2, crate::intersect::BLOCK_LANES as u32);
+        return Bvh2Build { bvh2, tri_ids, sphere_ids, magnitude, core_build: start.elapsed() };
+    }
     // Without pre-splits, leaf i holds primitive i, so builder boxes can be swapped for
     // stand-ins and the true ones put back before anything reads them.
-    let (true_boxes, largest_group) = if params.pre_split {
-        (None, 1)
-    } else {
+    let groups = (!params.pre_split).then(|| {
         // Triangle groups from above; sphere groups (few spheres: only the built-in scenes have any)
         // among themselves, at their positions after the triangles.
         let n_s = sphere_ids.len();
         let sphere_groups = duplicate_groups(n_s, |j| box_key(&aabbs[n_tri + j]));
         let mut groups = box_groups;
         groups.extend(sphere_groups.into_iter().map(|g| g.into_iter().map(|j| j + n_tri as u32).collect()));
-        // Small groups need no stand-ins: two or a few equal boxes are each other's nearest
-        // neighbours and merge at once. Leaving them (e.g. the ~1000 pairs of quad halves in the
-        // 1 M-triangle knot) also spares the refit of the whole tree (~20 ms there).
-        let largest = groups.iter().map(Vec::len).max().unwrap_or(1);
-        groups.retain(|g| g.len() > MAX_GROUP_WITHOUT_STAND_INS);
-        (separate_identical_boxes(&mut aabbs, &groups), largest)
+        groups
+    });
+    let (mut bvh2, reinsertion_ratio) = ploc_reinserted(aabbs, indices, groups, &params);
+    bvh2.uses_spatial_splits = params.pre_split;
+    if collapse {
+        leaf_collapser::collapse(&mut bvh2, params.max_prims_per_leaf.clamp(1, 255), params.collapse_traversal_cost);
+        ReinsertionOptimizer::default().run(
+            &mut bvh2,
+            params.reinsertion_batch_ratio
+                * params.post_collapse_reinsertion_batch_ratio_multiplier
+                * reinsertion_ratio,
+            None,
+        );
+        if std::env::var_os("PRT_NO_REORDER").is_none() {
+            bvh2.reorder_in_stack_traversal_order();
+        }
+    }
+    Bvh2Build { bvh2, tri_ids, sphere_ids, magnitude, core_build: start.elapsed() }
+}
+
+/// obvhs's PLOC over `aabbs` (leaf `i` holding `indices[i]`), then its reinsertion. `groups`:
+/// the groups of bitwise-identical boxes, given stand-ins for PLOC
+/// ([`separate_identical_boxes`]; `None` with pre-splits, whose pieces are not at their
+/// primitives' positions). Returns the tree and the factor (0 or 1) the reinsertion's batch ratio
+/// was scaled by.
+fn ploc_reinserted(
+    mut aabbs: Vec<Aabb>,
+    indices: Vec<u32>,
+    groups: Option<Vec<Vec<u32>>>,
+    params: &BvhBuildParams,
+) -> (Bvh2, f32) {
+    let (true_boxes, largest_group) = match groups {
+        None => (None, 1),
+        Some(mut groups) => {
+            // Small groups need no stand-ins: two or a few equal boxes are each other's nearest
+            // neighbours and merge at once. Leaving them (e.g. the ~1000 pairs of quad halves in the
+            // 1 M-triangle knot) also spares the refit of the whole tree (~20 ms there).
+            let largest = groups.iter().map(Vec::len).max().unwrap_or(1);
+            groups.retain(|g| g.len() > MAX_GROUP_WITHOUT_STAND_INS);
+            (separate_identical_boxes(&mut aabbs, &groups), largest)
+        }
     };
     let mut bvh2: Bvh2 = PlocBuilder::with_capacity(aabbs.len()).build(
         params.ploc_search_distance,
@@ -484,35 +538,20 @@ pub(crate) fn build_obvhs_tree(geometry: &Geometry, quality: BvhQuality, collaps
         }
         bvh2.refit_all();
     }
-    bvh2.uses_spatial_splits = params.pre_split;
     // Reinsertion (Meister et al. 2021) cannot prune its search among overlapping equal
     // boxes: over a large group it is quadratic and can improve nothing (every position
     // costs the same), so it is skipped then. Groups of two (the halves of an
     // axis-aligned quad) are common and keep it.
     let reinsertion_ratio = if largest_group > MAX_GROUP_FOR_REINSERTION { 0.0 } else { 1.0 };
-    let mut reinsertion = ReinsertionOptimizer::default();
-    reinsertion.run(&mut bvh2, params.reinsertion_batch_ratio * reinsertion_ratio, None);
-    if collapse {
-        leaf_collapser::collapse(&mut bvh2, params.max_prims_per_leaf.clamp(1, 255), params.collapse_traversal_cost);
-        reinsertion.run(
-            &mut bvh2,
-            params.reinsertion_batch_ratio
-                * params.post_collapse_reinsertion_batch_ratio_multiplier
-                * reinsertion_ratio,
-            None,
-        );
-        if std::env::var_os("PRT_NO_REORDER").is_none() {
-            bvh2.reorder_in_stack_traversal_order();
-        }
-    }
-    Bvh2Build { bvh2, tri_ids, sphere_ids, magnitude, core_build: start.elapsed() }
+    ReinsertionOptimizer::default().run(&mut bvh2, params.reinsertion_batch_ratio * reinsertion_ratio, None);
+    (bvh2, reinsertion_ratio)
 }
 
 impl<I: TriangleIntersector> BvhAccelerator<I> {
     /// Builds the tree over `geometry`'s hittable primitives (defective triangles and invalid
     /// spheres are left out and keep their indices, as in the list). Uses rayon's current pool.
     pub fn build(geometry: &Geometry, options: BvhOptions) -> Result<Self, BvhBuildError> {
-        let tree = build_obvhs_tree(geometry, options.quality, options.layout == BvhLayout::Bvh2);
+        let tree = build_obvhs_tree(geometry, options.quality, options.layout == BvhLayout::Bvh2, 1);
         let Bvh2Build { bvh2, tri_ids, sphere_ids, magnitude, mut core_build } = tree;
         let (nodes, primitive_indices, depth) = if bvh2.nodes.is_empty() {
             (Nodes::Bvh2(Bvh2::default(), Vec::new(), Link::default()), Vec::new(), 0)

@@ -7,6 +7,7 @@
 //! costs one predictable branch per ray and the triangle test inside is statically dispatched.
 
 mod bvh;
+mod cluster;
 pub mod huge_pages;
 mod list;
 pub mod raysets;
@@ -166,7 +167,8 @@ impl<I: TriangleIntersector> AccelFor<I> {
     pub fn build(geometry: &Geometry, config: &AccelConfig) -> Self {
         match config.kind.resolve(geometry.len()) {
             AccelKind::List | AccelKind::Auto => AccelFor::List(ListAccelerator::build(geometry)),
-            AccelKind::BvhWide => match WideBvh::build(geometry, config.bvh.quality) {
+            AccelKind::BvhWide => match WideBvh::build_clustered(geometry, config.bvh.quality, config.bvh.leaf_cluster)
+            {
                 Ok(w) => AccelFor::Wide(w),
                 Err(e) => {
                     eprintln!("warning: {e}; using the list accelerator");
@@ -280,6 +282,15 @@ impl Accelerator {
         }
     }
 
+    /// The wide BVH's leaf-cluster size (1: none, or not a wide BVH).
+    pub fn leaf_cluster(&self) -> u32 {
+        match self {
+            Accelerator::Plane(a) => a.wide().map_or(1, |w| w.leaf_cluster()),
+            Accelerator::Moller(a) => a.wide().map_or(1, |w| w.leaf_cluster()),
+            Accelerator::Watertight(a) => a.wide().map_or(1, |w| w.leaf_cluster()),
+        }
+    }
+
     /// The wide BVH's instruction set, preset and build figures, when the structure is one.
     pub fn wide_info(&self) -> Option<(WideIsa, BvhQuality, BvhStats)> {
         match self {
@@ -290,10 +301,15 @@ impl Accelerator {
     }
 
     /// `list`, or `bvh` with its layout and preset (e.g. `bvh (bvh2 medium)`), or `bvh-wide` with
-    /// its instruction set and preset (e.g. `bvh-wide (avx8 medium)`).
+    /// its instruction set and preset (e.g. `bvh-wide (avx8 medium)`, `bvh-wide (avx8 fast,
+    /// leaf clusters of 16)`).
     pub fn describe(&self) -> String {
         if let Some((isa, q, _)) = self.wide_info() {
-            return format!("{} ({} {})", self.kind().name(), isa.name(), q.name());
+            let cluster = match self.leaf_cluster() {
+                c if c > 1 => format!(", leaf clusters of {c}"),
+                _ => String::new(),
+            };
+            return format!("{} ({} {}{cluster})", self.kind().name(), isa.name(), q.name());
         }
         match self.bvh_info() {
             Some((o, _)) => format!("{} ({o})", self.kind().name()),

@@ -148,7 +148,8 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
     if args.sweep_quality {
         return sweep_quality(args, threads);
     }
-    let config = AccelConfig { kind: args.accel, intersector: args.intersector, bvh: args.bvh.options_for(args.accel) };
+    let config =
+        AccelConfig { kind: args.accel, intersector: args.intersector, bvh: args.bvh.options_for(args.accel)? };
     let (name, prepared, sets) = prepare_ray_sets(args, &config)?;
     // Build time: the median of `--build-repeats` fresh builds (the first is the scene's own).
     let mut builds = vec![prepared.build_time];
@@ -177,6 +178,7 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
                 "accel": accel.kind().name(),
                 "layout": layout,
                 "quality": quality,
+                "leaf_cluster": accel.leaf_cluster(),
                 "intersector": accel.intersector().name(),
                 "rays": f.rays,
                 "threads": threads,
@@ -245,7 +247,7 @@ fn median_min_max(v: &[f64]) -> (f64, f64, f64) {
 
 /// `bench --sweep-quality`: every obvhs preset, alternating within each round, on the same rays.
 fn sweep_quality(args: &BenchArgs, threads: usize) -> Result<()> {
-    let base = AccelConfig { kind: args.accel, intersector: args.intersector, bvh: args.bvh.options_for(args.accel) };
+    let base = AccelConfig { kind: args.accel, intersector: args.intersector, bvh: args.bvh.options_for(args.accel)? };
     let (scene_name, prepared, sets) = prepare_ray_sets(args, &base)?;
     let mut runs: Vec<PresetRuns> = BvhQuality::ALL
         .into_iter()

@@ -168,19 +168,31 @@ pub struct BvhArgs {
     /// medium for bvh and bvh-obvhs).
     #[arg(long = "bvh-quality", value_parser = |s: &str| s.parse::<BvhQuality>(), value_name = "PRESET")]
     pub quality: Option<BvhQuality>,
+    /// bvh-wide: build over Morton-order clusters of at most N primitives (2–64), each split by
+    /// the SAH below — a faster build for a somewhat slower tree (BENCHMARKS.md); default: none.
+    #[arg(long = "bvh-leaf-cluster", value_parser = clap::value_parser!(u32).range(2..=64), value_name = "N")]
+    pub leaf_cluster: Option<u32>,
 }
 
 impl BvhArgs {
     /// The options for accelerator `kind`, defaults filled in: the preset defaults to
     /// [`prtracer::accel::wide::DEFAULT_QUALITY`] for the wide BVH (and `auto`, which picks it for any scene a
     /// BVH serves), to [`BvhOptions::default`]'s for the BVH2 paths.
-    pub fn options_for(&self, kind: AccelKind) -> BvhOptions {
+    /// `--bvh-leaf-cluster` is refused for the accelerators it does not apply to.
+    pub fn options_for(&self, kind: AccelKind) -> anyhow::Result<BvhOptions> {
         let d = BvhOptions::default();
         let quality = match kind {
             AccelKind::BvhWide | AccelKind::Auto => prtracer::accel::wide::DEFAULT_QUALITY,
             AccelKind::List | AccelKind::Bvh | AccelKind::BvhObvhs => d.quality,
         };
-        BvhOptions { layout: self.layout.unwrap_or(d.layout), quality: self.quality.unwrap_or(quality) }
+        if self.leaf_cluster.is_some() && !matches!(kind, AccelKind::BvhWide | AccelKind::Auto) {
+            anyhow::bail!("--bvh-leaf-cluster applies to --accel bvh-wide (or auto) only, not {}", kind.name());
+        }
+        Ok(BvhOptions {
+            layout: self.layout.unwrap_or(d.layout),
+            quality: self.quality.unwrap_or(quality),
+            leaf_cluster: self.leaf_cluster.unwrap_or(1),
+        })
     }
 }
 

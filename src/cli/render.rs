@@ -125,7 +125,8 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
         }
     }
     let camera = camera_and_lights(&mut scene, &args.view)?;
-    let config = AccelConfig { kind: args.accel, intersector: args.intersector, bvh: args.bvh.options_for(args.accel) };
+    let config =
+        AccelConfig { kind: args.accel, intersector: args.intersector, bvh: args.bvh.options_for(args.accel)? };
     let prepared = scene.prepare(&config)?;
     let c = prepared.counts;
     if !args.quiet {

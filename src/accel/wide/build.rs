@@ -113,8 +113,11 @@ impl std::error::Error for WideBuildError {}
 /// collapse (`accel::bvh::build_obvhs_tree` with `collapse = false`, one primitive per leaf). The wide
 /// conversion forms its own leaves ([`collapse`]), so obvhs's SAH collapse, its second
 /// reinsertion and its reordering — ~25 % of a medium build on the 1 M-triangle knot — are not run.
-pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality) -> Bvh2Build {
-    build_obvhs_tree(geometry, quality, false)
+///
+/// `leaf_cluster > 1`: PLOC over Morton-order clusters of at most that many primitives, each
+/// split by the SAH below ([`crate::accel::cluster`]).
+pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: u32) -> Bvh2Build {
+    build_obvhs_tree(geometry, quality, false, leaf_cluster as usize)
 }
 
 /// A wide tree with its leaves: `leaf_prims` holds build-primitive indices leaf after leaf,
@@ -445,7 +448,7 @@ mod tests {
                 tris.push([c, c + glam::Vec3A::new(f(), f(), f()) * e, c + glam::Vec3A::new(f(), f(), f()) * e]);
             }
             let g = Geometry { triangles: tris, spheres: vec![] };
-            let b = build_bvh2(&g, BvhQuality::Medium);
+            let b = build_bvh2(&g, BvhQuality::Medium, 1);
             let nodes = &b.bvh2.nodes;
             let count = |k: usize| -> u32 {
                 let mut todo = vec![k];
@@ -559,7 +562,7 @@ mod tests {
             tris.push([c, c + glam::Vec3A::new(f(), f(), f()) * 0.02, c + glam::Vec3A::new(f(), f(), f()) * 0.02]);
         }
         let g = Geometry { triangles: tris, spheres: vec![] };
-        let b = build_bvh2(&g, BvhQuality::Medium);
+        let b = build_bvh2(&g, BvhQuality::Medium, 1);
         fn check<const W: usize>(b: &Bvh2Build) {
             let c = collapse::<W>(&b.bvh2.nodes, &b.bvh2.primitive_indices).unwrap();
             assert!(c.depth >= 2);

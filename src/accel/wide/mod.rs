@@ -151,6 +151,8 @@ pub struct WideBvh<I: TriangleIntersector> {
     /// Whether occluded queries search the last occluder's subtree first (`PRT_NO_SHADOW_CACHE`
     /// turns it off, for benchmarking).
     shadow_cache: bool,
+    /// See [`Self::leaf_cluster`].
+    leaf_cluster: u32,
 }
 
 impl<I: TriangleIntersector> WideBvh<I> {
@@ -159,15 +161,34 @@ impl<I: TriangleIntersector> WideBvh<I> {
         Self::build_with(geometry, quality, WideIsa::detect())
     }
 
+    /// Builds with PLOC over leaf clusters of at most `leaf_cluster` primitives (≤ 1: none;
+    /// [`crate::accel::BvhOptions::leaf_cluster`]).
+    pub fn build_clustered(
+        geometry: &Geometry,
+        quality: BvhQuality,
+        leaf_cluster: u32,
+    ) -> Result<Self, WideBuildError> {
+        Self::build_full(geometry, quality, leaf_cluster, WideIsa::detect())
+    }
+
     /// Builds with a given instruction set (falls back to the scalar loop of the same width when
     /// `isa` is not available here).
     pub fn build_with(geometry: &Geometry, quality: BvhQuality, isa: WideIsa) -> Result<Self, WideBuildError> {
+        Self::build_full(geometry, quality, 1, isa)
+    }
+
+    fn build_full(
+        geometry: &Geometry,
+        quality: BvhQuality,
+        leaf_cluster: u32,
+        isa: WideIsa,
+    ) -> Result<Self, WideBuildError> {
         let isa = match isa {
             k if k.is_available() => k,
             k if k.width() == 8 => WideIsa::Scalar8,
             _ => WideIsa::Scalar4,
         };
-        let b = build_bvh2(geometry, quality);
+        let b = build_bvh2(geometry, quality, leaf_cluster);
         let (tree, depth, nodes, leaf_count, sah, leaf_prims, blocks) = match isa.width() {
             4 => {
                 let c = collapse::<4>(&b.bvh2.nodes, &b.bvh2.primitive_indices)?;
@@ -194,7 +215,8 @@ impl<I: TriangleIntersector> WideBvh<I> {
         };
         let id = NEXT_TREE_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let shadow_cache = std::env::var_os("PRT_NO_SHADOW_CACHE").is_none();
-        Ok(WideBvh { tree, isa, leaves, magnitude: b.magnitude, quality, stats, id, shadow_cache })
+        let leaf_cluster = leaf_cluster.max(1);
+        Ok(WideBvh { tree, isa, leaves, magnitude: b.magnitude, quality, leaf_cluster, stats, id, shadow_cache })
     }
 
     /// The instruction set in use.
@@ -205,6 +227,11 @@ impl<I: TriangleIntersector> WideBvh<I> {
     /// The obvhs preset of the underlying BVH2.
     pub fn quality(&self) -> BvhQuality {
         self.quality
+    }
+
+    /// The leaf-cluster size the tree was built with (1: none).
+    pub fn leaf_cluster(&self) -> u32 {
+        self.leaf_cluster
     }
 
     /// Build figures (nodes and depth of the wide tree).

@@ -1,0 +1,253 @@
+//! Leaf clusters: PLOC over small groups of primitives close on a Morton curve, instead of over
+//! single primitives — the wide BVH's optional faster build (`--bvh-leaf-cluster N`).
+//!
+//! PLOC's cost (and its reinsertion's) grows with the number of boxes it starts from; over the
+//! 1 M-triangle knot it takes ~190 ms of a ~480 ms wide build at 2 threads, more than Embree's
+//! whole build. Its first passes over single triangles mostly merge neighbours along the Morton
+//! curve it sorts them by. Here the primitives are sorted by the Morton code of their box centres
+//! and grouped into the nodes of the codes' radix tree of at most `N` primitives (Karras 2012), so
+//! no cluster straddles a cell of the curve; PLOC and the reinsertion then run over ~n/10 cluster
+//! boxes (the "leaf-first" clustering of Morton builders: Lauterbach et al. 2009, "Fast BVH
+//! construction on GPUs"; Garanzha, Pantaleoni, McAllister 2011). Below each cluster a small
+//! top-down SAH sweep splits it down to subtrees of ≤ 4 primitives, so that the wide collapse
+//! still chooses every leaf by the SAH (it never splits a subtree of ≤ 4 anyway).
+//!
+//! The tree is exact whatever the clusters (every node box bounds its primitives), so hits are
+//! unchanged (tests/identical_hits.rs); what changes is the tree's quality, which the SAH the wide
+//! build reports measures, and the ray rates: on the knot neutral, on Sponza's long thin triangles
+//! slower (figures in BENCHMARKS.md, issue 7) — hence off by default.
+
+use obvhs::aabb::Aabb;
+use obvhs::bvh2::node::Bvh2Node;
+use obvhs::ploc::morton::morton_encode_u64;
+
+/// Primitives in Morton order, grouped into clusters of at most `size` consecutive ones.
+pub(crate) struct LeafClusters {
+    /// Build-primitive indices in Morton order of their box centres (ties by index).
+    pub(crate) order: Vec<u32>,
+    /// Per cluster, its `(first, count)` in `order`.
+    pub(crate) spans: Vec<(u32, u32)>,
+    /// Per cluster, the union of its primitives' boxes.
+    pub(crate) boxes: Vec<Aabb>,
+    /// The primitives' boxes in [`Self::order`] (gathered once: a cluster's boxes are then
+    /// contiguous, where reading them by primitive index missed the cache on every first touch).
+    sorted: Vec<Aabb>,
+}
+
+/// Largest cluster size.
+pub(crate) const MAX_CLUSTER: usize = 64;
+
+/// Bits per axis of the Morton code (3 × 21 = 63 bits).
+const MORTON_BITS: u32 = 21;
+
+impl LeafClusters {
+    /// Clusters of at most `size` (≥ 1) primitives over the boxes `aabbs` (finite, as the build's
+    /// boxes are).
+    ///
+    /// A cluster is a node of the Morton codes' radix tree (Karras 2012, "Maximizing parallelism
+    /// in the construction of BVHs, octrees, and k-d trees"): the sorted range is split at its
+    /// highest differing bit until a range holds at most `size` primitives, so a cluster never
+    /// straddles the boundary of a Morton cell. (Cutting the order into fixed runs of `size`
+    /// instead straddles one in most runs: on the 1 M-triangle knot, runs of 2 raised the SAH of
+    /// the wide tree from 34 to 52.)
+    pub(crate) fn new(aabbs: &[Aabb], size: usize) -> Self {
+        use rayon::prelude::*;
+        assert!((1..=MAX_CLUSTER).contains(&size));
+        let centre = |b: &Aabb| (b.min + b.max) * 0.5;
+        let empty = || (glam::Vec3A::INFINITY, glam::Vec3A::NEG_INFINITY);
+        let (lo, hi) = aabbs
+            .par_iter()
+            .map(centre)
+            .fold(empty, |(lo, hi), c| (lo.min(c), hi.max(c)))
+            .reduce(empty, |a, b| (a.0.min(b.0), a.1.max(b.1)));
+        // Cells of the 2²¹ grid over the centres' bounds; a flat axis maps to cell 0. In f64, so
+        // that neither the scale nor the product can overflow for any finite box.
+        let max_cell = ((1u32 << MORTON_BITS) - 1) as f64;
+        let extent = (hi - lo).as_dvec3();
+        let scale = glam::DVec3::select(extent.cmpgt(glam::DVec3::ZERO), max_cell / extent, glam::DVec3::ZERO);
+        let lo = lo.as_dvec3();
+        let code = |b: &Aabb| {
+            let q = ((centre(b).as_dvec3() - lo) * scale).clamp(glam::DVec3::ZERO, glam::DVec3::splat(max_cell));
+            morton_encode_u64(q.x as u32, q.y as u32, q.z as u32)
+        };
+        let mut keyed: Vec<(u64, u32)> = aabbs.par_iter().enumerate().map(|(i, b)| (code(b), i as u32)).collect();
+        keyed.par_sort_unstable();
+        let mut spans = Vec::with_capacity(aabbs.len() / size + 1);
+        split(&keyed, 0, 3 * MORTON_BITS as i32 - 1, size, &mut spans);
+        let order: Vec<u32> = keyed.into_iter().map(|(_, i)| i).collect();
+        let sorted: Vec<Aabb> = order.par_iter().map(|&i| aabbs[i as usize]).collect();
+        let boxes = spans
+            .par_iter()
+            .map(|&(first, count)| {
+                sorted[first as usize..(first + count) as usize].iter().fold(Aabb::empty(), |acc, b| acc.union(b))
+            })
+            .collect();
+        LeafClusters { order, spans, boxes, sorted }
+    }
+
+    /// Turns every leaf of `bvh2` — a BVH2 built over [`Self::boxes`], leaf `i` holding cluster
+    /// `primitive_indices[i]` — into a subtree over its cluster, split by the SAH down to leaves of
+    /// at most `leaf_size` primitives (so that the wide collapse can still choose every larger
+    /// leaf by the SAH, also inside a cluster; it never splits a subtree of `leaf_size` or fewer
+    /// anyway), and makes the clusters' primitives, in leaf order, the tree's primitive order.
+    /// The clusters are split in parallel, each into its own nodes, then spliced in in order.
+    pub(crate) fn expand_leaves(mut self, bvh2: &mut obvhs::bvh2::Bvh2, leaf_size: u32) {
+        use rayon::prelude::*;
+        let leaves: Vec<usize> = (0..bvh2.nodes.len()).filter(|&k| bvh2.nodes[k].is_leaf()).collect();
+        let spans: Vec<(u32, u32)> = leaves
+            .iter()
+            .map(|&k| self.spans[bvh2.primitive_indices[bvh2.nodes[k].first_index as usize] as usize])
+            .collect();
+        let (order, sorted) = (&self.order, &self.sorted);
+        // Per cluster: its subtree's nodes (local indices) and its primitives in leaf order.
+        let subtrees: Vec<(Vec<Bvh2Node>, Vec<u32>)> = spans
+            .par_iter()
+            .map(|&(first, count)| {
+                let mut run: Vec<u32> = (first..first + count).collect();
+                let mut nodes = vec![Bvh2Node::new(Aabb::empty(), 1, 0)];
+                emit_sah(&mut run, first, &mut nodes, 0, sorted, leaf_size.max(1));
+                (nodes, run.iter().map(|&pos| order[pos as usize]).collect())
+            })
+            .collect();
+        bvh2.nodes.reserve(subtrees.iter().map(|(nodes, _)| nodes.len() - 1).sum());
+        for ((&k, &(first, _)), (nodes, run)) in leaves.iter().zip(&spans).zip(subtrees) {
+            self.order[first as usize..first as usize + run.len()].copy_from_slice(&run);
+            // Local node j ≥ 1 goes to base + j − 1; the local root replaces the cluster's leaf.
+            let base = bvh2.nodes.len() as u32;
+            let global = |mut n: Bvh2Node| {
+                if n.prim_count == 0 {
+                    n.first_index += base - 1;
+                }
+                n
+            };
+            bvh2.nodes[k] = global(nodes[0]);
+            bvh2.nodes.extend(nodes[1..].iter().map(|&n| global(n)));
+        }
+        bvh2.primitive_indices = self.order;
+    }
+}
+
+/// Writes a subtree over `run` (positions in the Morton order, to be placed at `base..` of the
+/// final primitive order; `sorted[pos]` is a position's box) at local node `slot`, split by a
+/// full SAH sweep over the centres along each axis (a cluster is small), reordering `run` into
+/// leaf order; returns its box.
+fn emit_sah(
+    run: &mut [u32],
+    base: u32,
+    nodes: &mut Vec<Bvh2Node>,
+    slot: usize,
+    sorted: &[Aabb],
+    leaf_size: u32,
+) -> Aabb {
+    let aabbs = sorted;
+    let n = run.len();
+    if n as u32 <= leaf_size {
+        let b = run.iter().fold(Aabb::empty(), |acc, &i| acc.union(&aabbs[i as usize]));
+        nodes[slot] = Bvh2Node::new(b, n as u32, base);
+        return b;
+    }
+    let centre = |i: u32, a: usize| {
+        let b = &aabbs[i as usize];
+        b.min[a] + b.max[a]
+    };
+    // One axis, the centres' widest (one sort per level instead of three: on the 1 M-triangle
+    // knot the wide tree's SAH is 35.05 against 34.93, for half the time).
+    let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+    for &p in run.iter() {
+        for a in 0..3 {
+            lo[a] = lo[a].min(centre(p, a));
+            hi[a] = hi[a].max(centre(p, a));
+        }
+    }
+    let axis = (0..3).fold(0, |best, a| if hi[a] - lo[a] > hi[best] - lo[best] { a } else { best });
+    run.sort_unstable_by(|&x, &y| centre(x, axis).total_cmp(&centre(y, axis)).then(x.cmp(&y)));
+    let mut right_area = [0f32; MAX_CLUSTER];
+    let mut acc = Aabb::empty();
+    for i in (1..n).rev() {
+        acc = acc.union(&aabbs[run[i] as usize]);
+        right_area[i] = acc.half_area();
+    }
+    let (mut best, mut mid) = (f32::INFINITY, n / 2);
+    let mut left = Aabb::empty();
+    for i in 1..n {
+        left = left.union(&aabbs[run[i - 1] as usize]);
+        let cost = left.half_area() * i as f32 + right_area[i] * (n - i) as f32;
+        if cost < best {
+            (best, mid) = (cost, i);
+        }
+    }
+    let left = nodes.len();
+    nodes.extend([Bvh2Node::new(Aabb::empty(), 1, 0); 2]);
+    let (l, r) = run.split_at_mut(mid);
+    let b = emit_sah(l, base, nodes, left, sorted, leaf_size).union(&emit_sah(
+        r,
+        base + mid as u32,
+        nodes,
+        left + 1,
+        sorted,
+        leaf_size,
+    ));
+    nodes[slot] = Bvh2Node::new(b, 0, left as u32);
+    b
+}
+
+/// Emits the clusters of `keyed` (sorted, starting at position `first` of the whole order), whose
+/// codes agree above bit `bit`.
+fn split(keyed: &[(u64, u32)], first: u32, mut bit: i32, size: usize, out: &mut Vec<(u32, u32)>) {
+    if keyed.len() <= size {
+        out.push((first, keyed.len() as u32));
+        return;
+    }
+    // The highest bit at which the range's codes differ (sorted: compare the ends).
+    let diff = keyed[0].0 ^ keyed[keyed.len() - 1].0;
+    let mid = if diff == 0 {
+        // Equal codes: halve.
+        keyed.len() / 2
+    } else {
+        bit = 63 - diff.leading_zeros() as i32;
+        keyed.partition_point(|k| k.0 >> bit & 1 == 0)
+    };
+    split(&keyed[..mid], first, bit - 1, size, out);
+    split(&keyed[mid..], first + mid as u32, bit - 1, size, out);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3A;
+
+    #[test]
+    fn clusters_partition_the_primitives_into_close_runs() {
+        // A 16 × 16 × 1 grid of unit boxes given in a scrambled order.
+        let mut boxes = Vec::new();
+        for k in 0..256u32 {
+            let j = (k * 97) % 256;
+            let p = Vec3A::new((j % 16) as f32, (j / 16) as f32, 0.0);
+            boxes.push(Aabb::new(p, p + Vec3A::new(1.0, 1.0, 0.0)));
+        }
+        let c = LeafClusters::new(&boxes, 4);
+        let mut seen = c.order.clone();
+        seen.sort_unstable();
+        assert_eq!(seen, (0..256).collect::<Vec<u32>>(), "every primitive in exactly one cluster");
+        assert_eq!(c.boxes.len(), 64);
+        for (ci, b) in c.boxes.iter().enumerate() {
+            let (first, count) = c.spans[ci];
+            assert_eq!(count, 4);
+            let run = &c.order[first as usize..(first + count) as usize];
+            for &i in run {
+                assert!(b.contains_point(boxes[i as usize].min) && b.contains_point(boxes[i as usize].max));
+            }
+            // Four consecutive cells of a Morton curve over a grid: a 2 × 2 square.
+            assert_eq!(b.diagonal(), Vec3A::new(2.0, 2.0, 0.0), "cluster {ci} is not a 2 × 2 block");
+        }
+        // Ten boxes, clusters of at most 4: consecutive spans covering the order, none straddling
+        // a cell of the curve.
+        let c = LeafClusters::new(&boxes[..10], 4);
+        let mut next = 0;
+        for &(first, count) in &c.spans {
+            assert!(first == next && (1..=4).contains(&count));
+            next += count;
+        }
+        assert_eq!(next, 10);
+    }
+}
