@@ -159,11 +159,17 @@ fn bench_reports_the_wide_tree_and_sweeps_every_preset() {
     .concat();
     let o = prtracer(&args, &d);
     assert!(o.status.success(), "{}", stderr(&o));
-    let q: Vec<String> = String::from_utf8_lossy(&o.stdout)
+    let q: Vec<(String, u64)> = String::from_utf8_lossy(&o.stdout)
         .lines()
-        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["quality"].as_str().unwrap().to_string())
+        .map(|l| {
+            let v = serde_json::from_str::<serde_json::Value>(l).unwrap();
+            (v["quality"].as_str().unwrap().to_string(), v["leaf_cluster"].as_u64().unwrap())
+        })
         .collect();
-    assert_eq!(q, ["fastest", "fast", "medium", "slow"]);
+    let fast = prtracer::accel::wide::DEFAULT_QUALITY.name();
+    let expected: Vec<(String, u64)> =
+        [("fastest", 1), ("fast", 1), ("medium", 1), ("slow", 1), (fast, 16)].map(|(q, c)| (q.to_string(), c)).into();
+    assert_eq!(q, expected, "every preset, then the default preset over leaf clusters of 16");
     let img = image::open(d.join("s.png")).expect("the plot was written");
     assert!(img.width() > 100 && img.height() > 100);
     // --rounds without --sweep-quality is refused.

@@ -16,7 +16,7 @@ use prtracer::accel::raysets::{incoherent_rays, primary_rays, shadow_rays};
 use prtracer::accel::wide::PACKET;
 use prtracer::accel::{BvhOptions, BvhQuality};
 use prtracer::plot::{write_loglog_png, PlotPanel, PlotPoint, PlotSeries};
-use prtracer::{AccelConfig, Accelerator, PreparedScene, Ray, RayAccelerator};
+use prtracer::{AccelConfig, AccelKind, Accelerator, PreparedScene, Ray, RayAccelerator};
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
 
@@ -232,11 +232,23 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
 /// One preset's figures over the rounds of [`sweep_quality`].
 struct PresetRuns {
     quality: BvhQuality,
+    /// Leaf-cluster size (≤ 1: none).
+    leaf_cluster: u32,
     build_ms: Vec<f64>,
     /// Per round: seconds per pass of every ray set, summed.
     trace_ms: Vec<f64>,
     /// Per round and ray set: Mrays/s.
     mrays: Vec<Vec<f64>>,
+}
+
+impl PresetRuns {
+    /// The preset's name, `+cN` with leaf clusters of N.
+    fn label(&self) -> String {
+        match self.leaf_cluster {
+            c if c > 1 => format!("{}+c{c}", self.quality.name()),
+            _ => self.quality.name().to_string(),
+        }
+    }
 }
 
 fn median_min_max(v: &[f64]) -> (f64, f64, f64) {
@@ -249,14 +261,29 @@ fn median_min_max(v: &[f64]) -> (f64, f64, f64) {
 fn sweep_quality(args: &BenchArgs, threads: usize) -> Result<()> {
     let base = AccelConfig { kind: args.accel, intersector: args.intersector, bvh: args.bvh.options_for(args.accel)? };
     let (scene_name, prepared, sets) = prepare_ray_sets(args, &base)?;
-    let mut runs: Vec<PresetRuns> = BvhQuality::ALL
+    // Every preset over single primitives; for the wide BVH also its default preset over leaf
+    // clusters (`--bvh-leaf-cluster`, else 16), the other build-time lever.
+    let mut variants: Vec<(BvhQuality, u32)> = BvhQuality::ALL.into_iter().map(|q| (q, 1)).collect();
+    if matches!(args.accel, AccelKind::BvhWide | AccelKind::Auto) {
+        variants.push((prtracer::accel::wide::DEFAULT_QUALITY, args.bvh.leaf_cluster.unwrap_or(16)));
+    }
+    let mut runs: Vec<PresetRuns> = variants
         .into_iter()
-        .map(|quality| PresetRuns { quality, build_ms: vec![], trace_ms: vec![], mrays: vec![] })
+        .map(|(quality, leaf_cluster)| PresetRuns {
+            quality,
+            leaf_cluster,
+            build_ms: vec![],
+            trace_ms: vec![],
+            mrays: vec![],
+        })
         .collect();
     let mut checksums: Vec<Vec<usize>> = Vec::new();
     for _ in 0..args.rounds.max(1) {
         for r in &mut runs {
-            let config = AccelConfig { bvh: BvhOptions { quality: r.quality, ..base.bvh }, ..base };
+            let config = AccelConfig {
+                bvh: BvhOptions { quality: r.quality, leaf_cluster: r.leaf_cluster, ..base.bvh },
+                ..base
+            };
             let mut accel = None;
             for _ in 0..args.build_repeats.max(1) {
                 drop(accel.take());
@@ -293,6 +320,7 @@ fn sweep_quality(args: &BenchArgs, threads: usize) -> Result<()> {
                 "{}",
                 serde_json::json!({
                     "scene": scene_name, "accel": prepared.accel.kind().name(), "quality": r.quality.name(),
+                    "leaf_cluster": r.leaf_cluster.max(1),
                     "threads": threads, "triangles": prepared.counts.triangles, "rounds": r.trace_ms.len(),
                     "build_ms": b, "build_ms_min": b_lo, "build_ms_max": b_hi,
                     "trace_ms": t, "trace_ms_min": t_lo, "trace_ms_max": t_hi, "mrays_per_s": mrays,
@@ -318,7 +346,7 @@ fn sweep_quality(args: &BenchArgs, threads: usize) -> Result<()> {
                 .collect();
             println!(
                 "  {:<8} {:>9.1} [{:>6.1}, {:>6.1}] {:>9.1} [{:>6.1}, {:>6.1}]   {}",
-                r.quality.name(),
+                r.label(),
                 b,
                 b_lo,
                 b_hi,
@@ -335,7 +363,7 @@ fn sweep_quality(args: &BenchArgs, threads: usize) -> Result<()> {
             .map(|r| {
                 let (x, x_lo, x_hi) = median_min_max(&r.build_ms);
                 let (y, y_lo, y_hi) = median_min_max(&r.trace_ms);
-                PlotPoint { x, x_lo, x_hi, y, y_lo, y_hi, label: r.quality.name().to_string() }
+                PlotPoint { x, x_lo, x_hi, y, y_lo, y_hi, label: r.label() }
             })
             .collect();
         let panel = PlotPanel {
@@ -354,7 +382,7 @@ fn sweep_quality(args: &BenchArgs, threads: usize) -> Result<()> {
             }],
         };
         let caption = vec![format!(
-            "{} triangles, {} rounds (median, bars min..max); presets of obvhs",
+            "{} triangles, {} rounds (median, bars min..max); presets of obvhs, +cN: leaf clusters of N",
             prepared.counts.triangles,
             args.rounds.max(1)
         )];
