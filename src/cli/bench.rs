@@ -358,14 +358,22 @@ fn sweep_quality(args: &BenchArgs, threads: usize) -> Result<()> {
         }
     }
     if let Some(path) = &args.plot {
-        let points = runs
-            .iter()
-            .map(|r| {
-                let (x, x_lo, x_hi) = median_min_max(&r.build_ms);
-                let (y, y_lo, y_hi) = median_min_max(&r.trace_ms);
-                PlotPoint { x, x_lo, x_hi, y, y_lo, y_hi, label: r.label() }
-            })
-            .collect();
+        // One line through the presets over single primitives; leaf clusters as a separate series.
+        let point = |r: &PresetRuns| {
+            let (x, x_lo, x_hi) = median_min_max(&r.build_ms);
+            let (y, y_lo, y_hi) = median_min_max(&r.trace_ms);
+            PlotPoint { x, x_lo, x_hi, y, y_lo, y_hi, label: r.label() }
+        };
+        let name = format!("{} {}", prepared.accel.kind().name(), prepared.accel.intersector().name());
+        let mut series = vec![PlotSeries {
+            name: name.clone(),
+            color: (200, 60, 40),
+            points: runs.iter().filter(|r| r.leaf_cluster <= 1).map(point).collect(),
+        }];
+        let clustered: Vec<PlotPoint> = runs.iter().filter(|r| r.leaf_cluster > 1).map(point).collect();
+        if !clustered.is_empty() {
+            series.push(PlotSeries { name: format!("{name}, leaf clusters"), color: (40, 90, 200), points: clustered });
+        }
         let panel = PlotPanel {
             title: format!(
                 "{}, {threads} threads",
@@ -375,17 +383,16 @@ fn sweep_quality(args: &BenchArgs, threads: usize) -> Result<()> {
             ),
             x_label: "build ms".into(),
             y_label: format!("trace ms per pass ({})", names.join("+")),
-            series: vec![PlotSeries {
-                name: format!("{} {}", prepared.accel.kind().name(), prepared.accel.intersector().name()),
-                color: (200, 60, 40),
-                points,
-            }],
+            series,
         };
-        let caption = vec![format!(
-            "{} triangles, {} rounds (median, bars min..max); presets of obvhs, +cN: leaf clusters of N",
-            prepared.counts.triangles,
-            args.rounds.max(1)
-        )];
+        let caption = vec![
+            format!(
+                "{} triangles, {} rounds (median, bars min..max); obvhs presets",
+                prepared.counts.triangles,
+                args.rounds.max(1)
+            ),
+            "+cN: the preset over leaf clusters of N primitives".to_string(),
+        ];
         write_loglog_png(path, &[panel], (640, 420), &caption)?;
     }
     Ok(())
