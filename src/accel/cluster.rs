@@ -128,9 +128,9 @@ impl LeafClusters {
 }
 
 /// Writes a subtree over `run` (positions in the Morton order, to be placed at `base..` of the
-/// final primitive order; `sorted[pos]` is a position's box) at local node `slot`, split by a
-/// full SAH sweep over the centres along each axis (a cluster is small), reordering `run` into
-/// leaf order; returns its box.
+/// final primitive order; `sorted[pos]` is a position's box) at local node `slot`, split at the
+/// cheapest SAH position along the centres' widest axis (a full sweep: a cluster is small),
+/// reordering `run` into leaf order; returns its box.
 fn emit_sah(
     run: &mut [u32],
     base: u32,
