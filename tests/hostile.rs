@@ -128,12 +128,11 @@ struct DegenerateRun {
 /// Loads `file`, prepares it with `kind` (`--accel bvh` or `bvh-wide`, the default), renders
 /// 24 × 24 pixels from a camera looking down −z at the good triangle (and through the cluster at
 /// the origin).
-fn load_prepare_render(file: PathBuf, kind: AccelKind) -> DegenerateRun {
+fn load_prepare_render(file: PathBuf, config: AccelConfig) -> DegenerateRun {
     let loaded = load(&file, &LoadOptions::default()).unwrap_or_else(|e| panic!("{} should load: {e}", file.display()));
     let counts = loaded.scene.counts();
     let mut scene = loaded.scene;
     scene.lights.push(Light::point(glam::Vec3::new(0.0, 0.0, 3.0), Color::splat(10.0)));
-    let config = AccelConfig { kind, ..Default::default() };
     let scene = scene.prepare(&config).expect("prepare");
     let stats = match scene.accel.wide_info() {
         Some((_, _, stats)) => stats,
@@ -167,11 +166,20 @@ fn run_degenerate_with(
     triangles: Vec<[u32; 3]>,
     kind: AccelKind,
 ) -> DegenerateRun {
-    let dir = scratch(&format!("{name}-{}", kind.name()));
+    run_degenerate_config(name, positions, triangles, AccelConfig { kind, ..Default::default() })
+}
+
+fn run_degenerate_config(
+    name: &str,
+    positions: Vec<[f32; 3]>,
+    triangles: Vec<[u32; 3]>,
+    config: AccelConfig,
+) -> DegenerateRun {
+    let dir = scratch(&format!("{name}-{}-{}", config.kind.name(), config.bvh.leaf_cluster));
     let file = dir.join(format!("{name}.glb"));
     std::fs::write(&file, cluster_glb(&positions, &triangles)).unwrap();
     drop((positions, triangles));
-    let run = with_watchdog(name, Duration::from_secs(120), move || load_prepare_render(file, kind));
+    let run = with_watchdog(name, Duration::from_secs(120), move || load_prepare_render(file, config));
     let _ = std::fs::remove_dir_all(&dir);
     run
 }
@@ -231,8 +239,12 @@ fn a_million_distinct_triangles_with_one_bounding_box_build_a_linear_shallow_bvh
         [r, e - r, r]
     }));
     let triangles: Vec<[u32; 3]> = (0..MILLION as u32).map(|k| [0, 1, 2 + k]).collect();
-    for kind in [AccelKind::Bvh, AccelKind::BvhWide] {
-        let r = run_degenerate_with("one-box", positions.clone(), triangles.clone(), kind);
+    // The wide BVH also over leaf clusters: the million boxes become ~10⁵ identical cluster boxes,
+    // which must get the same stand-ins.
+    for (kind, leaf_cluster) in [(AccelKind::Bvh, 1), (AccelKind::BvhWide, 1), (AccelKind::BvhWide, 16)] {
+        let mut config = AccelConfig { kind, ..Default::default() };
+        config.bvh.leaf_cluster = leaf_cluster;
+        let r = run_degenerate_config("one-box", positions.clone(), triangles.clone(), config);
         assert_eq!(r.triangles, MILLION + 1);
         assert_eq!(r.kind, kind, "the BVH must stay traversable (no fallback to the list)");
         // A binary tree over N leaves has 2N − 1 nodes; collapsing leaves and widening only
