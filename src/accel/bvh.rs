@@ -416,9 +416,11 @@ pub struct Bvh2Build {
 /// uncollapsed tree). The degenerate-input guards (`distinct_hittable_triangles`,
 /// `separate_identical_boxes`) live here, once, for every structure built on it.
 ///
-/// `leaf_cluster > 1` (only without pre-splits and collapse): PLOC and the reinsertion run over
-/// [`LeafClusters`] of that many primitives instead of single primitives, and each BVH2 leaf then
-/// holds one cluster (`prim_count` up to `leaf_cluster`).
+/// `leaf_cluster > 1` (only without pre-splits and collapse, i.e. for the wide BVH): PLOC and the
+/// reinsertion run over [`LeafClusters`] of at most that many primitives instead of single
+/// primitives, and each cluster's leaf is then replaced by an SAH-split subtree with leaves of
+/// ≤ 4 primitives ([`LeafClusters::expand_leaves`]; obvhs's cached parent links are stale after
+/// that, which the wide collapse does not read).
 pub(crate) fn build_obvhs_tree(
     geometry: &Geometry,
     quality: BvhQuality,
