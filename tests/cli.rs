@@ -89,7 +89,7 @@ fn bad_input_fails_with_a_clear_message() {
         (&["render", "scene.xyz"], "unsupported scene format"),
         (&["render", "--eye", "0,2,0", "--target", "0,2,0"], "degenerate camera"),
         (&["render", "--bogus"], "--bogus"),
-        (&["render", "--bvh-leaf-cluster", "1"], "--bvh-leaf-cluster"),
+        (&["render", "--bvh-leaf-cluster", "65"], "--bvh-leaf-cluster"),
         (&["render", "--accel", "bvh", "--bvh-leaf-cluster", "8"], "applies to --accel bvh-wide"),
     ];
     for (args, needle) in cases {

@@ -32,7 +32,8 @@ for round in 1 2; do
       done
       # Moeller-Trumbore, the like-for-like match of Embree's default (non-robust) mode.
       "$B" bench "$M" $CAM --light $L --accel bvh-wide --intersector moller --threads $T --json | sed "s/^/JSON /"
-      # PLOC over leaf clusters of 16 (the faster build).
+      # Leaf clusters forced off and on (the default builds over clusters of 16 from 10^6 primitives).
+      "$B" bench "$M" $CAM --light $L --accel bvh-wide --bvh-leaf-cluster 1 --threads $T --json | sed "s/^/JSON /"
       "$B" bench "$M" $CAM --light $L --accel bvh-wide --bvh-leaf-cluster 16 --threads $T --json | sed "s/^/JSON /"
       PRT_WIDE_ISA=sse4 "$B" bench "$M" $CAM --light $L --accel bvh-wide --threads $T --json | sed "s/^/JSON /"
     done

@@ -21,14 +21,16 @@ for line in open(sys.argv[1]):
         j=json.loads(line[5:])
         name=j["accel"]+("" if j["accel"]!="bvh-wide" else " "+j["layout"])
         if j.get("intersector","watertight")!="watertight": name+=" "+j["intersector"]
-        if j.get("leaf_cluster",1)>1: name+=" cluster%d"%j["leaf_cluster"]
+        opt=j.get("leaf_cluster_option","auto")
+        if opt=="1": name+=" no-clusters"
+        elif opt!="auto": name+=" cluster"+opt
         key=(cur[1],cur[2],name)
         lst=rows[key]
         if not lst or lst[-1][0]!=cur[0]: lst.append((cur[0],{"build":j["build_ms"]}))
         lst[-1][1][j["rays"]]=j["mrays_per_s"]
 print("| mesh | T | accel | primary | shadow | incoherent | build ms | primary ×Embree | shadow ×Embree | incoh. ×Embree | build ×Embree |")
 print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
-order=["Embree","Embree robust","bvh","bvh-obvhs","bvh-wide avx8","bvh-wide avx8 moller","bvh-wide avx8 cluster16","bvh-wide sse4"]
+order=["Embree","Embree robust","bvh","bvh-obvhs","bvh-wide avx8","bvh-wide avx8 moller","bvh-wide avx8 no-clusters","bvh-wide avx8 cluster16","bvh-wide sse4"]
 KEYS=["primary","shadow","incoherent","build"]
 def ratio(rs,ref,mesh,T,k):
     v=[]

@@ -124,7 +124,9 @@ pub struct BvhOptions {
     /// Build preset.
     pub quality: BvhQuality,
     /// The wide BVH only: PLOC over Morton-order clusters of at most this many primitives
-    /// (`accel::cluster`), each split by the SAH below; 0 or 1 = over single primitives.
+    /// (`accel/cluster.rs`), each split by the SAH below; 1 = over single primitives; 0 (the
+    /// default) = [`crate::accel::wide::AUTO_LEAF_CLUSTER`] for scenes of at least
+    /// [`crate::accel::wide::AUTO_LEAF_CLUSTER_MIN_PRIMS`] primitives, else none.
     pub leaf_cluster: u32,
 }
 
@@ -406,6 +408,8 @@ pub struct Bvh2Build {
     pub magnitude: f32,
     /// obvhs's core build time.
     pub core_build: Duration,
+    /// The leaf-cluster size PLOC ran over (1: single primitives).
+    pub leaf_cluster: usize,
 }
 
 /// Builds obvhs's BVH2 with `quality`'s preset: PLOC over the primitive boxes (triangles, then
@@ -416,6 +420,8 @@ pub struct Bvh2Build {
 /// uncollapsed tree). The degenerate-input guards (`distinct_hittable_triangles`,
 /// `separate_identical_boxes`) live here, once, for every structure built on it.
 ///
+/// `leaf_cluster` 0 picks [`crate::accel::wide::AUTO_LEAF_CLUSTER`] when there are at least
+/// [`crate::accel::wide::AUTO_LEAF_CLUSTER_MIN_PRIMS`] hittable primitives, else 1.
 /// `leaf_cluster > 1` (only without pre-splits and collapse, i.e. for the wide BVH): PLOC and the
 /// reinsertion run over [`LeafClusters`] of at most that many primitives instead of single
 /// primitives, and each cluster's leaf is then replaced by an SAH-split subtree with leaves of
@@ -466,15 +472,29 @@ pub(crate) fn build_obvhs_tree(
     indices.extend(pieces_indices);
     let magnitude = aabbs.iter().fold(0f32, |m, b| m.max(b.min.abs().max(b.max.abs()).max_element()));
     if aabbs.is_empty() {
-        return Bvh2Build { bvh2: Bvh2::default(), tri_ids, sphere_ids, magnitude, core_build: start.elapsed() };
+        return Bvh2Build {
+            bvh2: Bvh2::default(),
+            tri_ids,
+            sphere_ids,
+            magnitude,
+            core_build: start.elapsed(),
+            leaf_cluster: 1,
+        };
     }
+    let leaf_cluster = match leaf_cluster {
+        0 if aabbs.len() >= crate::accel::wide::AUTO_LEAF_CLUSTER_MIN_PRIMS => {
+            crate::accel::wide::AUTO_LEAF_CLUSTER as usize
+        }
+        0 => 1,
+        c => c,
+    };
     if leaf_cluster > 1 && !params.pre_split && !collapse && aabbs.len() > leaf_cluster {
         let clusters = LeafClusters::new(&aabbs, leaf_cluster);
         let m = clusters.boxes.len();
         let groups = duplicate_groups(m, |c| box_key(&clusters.boxes[c]));
         let (mut bvh2, _) = ploc_reinserted(clusters.boxes.clone(), (0..m as u32).collect(), Some(groups), &params);
         clusters.expand_leaves(&mut bvh2, crate::intersect::BLOCK_LANES as u32);
-        return Bvh2Build { bvh2, tri_ids, sphere_ids, magnitude, core_build: start.elapsed() };
+        return Bvh2Build { bvh2, tri_ids, sphere_ids, magnitude, core_build: start.elapsed(), leaf_cluster };
     }
     // Without pre-splits, leaf i holds primitive i, so builder boxes can be swapped for
     // stand-ins and the true ones put back before anything reads them.
@@ -502,7 +522,7 @@ pub(crate) fn build_obvhs_tree(
             bvh2.reorder_in_stack_traversal_order();
         }
     }
-    Bvh2Build { bvh2, tri_ids, sphere_ids, magnitude, core_build: start.elapsed() }
+    Bvh2Build { bvh2, tri_ids, sphere_ids, magnitude, core_build: start.elapsed(), leaf_cluster: 1 }
 }
 
 /// obvhs's PLOC over `aabbs` (leaf `i` holding `indices[i]`), then its reinsertion. `groups`:
@@ -554,7 +574,7 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
     /// spheres are left out and keep their indices, as in the list). Uses rayon's current pool.
     pub fn build(geometry: &Geometry, options: BvhOptions) -> Result<Self, BvhBuildError> {
         let tree = build_obvhs_tree(geometry, options.quality, options.layout == BvhLayout::Bvh2, 1);
-        let Bvh2Build { bvh2, tri_ids, sphere_ids, magnitude, mut core_build } = tree;
+        let Bvh2Build { bvh2, tri_ids, sphere_ids, magnitude, mut core_build, .. } = tree;
         let (nodes, primitive_indices, depth) = if bvh2.nodes.is_empty() {
             (Nodes::Bvh2(Bvh2::default(), Vec::new(), Link::default()), Vec::new(), 0)
         } else {

@@ -179,6 +179,7 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
                 "layout": layout,
                 "quality": quality,
                 "leaf_cluster": accel.leaf_cluster(),
+                "leaf_cluster_option": args.bvh.leaf_cluster.map_or("auto".to_string(), |c| c.to_string()),
                 "intersector": accel.intersector().name(),
                 "rays": f.rays,
                 "threads": threads,
@@ -262,10 +263,11 @@ fn sweep_quality(args: &BenchArgs, threads: usize) -> Result<()> {
     let base = AccelConfig { kind: args.accel, intersector: args.intersector, bvh: args.bvh.options_for(args.accel)? };
     let (scene_name, prepared, sets) = prepare_ray_sets(args, &base)?;
     // Every preset over single primitives; for the wide BVH also its default preset over leaf
-    // clusters (`--bvh-leaf-cluster`, else 16), the other build-time lever.
+    // clusters (`--bvh-leaf-cluster`'s N, else 16), the other build-time lever.
     let mut variants: Vec<(BvhQuality, u32)> = BvhQuality::ALL.into_iter().map(|q| (q, 1)).collect();
     if matches!(args.accel, AccelKind::BvhWide | AccelKind::Auto) {
-        variants.push((prtracer::accel::wide::DEFAULT_QUALITY, args.bvh.leaf_cluster.unwrap_or(16)));
+        let cluster = args.bvh.leaf_cluster.filter(|&c| c > 1).unwrap_or(prtracer::accel::wide::AUTO_LEAF_CLUSTER);
+        variants.push((prtracer::accel::wide::DEFAULT_QUALITY, cluster));
     }
     let mut runs: Vec<PresetRuns> = variants
         .into_iter()

@@ -168,9 +168,10 @@ pub struct BvhArgs {
     /// medium for bvh and bvh-obvhs).
     #[arg(long = "bvh-quality", value_parser = |s: &str| s.parse::<BvhQuality>(), value_name = "PRESET")]
     pub quality: Option<BvhQuality>,
-    /// bvh-wide: build over Morton-order clusters of at most N primitives (2–64), each split by
-    /// the SAH below — a faster build for a somewhat slower tree (BENCHMARKS.md); default: none.
-    #[arg(long = "bvh-leaf-cluster", value_parser = clap::value_parser!(u32).range(2..=64), value_name = "N")]
+    /// bvh-wide: build over Morton-order clusters of at most N primitives (2–64; 1 = none), each
+    /// split by the SAH below — a faster build, a slower tree on small scenes (BENCHMARKS.md);
+    /// default: 16 for scenes of at least 10⁶ primitives, else none.
+    #[arg(long = "bvh-leaf-cluster", value_parser = clap::value_parser!(u32).range(1..=64), value_name = "N")]
     pub leaf_cluster: Option<u32>,
 }
 
@@ -191,7 +192,7 @@ impl BvhArgs {
         Ok(BvhOptions {
             layout: self.layout.unwrap_or(d.layout),
             quality: self.quality.unwrap_or(quality),
-            leaf_cluster: self.leaf_cluster.unwrap_or(1),
+            leaf_cluster: self.leaf_cluster.unwrap_or(0),
         })
     }
 }

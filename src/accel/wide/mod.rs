@@ -47,6 +47,16 @@ use crate::ray::{Hit, Ray};
 /// time per obvhs preset").
 pub const DEFAULT_QUALITY: BvhQuality = BvhQuality::Fast;
 
+/// The leaf-cluster size the wide BVH builds over by default, for scenes of at least
+/// [`AUTO_LEAF_CLUSTER_MIN_PRIMS`] primitives (`--bvh-leaf-cluster` overrides it). Measured
+/// (BENCHMARKS.md, issue 7, step 20): on the two meshes of ≥ 1 M triangles (the knot and Sponza
+/// subdivided to 1.06 M) clusters of 16 build 24 % faster and trace as fast; on meshes of 66–266 k
+/// triangles they traced up to 24 % slower on some ray sets, so smaller scenes build without.
+pub const AUTO_LEAF_CLUSTER: u32 = 16;
+
+/// Smallest scene (hittable primitives) built over leaf clusters by default.
+pub const AUTO_LEAF_CLUSTER_MIN_PRIMS: usize = 1_000_000;
+
 /// Most rays traced together by [`RayAccelerator::closest_hits`].
 pub const PACKET: usize = 64;
 /// Levels of the tree a packet walks together (one interval box test per node for all its rays)
@@ -157,12 +167,13 @@ pub struct WideBvh<I: TriangleIntersector> {
 
 impl<I: TriangleIntersector> WideBvh<I> {
     /// Builds over `geometry` with obvhs preset `quality` and the instruction set of this machine.
+    /// Leaf clusters by the default policy ([`AUTO_LEAF_CLUSTER`]).
     pub fn build(geometry: &Geometry, quality: BvhQuality) -> Result<Self, WideBuildError> {
-        Self::build_with(geometry, quality, WideIsa::detect())
+        Self::build_clustered(geometry, quality, 0)
     }
 
-    /// Builds with PLOC over leaf clusters of at most `leaf_cluster` primitives (≤ 1: none;
-    /// [`crate::accel::BvhOptions::leaf_cluster`]).
+    /// Builds with PLOC over leaf clusters of at most `leaf_cluster` primitives (1: none, 0: the
+    /// default policy; [`crate::accel::BvhOptions::leaf_cluster`]).
     pub fn build_clustered(
         geometry: &Geometry,
         quality: BvhQuality,
@@ -172,7 +183,7 @@ impl<I: TriangleIntersector> WideBvh<I> {
     }
 
     /// Builds with a given instruction set (falls back to the scalar loop of the same width when
-    /// `isa` is not available here).
+    /// `isa` is not available here), without leaf clusters.
     pub fn build_with(geometry: &Geometry, quality: BvhQuality, isa: WideIsa) -> Result<Self, WideBuildError> {
         Self::build_full(geometry, quality, 1, isa)
     }
@@ -215,7 +226,7 @@ impl<I: TriangleIntersector> WideBvh<I> {
         };
         let id = NEXT_TREE_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let shadow_cache = std::env::var_os("PRT_NO_SHADOW_CACHE").is_none();
-        let leaf_cluster = leaf_cluster.max(1);
+        let leaf_cluster = b.leaf_cluster as u32;
         Ok(WideBvh { tree, isa, leaves, magnitude: b.magnitude, quality, leaf_cluster, stats, id, shadow_cache })
     }
 
