@@ -1,5 +1,6 @@
 //! Leaf clusters: PLOC over small groups of primitives close on a Morton curve, instead of over
-//! single primitives — the wide BVH's optional faster build (`--bvh-leaf-cluster N`).
+//! single primitives — the wide BVH's faster build, by default for scenes of ≥ 10⁶ primitives
+//! (`wide::AUTO_LEAF_CLUSTER`; `--bvh-leaf-cluster N` chooses, 1 = none).
 //!
 //! PLOC's cost (and its reinsertion's) grows with the number of boxes it starts from; over the
 //! 1 M-triangle knot it takes ~190 ms of a ~480 ms wide build at 2 threads, more than Embree's
@@ -14,8 +15,8 @@
 //!
 //! The tree is exact whatever the clusters (every node box bounds its primitives), so hits are
 //! unchanged (tests/identical_hits.rs); what changes is the tree's quality, which the SAH the wide
-//! build reports measures, and the ray rates: on the knot neutral, on Sponza's long thin triangles
-//! slower (figures in BENCHMARKS.md, issue 7) — hence off by default.
+//! build reports measures, and the ray rates: neutral on the 1 M-triangle meshes measured, slower
+//! on Sponza's 66 k (figures in BENCHMARKS.md, issue 7) — hence none below 10⁶ primitives.
 
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::node::Bvh2Node;

@@ -115,7 +115,8 @@ impl std::error::Error for WideBuildError {}
 /// reinsertion and its reordering — ~25 % of a medium build on the 1 M-triangle knot — are not run.
 ///
 /// `leaf_cluster > 1`: PLOC over Morton-order clusters of at most that many primitives, each
-/// split by the SAH below (`accel/cluster.rs`).
+/// split by the SAH below (`accel/cluster.rs`); 1: none; 0: the default policy
+/// ([`super::AUTO_LEAF_CLUSTER`]).
 pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: u32) -> Bvh2Build {
     build_obvhs_tree(geometry, quality, false, leaf_cluster as usize)
 }
