@@ -91,61 +91,101 @@ impl LeafClusters {
     /// at most `leaf_size` primitives (so that the wide collapse can still choose every larger
     /// leaf by the SAH, also inside a cluster; it never splits a subtree of `leaf_size` or fewer
     /// anyway), and makes the clusters' primitives, in leaf order, the tree's primitive order.
-    /// The clusters are split in parallel, each into its own nodes, then spliced in in order.
-    pub(crate) fn expand_leaves(mut self, bvh2: &mut obvhs::bvh2::Bvh2, leaf_size: u32) {
+    ///
+    /// In parallel over runs of [`EXPAND_CHUNK`] consecutive clusters, each into its own nodes
+    /// and its own range of the order; the runs' nodes are then copied, renumbered, into one new
+    /// node array in parallel (the serial splice this replaced took ~35 ms of a ~370 ms knot
+    /// build at 2 threads). Cluster subtrees come after the PLOC tree's nodes, in cluster order.
+    pub(crate) fn expand_leaves(self, bvh2: &mut obvhs::bvh2::Bvh2, leaf_size: u32) {
         use rayon::prelude::*;
-        let leaves: Vec<usize> = (0..bvh2.nodes.len()).filter(|&k| bvh2.nodes[k].is_leaf()).collect();
-        let spans: Vec<(u32, u32)> = leaves
-            .iter()
-            .map(|&k| self.spans[bvh2.primitive_indices[bvh2.nodes[k].first_index as usize] as usize])
-            .collect();
-        let (order, sorted) = (&self.order, &self.sorted);
-        // Per cluster: its subtree's nodes (local indices) and its primitives in leaf order.
-        let subtrees: Vec<(Vec<Bvh2Node>, Vec<u32>)> = spans
-            .par_iter()
-            .map(|&(first, count)| {
-                let mut run: Vec<u32> = (first..first + count).collect();
-                let mut nodes = vec![Bvh2Node::new(Aabb::empty(), 1, 0)];
-                emit_sah(&mut run, first, &mut nodes, 0, sorted, leaf_size.max(1));
-                (nodes, run.iter().map(|&pos| order[pos as usize]).collect())
+        let LeafClusters { mut order, spans, sorted, .. } = self;
+        // The PLOC tree's leaf of each cluster.
+        let mut leaf_of = vec![0u32; spans.len()];
+        for (k, n) in bvh2.nodes.iter().enumerate().filter(|(_, n)| n.is_leaf()) {
+            leaf_of[bvh2.primitive_indices[n.first_index as usize] as usize] = k as u32;
+        }
+        // Each run of clusters owns the contiguous range of `order` its spans cover.
+        let mut ranges: Vec<&mut [u32]> = Vec::with_capacity(spans.len().div_ceil(EXPAND_CHUNK));
+        let mut rest: &mut [u32] = &mut order;
+        for run in spans.chunks(EXPAND_CHUNK) {
+            let len = run.iter().map(|s| s.1 as usize).sum();
+            let (head, tail) = std::mem::take(&mut rest).split_at_mut(len);
+            ranges.push(head);
+            rest = tail;
+        }
+        let leaf_size = leaf_size.max(1);
+        // Per run: its nodes below the cluster roots (local indices) and each cluster's root.
+        let runs: Vec<(Vec<Bvh2Node>, Vec<Bvh2Node>)> = spans
+            .par_chunks(EXPAND_CHUNK)
+            .zip(ranges.into_par_iter())
+            .map(|(run, range)| {
+                let total: u32 = run.iter().map(|s| s.1).sum();
+                let mut nodes = Vec::with_capacity(2 * total as usize);
+                let mut roots = Vec::with_capacity(run.len());
+                let range_first = run[0].0;
+                for &(first, count) in run {
+                    let mut positions = [0u32; MAX_CLUSTER];
+                    let positions = &mut positions[..count as usize];
+                    positions.iter_mut().zip(first..).for_each(|(p, i)| *p = i);
+                    roots.push(emit_sah(positions, first, &mut nodes, &sorted, leaf_size));
+                    // The cluster's primitives in leaf order (positions index the Morton order).
+                    let local = &mut range[(first - range_first) as usize..(first - range_first + count) as usize];
+                    let morton: [u32; MAX_CLUSTER] = std::array::from_fn(|i| local.get(i).copied().unwrap_or(0));
+                    for (slot, &p) in local.iter_mut().zip(positions.iter()) {
+                        *slot = morton[(p - first) as usize];
+                    }
+                }
+                (nodes, roots)
             })
             .collect();
-        bvh2.nodes.reserve(subtrees.iter().map(|(nodes, _)| nodes.len() - 1).sum());
-        for ((&k, &(first, _)), (nodes, run)) in leaves.iter().zip(&spans).zip(subtrees) {
-            self.order[first as usize..first as usize + run.len()].copy_from_slice(&run);
-            // Local node j ≥ 1 goes to base + j − 1; the local root replaces the cluster's leaf.
-            let base = bvh2.nodes.len() as u32;
-            let global = |mut n: Bvh2Node| {
-                if n.prim_count == 0 {
-                    n.first_index += base - 1;
-                }
-                n
-            };
-            bvh2.nodes[k] = global(nodes[0]);
-            bvh2.nodes.extend(nodes[1..].iter().map(|&n| global(n)));
+        // Run r's local node j goes to base[r] + j.
+        let mut base = Vec::with_capacity(runs.len() + 1);
+        base.push(bvh2.nodes.len());
+        for (nodes, _) in &runs {
+            base.push(base.last().unwrap() + nodes.len());
         }
-        bvh2.primitive_indices = self.order;
+        let renumber = |mut n: Bvh2Node, r: usize| {
+            if n.prim_count == 0 {
+                n.first_index += base[r] as u32;
+            }
+            n
+        };
+        let old = std::mem::take(&mut bvh2.nodes);
+        let total = *base.last().unwrap();
+        let mut nodes = Vec::with_capacity(total);
+        (0..total)
+            .into_par_iter()
+            .map(|g| {
+                if g < old.len() {
+                    return old[g];
+                }
+                let r = base.partition_point(|&b| b <= g) - 1;
+                renumber(runs[r].0[g - base[r]], r)
+            })
+            .collect_into_vec(&mut nodes);
+        for (r, (_, roots)) in runs.iter().enumerate() {
+            for (c, &root) in roots.iter().enumerate() {
+                nodes[leaf_of[r * EXPAND_CHUNK + c] as usize] = renumber(root, r);
+            }
+        }
+        bvh2.nodes = nodes;
+        bvh2.primitive_indices = order;
     }
 }
 
-/// Writes a subtree over `run` (positions in the Morton order, to be placed at `base..` of the
-/// final primitive order; `sorted[pos]` is a position's box) at local node `slot`, split at the
-/// cheapest SAH position along the centres' widest axis (a full sweep: a cluster is small),
-/// reordering `run` into leaf order; returns its box.
-fn emit_sah(
-    run: &mut [u32],
-    base: u32,
-    nodes: &mut Vec<Bvh2Node>,
-    slot: usize,
-    sorted: &[Aabb],
-    leaf_size: u32,
-) -> Aabb {
+/// Clusters per parallel task of [`LeafClusters::expand_leaves`].
+const EXPAND_CHUNK: usize = 256;
+
+/// Returns the node of a subtree over `run` (positions in the Morton order, to be placed at
+/// `base..` of the final primitive order; `sorted[pos]` is a position's box), split at the
+/// cheapest SAH position along the centres' widest axis (a full sweep: a cluster is small), its
+/// inner nodes pushed to `nodes` (children side by side); reorders `run` into leaf order.
+fn emit_sah(run: &mut [u32], base: u32, nodes: &mut Vec<Bvh2Node>, sorted: &[Aabb], leaf_size: u32) -> Bvh2Node {
     let aabbs = sorted;
     let n = run.len();
     if n as u32 <= leaf_size {
         let b = run.iter().fold(Aabb::empty(), |acc, &i| acc.union(&aabbs[i as usize]));
-        nodes[slot] = Bvh2Node::new(b, n as u32, base);
-        return b;
+        return Bvh2Node::new(b, n as u32, base);
     }
     let centre = |i: u32, a: usize| {
         let b = &aabbs[i as usize];
@@ -180,16 +220,9 @@ fn emit_sah(
     let left = nodes.len();
     nodes.extend([Bvh2Node::new(Aabb::empty(), 1, 0); 2]);
     let (l, r) = run.split_at_mut(mid);
-    let b = emit_sah(l, base, nodes, left, sorted, leaf_size).union(&emit_sah(
-        r,
-        base + mid as u32,
-        nodes,
-        left + 1,
-        sorted,
-        leaf_size,
-    ));
-    nodes[slot] = Bvh2Node::new(b, 0, left as u32);
-    b
+    nodes[left] = emit_sah(l, base, nodes, sorted, leaf_size);
+    nodes[left + 1] = emit_sah(r, base + mid as u32, nodes, sorted, leaf_size);
+    Bvh2Node::new(nodes[left].aabb.union(&nodes[left + 1].aabb), 0, left as u32)
 }
 
 /// Emits the clusters of `keyed` (sorted, starting at position `first` of the whole order), whose
