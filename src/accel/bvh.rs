@@ -276,8 +276,8 @@ pub(crate) fn separate_identical_boxes(aabbs: &mut [Aabb], groups: &[Vec<u32>]) 
 ///
 /// Why not a `HashMap`: on a 1 M-triangle mesh the two hash-map passes this replaces (SipHash,
 /// one `Vec` per entry) took ~1.5 s of a ~2 s build (perf, BENCHMARKS.md "Build"). Here: a
-/// 64-bit hash of every key, a parallel sort of `(hash, index)` pairs, then only runs of equal
-/// hashes (rare; all of them in a hostile file of copies) are sorted by their full key, so hash
+/// 64-bit hash of every key whose low bits are replaced by the index, a parallel sort of these,
+/// then only runs of equal hash bits (rare; all of them in a hostile file of copies) are sorted by their full key, so hash
 /// collisions cost time, never correctness. The result is a total order of `(key, index)`:
 /// the same groups whatever the thread count.
 pub(crate) fn duplicate_groups<const K: usize>(n: usize, key: impl Fn(usize) -> [u32; K] + Sync) -> Vec<Vec<u32>> {
@@ -292,26 +292,34 @@ pub(crate) fn duplicate_groups<const K: usize>(n: usize, key: impl Fn(usize) -> 
         h = (h ^ (h >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
         h ^ (h >> 31)
     };
-    let mut pairs: Vec<(u64, u32)> = (0..n).into_par_iter().map(|i| (hash(&key(i)), i as u32)).collect();
-    pairs.par_sort_unstable();
+    // The index in the low bits of each sort key: one u64 compare per step, which sorts 1 M keys
+    // in ~16 ms at 2 threads against ~28 for (hash, index) pairs; the fewer hash bits only make
+    // more runs to check by full key.
+    let index_bits = index_bits(n);
+    let index_mask = (1u64 << index_bits) - 1;
+    let mut keys: Vec<u64> = (0..n).into_par_iter().map(|i| hash(&key(i)) & !index_mask | i as u64).collect();
+    keys.par_sort_unstable();
     let mut groups = Vec::new();
-    let mut start = 0;
-    while start < pairs.len() {
-        let mut end = start + 1;
-        while end < pairs.len() && pairs[end].0 == pairs[start].0 {
-            end += 1;
+    for run in keys.chunk_by(|a, b| a >> index_bits == b >> index_bits).filter(|r| r.len() > 1) {
+        let mut run: Vec<([u32; K], u32)> = run
+            .iter()
+            .map(|&k| {
+                let i = (k & index_mask) as u32;
+                (key(i as usize), i)
+            })
+            .collect();
+        run.sort_unstable();
+        for same in run.chunk_by(|a, b| a.0 == b.0).filter(|g| g.len() > 1) {
+            groups.push(same.iter().map(|&(_, i)| i).collect::<Vec<u32>>());
         }
-        if end - start > 1 {
-            let mut run: Vec<([u32; K], u32)> = pairs[start..end].iter().map(|&(_, i)| (key(i as usize), i)).collect();
-            run.sort_unstable();
-            for same in run.chunk_by(|a, b| a.0 == b.0).filter(|g| g.len() > 1) {
-                groups.push(same.iter().map(|&(_, i)| i).collect::<Vec<u32>>());
-            }
-        }
-        start = end;
     }
     groups.sort_unstable_by_key(|g| g[0]);
     groups
+}
+
+/// Bits that hold every index below `n` (at least 1, at most 32).
+pub(crate) fn index_bits(n: usize) -> u32 {
+    u64::BITS - (n.max(2) as u64 - 1).leading_zeros()
 }
 
 /// Largest group of identical boxes left to PLOC as they are (see [`separate_identical_boxes`]).

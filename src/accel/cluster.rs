@@ -38,7 +38,7 @@ pub(crate) struct LeafClusters {
 /// Largest cluster size.
 pub(crate) const MAX_CLUSTER: usize = 64;
 
-/// Bits per axis of the Morton code (3 × 21 = 63 bits).
+/// Most bits per axis of the Morton code (3 × 21 = 63 bits; fewer when the index needs more than 1 bit).
 const MORTON_BITS: u32 = 21;
 
 impl LeafClusters {
@@ -61,9 +61,14 @@ impl LeafClusters {
             .map(centre)
             .fold(empty, |(lo, hi), c| (lo.min(c), hi.max(c)))
             .reduce(empty, |a, b| (a.0.min(b.0), a.1.max(b.1)));
-        // Cells of the 2²¹ grid over the centres' bounds; a flat axis maps to cell 0. In f64, so
-        // that neither the scale nor the product can overflow for any finite box.
-        let max_cell = ((1u32 << MORTON_BITS) - 1) as f64;
+        // Sort keys: the Morton code with the primitive index in the low bits (one u64 compare
+        // per step: ~16 ms for 1 M keys at 2 threads, against ~28 for (code, index) pairs), so
+        // 64 − index bits for the code: 14 bits per axis for 1 M primitives, at most 21.
+        let index_bits = super::bvh::index_bits(aabbs.len());
+        let axis_bits = ((u64::BITS - index_bits) / 3).min(MORTON_BITS);
+        // Cells of the 2^axis_bits grid over the centres' bounds; a flat axis maps to cell 0. In
+        // f64, so that neither the scale nor the product can overflow for any finite box.
+        let max_cell = ((1u32 << axis_bits) - 1) as f64;
         let extent = (hi - lo).as_dvec3();
         let scale = glam::DVec3::select(extent.cmpgt(glam::DVec3::ZERO), max_cell / extent, glam::DVec3::ZERO);
         let lo = lo.as_dvec3();
@@ -71,11 +76,11 @@ impl LeafClusters {
             let q = ((centre(b).as_dvec3() - lo) * scale).clamp(glam::DVec3::ZERO, glam::DVec3::splat(max_cell));
             morton_encode_u64(q.x as u32, q.y as u32, q.z as u32)
         };
-        let mut keyed: Vec<(u64, u32)> = aabbs.par_iter().enumerate().map(|(i, b)| (code(b), i as u32)).collect();
-        keyed.par_sort_unstable();
-        let mut spans = Vec::with_capacity(aabbs.len() / size + 1);
-        split(&keyed, 0, 3 * MORTON_BITS as i32 - 1, size, &mut spans);
-        let order: Vec<u32> = keyed.into_iter().map(|(_, i)| i).collect();
+        let mut keys: Vec<u64> = aabbs.par_iter().enumerate().map(|(i, b)| code(b) << index_bits | i as u64).collect();
+        keys.par_sort_unstable();
+        let spans = split(&keys, index_bits, 0, size);
+        let index_mask = (1u64 << index_bits) - 1;
+        let order: Vec<u32> = keys.par_iter().map(|&k| (k & index_mask) as u32).collect();
         let sorted: Vec<Aabb> = order.par_iter().map(|&i| aabbs[i as usize]).collect();
         let boxes = spans
             .par_iter()
@@ -225,24 +230,42 @@ fn emit_sah(run: &mut [u32], base: u32, nodes: &mut Vec<Bvh2Node>, sorted: &[Aab
     Bvh2Node::new(nodes[left].aabb.union(&nodes[left + 1].aabb), 0, left as u32)
 }
 
-/// Emits the clusters of `keyed` (sorted, starting at position `first` of the whole order), whose
-/// codes agree above bit `bit`.
-fn split(keyed: &[(u64, u32)], first: u32, mut bit: i32, size: usize, out: &mut Vec<(u32, u32)>) {
-    if keyed.len() <= size {
-        out.push((first, keyed.len() as u32));
+/// The clusters of `keys` (sorted Morton codes above `index_bits`, starting at position `first`
+/// of the whole order) as `(first, count)` spans in order; the halves of large ranges in parallel.
+fn split(keys: &[u64], index_bits: u32, first: u32, size: usize) -> Vec<(u32, u32)> {
+    if keys.len() < 1 << 16 {
+        let mut out = Vec::with_capacity(keys.len() / size + 1);
+        split_serial(keys, index_bits, first, size, &mut out);
+        return out;
+    }
+    let mid = split_point(keys, index_bits);
+    let (mut left, right) = rayon::join(
+        || split(&keys[..mid], index_bits, first, size),
+        || split(&keys[mid..], index_bits, first + mid as u32, size),
+    );
+    left.extend(right);
+    left
+}
+
+fn split_serial(keys: &[u64], index_bits: u32, first: u32, size: usize, out: &mut Vec<(u32, u32)>) {
+    if keys.len() <= size {
+        out.push((first, keys.len() as u32));
         return;
     }
-    // The highest bit at which the range's codes differ (sorted: compare the ends).
-    let diff = keyed[0].0 ^ keyed[keyed.len() - 1].0;
-    let mid = if diff == 0 {
-        // Equal codes: halve.
-        keyed.len() / 2
-    } else {
-        bit = 63 - diff.leading_zeros() as i32;
-        keyed.partition_point(|k| k.0 >> bit & 1 == 0)
-    };
-    split(&keyed[..mid], first, bit - 1, size, out);
-    split(&keyed[mid..], first + mid as u32, bit - 1, size, out);
+    let mid = split_point(keys, index_bits);
+    split_serial(&keys[..mid], index_bits, first, size, out);
+    split_serial(&keys[mid..], index_bits, first + mid as u32, size, out);
+}
+
+/// Where a sorted range of more than one key splits: at the highest bit in which its codes
+/// differ (sorted: compare the ends), or in half when all codes are equal.
+fn split_point(keys: &[u64], index_bits: u32) -> usize {
+    let diff = (keys[0] ^ keys[keys.len() - 1]) >> index_bits;
+    if diff == 0 {
+        return keys.len() / 2;
+    }
+    let bit = index_bits + 63 - diff.leading_zeros();
+    keys.partition_point(|k| k >> bit & 1 == 0)
 }
 
 #[cfg(test)]
@@ -283,5 +306,27 @@ mod tests {
             next += count;
         }
         assert_eq!(next, 10);
+    }
+
+    #[test]
+    fn parallel_split_equals_the_serial_one() {
+        // 300 000 sorted keys (above the parallel threshold) with runs of equal codes.
+        let index_bits = crate::accel::bvh::index_bits(300_000);
+        let mut state = 3u64;
+        let mut keys: Vec<u64> = (0..300_000u64)
+            .map(|i| {
+                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                ((state >> 40) % 50_000) << index_bits | i
+            })
+            .collect();
+        keys.sort_unstable();
+        for size in [1, 16, 64] {
+            let mut serial = Vec::new();
+            split_serial(&keys, index_bits, 0, size, &mut serial);
+            let parallel = split(&keys, index_bits, 0, size);
+            assert_eq!(parallel, serial, "size {size}");
+            assert!(serial.iter().all(|s| (1..=size as u32).contains(&s.1)));
+            assert_eq!(serial.iter().map(|s| s.1).sum::<u32>(), 300_000);
+        }
     }
 }
