@@ -16,6 +16,7 @@ use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
 
 use super::cluster::LeafClusters;
+use super::morton::MortonKeys;
 use super::slots::PrimitiveSlots;
 use super::traverse::{traverse_cwbvh, traverse_pairs, Link, PairNode, SlabRay, WideRay, STACK_SIZE};
 use super::RayAccelerator;
@@ -295,7 +296,7 @@ pub(crate) fn duplicate_groups<const K: usize>(n: usize, key: impl Fn(usize) -> 
     // The index in the low bits of each sort key: one u64 compare per step, which sorts 1 M keys
     // in ~16 ms at 2 threads against ~28 for (hash, index) pairs; the fewer hash bits only make
     // more runs to check by full key.
-    let index_bits = index_bits(n);
+    let index_bits = super::morton::index_bits(n);
     let index_mask = (1u64 << index_bits) - 1;
     let mut keys: Vec<u64> = (0..n).into_par_iter().map(|i| hash(&key(i)) & !index_mask | i as u64).collect();
     keys.par_sort_unstable();
@@ -315,11 +316,6 @@ pub(crate) fn duplicate_groups<const K: usize>(n: usize, key: impl Fn(usize) -> 
     }
     groups.sort_unstable_by_key(|g| g[0]);
     groups
-}
-
-/// Bits that hold every index below `n` (at least 1, at most 32).
-pub(crate) fn index_bits(n: usize) -> u32 {
-    u64::BITS - (n.max(2) as u64 - 1).leading_zeros()
 }
 
 /// Largest group of identical boxes left to PLOC as they are (see [`separate_identical_boxes`]).
@@ -345,7 +341,9 @@ pub(crate) fn distinct_hittable_triangles(geometry: &Geometry) -> DistinctTriang
         hittable.par_iter().map(|&i| aabb_of_triangle(&geometry.triangles[i as usize])).collect();
     // Equal triangles have equal boxes: one grouping by box finds both the duplicates (within a
     // box group) and the identical boxes PLOC needs separated (see `separate_identical_boxes`).
-    let box_groups = duplicate_groups(aabbs.len(), |i| box_key(&aabbs[i]));
+    // Found from the Morton order the leaf clusters are cut from (room for the spheres' indices).
+    let mut morton = MortonKeys::new(&aabbs, aabbs.len() + geometry.spheres.len());
+    let box_groups = morton.equal_box_groups(&aabbs);
     let tri_key = |k: u32| -> [u32; 9] {
         let t = &geometry.triangles[hittable[k as usize] as usize];
         std::array::from_fn(|j| t[j / 3][j % 3].to_bits())
@@ -363,7 +361,7 @@ pub(crate) fn distinct_hittable_triangles(geometry: &Geometry) -> DistinctTriang
         }
     }
     if !any_removed {
-        return DistinctTriangles { tri_ids: hittable, aabbs, box_groups };
+        return DistinctTriangles { tri_ids: hittable, aabbs, box_groups, morton };
     }
     // Renumber: position among the kept triangles.
     let mut new_index = vec![u32::MAX; hittable.len()];
@@ -379,13 +377,14 @@ pub(crate) fn distinct_hittable_triangles(geometry: &Geometry) -> DistinctTriang
         .map(|g| g.iter().filter(|&&k| keep[k as usize]).map(|&k| new_index[k as usize]).collect::<Vec<u32>>())
         .filter(|g| g.len() > 1)
         .collect();
+    morton.retain_renumbered(&new_index);
     let tri_ids = hittable.iter().zip(&keep).filter_map(|(&i, &k)| k.then_some(i)).collect();
     let mut k = 0;
     aabbs.retain(|_| {
         k += 1;
         keep[k - 1]
     });
-    DistinctTriangles { tri_ids, aabbs, box_groups }
+    DistinctTriangles { tri_ids, aabbs, box_groups, morton }
 }
 
 /// The bit pattern of a box, for [`duplicate_groups`].
@@ -401,6 +400,8 @@ pub(crate) struct DistinctTriangles {
     pub(crate) aabbs: Vec<Aabb>,
     /// Groups (positions in `tri_ids`) of bitwise-equal boxes.
     pub(crate) box_groups: Vec<Vec<u32>>,
+    /// The Morton order of the boxes (indices = positions in `tri_ids`; room for the spheres').
+    pub(crate) morton: MortonKeys,
 }
 
 /// obvhs's BVH2 over a geometry's hittable primitives, as every obvhs-built accelerator starts
@@ -441,7 +442,7 @@ pub(crate) fn build_obvhs_tree(
     collapse: bool,
     leaf_cluster: usize,
 ) -> Bvh2Build {
-    let DistinctTriangles { tri_ids, mut aabbs, box_groups } = distinct_hittable_triangles(geometry);
+    let DistinctTriangles { tri_ids, mut aabbs, box_groups, mut morton } = distinct_hittable_triangles(geometry);
     let sphere_ids: Vec<u32> = (0..geometry.spheres.len())
         .filter(|&j| geometry.spheres[j].is_valid())
         .map(|j| geometry.sphere_prim(j))
@@ -497,7 +498,8 @@ pub(crate) fn build_obvhs_tree(
         c => c,
     };
     if leaf_cluster > 1 && !params.pre_split && !collapse && aabbs.len() > leaf_cluster {
-        let clusters = LeafClusters::new(&aabbs, leaf_cluster);
+        morton.insert(&aabbs[n_tri..], n_tri as u32);
+        let clusters = LeafClusters::new(&aabbs, morton, leaf_cluster);
         let m = clusters.boxes.len();
         let groups = duplicate_groups(m, |c| box_key(&clusters.boxes[c]));
         let (mut bvh2, _) = ploc_reinserted(clusters.boxes.clone(), (0..m as u32).collect(), Some(groups), &params);

@@ -20,7 +20,8 @@
 
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::node::Bvh2Node;
-use obvhs::ploc::morton::morton_encode_u64;
+
+use super::morton::MortonKeys;
 
 /// Primitives in Morton order, grouped into clusters of at most `size` consecutive ones.
 pub(crate) struct LeafClusters {
@@ -38,12 +39,9 @@ pub(crate) struct LeafClusters {
 /// Largest cluster size.
 pub(crate) const MAX_CLUSTER: usize = 64;
 
-/// Most bits per axis of the Morton code (3 × 21 = 63 bits; fewer when the index needs more than 1 bit).
-const MORTON_BITS: u32 = 21;
-
 impl LeafClusters {
-    /// Clusters of at most `size` (≥ 1) primitives over the boxes `aabbs` (finite, as the build's
-    /// boxes are).
+    /// Clusters of at most `size` (≥ 1) primitives over the boxes `aabbs`, given their Morton
+    /// order `morton` (one key per box).
     ///
     /// A cluster is a node of the Morton codes' radix tree (Karras 2012, "Maximizing parallelism
     /// in the construction of BVHs, octrees, and k-d trees"): the sorted range is split at its
@@ -51,36 +49,12 @@ impl LeafClusters {
     /// straddles the boundary of a Morton cell. (Cutting the order into fixed runs of `size`
     /// instead straddles one in most runs: on the 1 M-triangle knot, runs of 2 raised the SAH of
     /// the wide tree from 34 to 52.)
-    pub(crate) fn new(aabbs: &[Aabb], size: usize) -> Self {
+    pub(crate) fn new(aabbs: &[Aabb], morton: MortonKeys, size: usize) -> Self {
         use rayon::prelude::*;
         assert!((1..=MAX_CLUSTER).contains(&size));
-        let centre = |b: &Aabb| (b.min + b.max) * 0.5;
-        let empty = || (glam::Vec3A::INFINITY, glam::Vec3A::NEG_INFINITY);
-        let (lo, hi) = aabbs
-            .par_iter()
-            .map(centre)
-            .fold(empty, |(lo, hi), c| (lo.min(c), hi.max(c)))
-            .reduce(empty, |a, b| (a.0.min(b.0), a.1.max(b.1)));
-        // Sort keys: the Morton code with the primitive index in the low bits (one u64 compare
-        // per step: ~16 ms for 1 M keys at 2 threads, against ~28 for (code, index) pairs), so
-        // 64 − index bits for the code: 14 bits per axis for 1 M primitives, at most 21.
-        let index_bits = super::bvh::index_bits(aabbs.len());
-        let axis_bits = ((u64::BITS - index_bits) / 3).min(MORTON_BITS);
-        // Cells of the 2^axis_bits grid over the centres' bounds; a flat axis maps to cell 0. In
-        // f64, so that neither the scale nor the product can overflow for any finite box.
-        let max_cell = ((1u32 << axis_bits) - 1) as f64;
-        let extent = (hi - lo).as_dvec3();
-        let scale = glam::DVec3::select(extent.cmpgt(glam::DVec3::ZERO), max_cell / extent, glam::DVec3::ZERO);
-        let lo = lo.as_dvec3();
-        let code = |b: &Aabb| {
-            let q = ((centre(b).as_dvec3() - lo) * scale).clamp(glam::DVec3::ZERO, glam::DVec3::splat(max_cell));
-            morton_encode_u64(q.x as u32, q.y as u32, q.z as u32)
-        };
-        let mut keys: Vec<u64> = aabbs.par_iter().enumerate().map(|(i, b)| code(b) << index_bits | i as u64).collect();
-        keys.par_sort_unstable();
-        let spans = split(&keys, index_bits, 0, size);
-        let index_mask = (1u64 << index_bits) - 1;
-        let order: Vec<u32> = keys.par_iter().map(|&k| (k & index_mask) as u32).collect();
+        debug_assert_eq!(morton.keys.len(), aabbs.len());
+        let spans = split(&morton.keys, morton.index_bits, 0, size);
+        let order: Vec<u32> = morton.keys.par_iter().map(|&k| morton.index(k)).collect();
         let sorted: Vec<Aabb> = order.par_iter().map(|&i| aabbs[i as usize]).collect();
         let boxes = spans
             .par_iter()
@@ -282,7 +256,7 @@ mod tests {
             let p = Vec3A::new((j % 16) as f32, (j / 16) as f32, 0.0);
             boxes.push(Aabb::new(p, p + Vec3A::new(1.0, 1.0, 0.0)));
         }
-        let c = LeafClusters::new(&boxes, 4);
+        let c = LeafClusters::new(&boxes, MortonKeys::new(&boxes, boxes.len()), 4);
         let mut seen = c.order.clone();
         seen.sort_unstable();
         assert_eq!(seen, (0..256).collect::<Vec<u32>>(), "every primitive in exactly one cluster");
@@ -299,7 +273,7 @@ mod tests {
         }
         // Ten boxes, clusters of at most 4: consecutive spans covering the order, none straddling
         // a cell of the curve.
-        let c = LeafClusters::new(&boxes[..10], 4);
+        let c = LeafClusters::new(&boxes[..10], MortonKeys::new(&boxes[..10], 10), 4);
         let mut next = 0;
         for &(first, count) in &c.spans {
             assert!(first == next && (1..=4).contains(&count));
@@ -311,7 +285,7 @@ mod tests {
     #[test]
     fn parallel_split_equals_the_serial_one() {
         // 300 000 sorted keys (above the parallel threshold) with runs of equal codes.
-        let index_bits = crate::accel::bvh::index_bits(300_000);
+        let index_bits = crate::accel::morton::index_bits(300_000);
         let mut state = 3u64;
         let mut keys: Vec<u64> = (0..300_000u64)
             .map(|i| {

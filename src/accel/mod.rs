@@ -10,6 +10,7 @@ mod bvh;
 mod cluster;
 pub mod huge_pages;
 mod list;
+mod morton;
 pub mod raysets;
 mod slots;
 pub mod traverse;
