@@ -549,7 +549,8 @@ mod tests {
     }
 
     /// Every primitive of the BVH2 appears exactly once in the wide tree's leaves, every leaf
-    /// holds at most `MAX_LEAF_PRIMS`, and every wide node is reachable exactly once.
+    /// holds at most `MAX_LEAF_PRIMS`, every wide node is reachable exactly once, and the depth is
+    /// the one reported.
     #[test]
     fn collapse_keeps_every_primitive_once() {
         let mut tris = Vec::new();
@@ -568,10 +569,12 @@ mod tests {
             let c = collapse::<W>(&b.bvh2.nodes, &b.bvh2.primitive_indices).unwrap();
             assert!(c.depth >= 2);
             let mut seen = vec![0u32; b.bvh2.primitive_indices.len()];
-            let mut todo = vec![0usize];
+            let (mut todo, mut deepest) = (vec![(0usize, 1usize)], 0);
             let mut inner = 0;
-            while let Some(i) = todo.pop() {
+            while let Some((i, depth)) = todo.pop() {
                 inner += 1;
+                assert!(inner <= c.nodes.len(), "a node reached twice");
+                deepest = deepest.max(depth);
                 for lane in 0..W {
                     let r = ChildRef(c.nodes[i].child[lane]);
                     if c.nodes[i].bounds[0][lane] == f32::INFINITY {
@@ -588,11 +591,12 @@ mod tests {
                             }
                         }
                     } else {
-                        todo.push(r.0 as usize);
+                        todo.push((r.0 as usize, depth + 1));
                     }
                 }
             }
             assert_eq!(inner, c.nodes.len(), "every node reachable once");
+            assert_eq!(deepest, c.depth, "depth as reported");
             assert!(seen.iter().all(|&c| c == 1), "every primitive once");
         }
         check::<4>(&b);
