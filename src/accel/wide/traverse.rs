@@ -44,11 +44,13 @@ pub fn traverse<const W: usize, T: BoxTest<W>>(
             if mask != 0 {
                 let first = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
-                prefetch_children(node, mask, &prefetch);
                 if mask == 0 {
                     current = ChildRef(node.child[first]);
                     continue;
                 }
+                // Every hit child, the lowest lane's too: the nearest, visited next, is known only
+                // after the sort below, and every other one is pushed.
+                prefetch_children(node, mask | 1 << first, &prefetch);
                 // Two or more children: push them all, sort the run by decreasing entry distance
                 // (insertion sort, stable: ties keep lane order, so traversal is deterministic),
                 // then continue with the nearest, on top.
