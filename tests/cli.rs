@@ -151,7 +151,14 @@ fn bench_reports_the_wide_tree_and_sweeps_every_preset() {
         assert_eq!(l["accel"], "bvh-wide");
         assert_ne!(l["layout"], "-", "the wide tree's ISA is reported");
         assert_eq!(l["quality"], prtracer::accel::wide::DEFAULT_QUALITY.name(), "the wide BVH's own default preset");
+        assert_eq!(l["build_repeats"], 1);
     }
+    // Without --build-repeats: embree_ref's rule, 3 to 10 builds (10 for a scene built in < 0.1 s).
+    let o = prtracer(&["bench", "--json", "--size", "16x12", "--incoherent", "500", "--min-time", "0"], &d);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let first: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&o.stdout).lines().next().unwrap()).unwrap();
+    assert_eq!(first["build_repeats"], 10, "the built-in scene builds in well under 0.1 s");
     let args = [
         &["bench", "--accel", "bvh-wide", "--sweep-quality", "--rounds", "1", "--plot", "s.png", "--json"][..],
         &small,

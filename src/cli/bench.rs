@@ -151,15 +151,24 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
     let config =
         AccelConfig { kind: args.accel, intersector: args.intersector, bvh: args.bvh.options_for(args.accel)? };
     let (name, prepared, sets) = prepare_ray_sets(args, &config)?;
-    // Build time: the median of `--build-repeats` fresh builds (the first is the scene's own).
+    // Build time: the median of `--build-repeats` fresh builds (the first is the scene's own), by
+    // default as many as embree_ref takes (at least 3, more until 1 s in all, at most 10), so
+    // that both medians are over alike samples: on a small mesh the first, slowest build of a
+    // process is then not a third of them.
     let mut builds = vec![prepared.build_time];
-    for _ in 1..args.build_repeats.max(1) {
+    let enough = |builds: &[Duration]| match args.build_repeats {
+        Some(n) => builds.len() >= n as usize,
+        None => builds.len() >= 10 || (builds.len() >= 3 && builds.iter().sum::<Duration>() >= Duration::from_secs(1)),
+    };
+    while !enough(&builds) {
         let start = Instant::now();
         std::hint::black_box(Accelerator::build(&prepared.geometry, &config));
         builds.push(start.elapsed());
     }
+    let build_repeats = builds.len();
     builds.sort();
-    let build: Duration = builds[builds.len() / 2];
+    // The median as embree_ref takes it (the mean of the middle two of an even count).
+    let build: Duration = (builds[(builds.len() - 1) / 2] + builds[builds.len() / 2]) / 2;
     let (w, h) = args.size;
     let accel = &prepared.accel;
     let figures: Vec<RayFigure> =
@@ -186,6 +195,7 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
                 "triangles": c.triangles,
                 "spheres": c.spheres,
                 "build_ms": build_ms,
+                "build_repeats": build_repeats,
                 "mrays_per_s": f.mrays_per_s,
                 "rays_per_pass": f.rays_per_pass,
                 "hits": f.hits,
@@ -287,7 +297,7 @@ fn sweep_quality(args: &BenchArgs, threads: usize) -> Result<()> {
                 ..base
             };
             let mut accel = None;
-            for _ in 0..args.build_repeats.max(1) {
+            for _ in 0..args.build_repeats.unwrap_or(3) {
                 drop(accel.take());
                 let start = Instant::now();
                 accel = Some(Accelerator::build(&prepared.geometry, &config));

@@ -253,9 +253,10 @@ pub struct BenchArgs {
     /// Each ray set repeats whole passes until at least this many seconds.
     #[arg(long, default_value_t = 1.0, value_name = "S")]
     pub min_time: f64,
-    /// Builds to take the median build time of.
-    #[arg(long, default_value_t = 3, value_name = "N")]
-    pub build_repeats: usize,
+    /// Builds to take the median build time of [default: Embree's embree_ref rule: at least 3,
+    /// more until they total 1 s, at most 10].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000), value_name = "N")]
+    pub build_repeats: Option<u32>,
     /// Use at most N rays of each set, evenly spread (for the O(n) list on large scenes).
     #[arg(long, value_name = "N")]
     pub ray_limit: Option<usize>,
