@@ -278,9 +278,11 @@ pub(crate) fn separate_identical_boxes(aabbs: &mut [Aabb], groups: &[Vec<u32>]) 
 /// Why not a `HashMap`: on a 1 M-triangle mesh the two hash-map passes this replaces (SipHash,
 /// one `Vec` per entry) took ~1.5 s of a ~2 s build (perf, BENCHMARKS.md "Build"). Here: a
 /// 64-bit hash of every key whose low bits are replaced by the index, a parallel sort of these,
-/// then only runs of equal hash bits (rare; all of them in a hostile file of copies) are sorted by their full key, so hash
-/// collisions cost time, never correctness. The result is a total order of `(key, index)`:
-/// the same groups whatever the thread count.
+/// then only runs of equal hash bits (rare; all of them in a hostile file of copies) are sorted
+/// by their full key, so hash collisions cost time, never correctness. The result is a total
+/// order of `(key, index)`: the same groups whatever the thread count. (The build's triangles
+/// are grouped from their Morton order instead, [`MortonKeys::equal_box_groups`]; this serves
+/// the cluster boxes and the spheres.)
 pub(crate) fn duplicate_groups<const K: usize>(n: usize, key: impl Fn(usize) -> [u32; K] + Sync) -> Vec<Vec<u32>> {
     use rayon::prelude::*;
     let hash = |k: &[u32; K]| {

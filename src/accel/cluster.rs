@@ -5,8 +5,9 @@
 //! PLOC's cost (and its reinsertion's) grows with the number of boxes it starts from; over the
 //! 1 M-triangle knot it takes ~190 ms of a ~480 ms wide build at 2 threads, more than Embree's
 //! whole build. Its first passes over single triangles mostly merge neighbours along the Morton
-//! curve it sorts them by. Here the primitives are sorted by the Morton code of their box centres
-//! and grouped into the nodes of the codes' radix tree of at most `N` primitives (Karras 2012), so
+//! curve it sorts them by. Here the primitives, in the Morton order of their box centres (the
+//! build's one sort, `accel/morton.rs`), are grouped into the nodes of the codes' radix tree of at
+//! most `N` primitives (Karras 2012), so
 //! no cluster straddles a cell of the curve; PLOC and the reinsertion then run over ~n/10 cluster
 //! boxes (the "leaf-first" clustering of Morton builders: Lauterbach et al. 2009, "Fast BVH
 //! construction on GPUs"; Garanzha, Pantaleoni, McAllister 2011). Below each cluster a small
