@@ -152,6 +152,13 @@ fn bench_reports_the_wide_tree_and_sweeps_every_preset() {
         assert_ne!(l["layout"], "-", "the wide tree's ISA is reported");
         assert_eq!(l["quality"], prtracer::accel::wide::DEFAULT_QUALITY.name(), "the wide BVH's own default preset");
         assert_eq!(l["build_repeats"], 1);
+        // The stages of the (only) build: every one named, together no longer than the build.
+        let stages = l["build_stages_ms"].as_object().expect("a BVH reports its build stages");
+        let names: Vec<&str> = stages.keys().map(String::as_str).collect();
+        assert_eq!(names, ["boxes", "clusters", "collapse", "expand", "layout", "ploc"]);
+        let sum: f64 = stages.values().map(|v| v.as_f64().unwrap()).sum();
+        assert!(stages["ploc"].as_f64().unwrap() > 0.0 && stages["collapse"].as_f64().unwrap() > 0.0);
+        assert!(sum <= l["build_ms"].as_f64().unwrap() + 1e-3, "stages {sum} ms within the build's time");
     }
     // Without --build-repeats: embree_ref's rule, 3 to 10 builds (10 for a scene built in < 0.1 s).
     let o = prtracer(&["bench", "--json", "--size", "16x12", "--incoherent", "500", "--min-time", "0"], &d);

@@ -181,6 +181,43 @@ pub struct BvhStats {
     pub sah: Option<f32>,
     /// obvhs's core build time (PLOC, reinsertion, collapse/conversion), without our data layout.
     pub core_build: Duration,
+    /// Where the build's time went, stage by stage.
+    pub stages: BuildStages,
+}
+
+/// Wall-clock time per build stage (zero for a stage a build does not have). `prtracer bench`
+/// prints them, so that a build can be taken apart without temporary timers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct BuildStages {
+    /// The hittable triangles, their boxes, their Morton order and the duplicate removal
+    /// (`distinct_hittable_triangles`).
+    pub boxes: Duration,
+    /// The leaf clusters: radix split of the Morton order, cluster boxes (`accel/cluster.rs`).
+    pub clusters: Duration,
+    /// obvhs's PLOC and reinsertion (over primitives, or over the clusters).
+    pub ploc: Duration,
+    /// The clusters' SAH subtrees built and put in the tree.
+    pub expand: Duration,
+    /// The collapse: obvhs's (BVH2: SAH leaf collapse, second reinsertion, reorder; CWBVH: its
+    /// conversion) or ours (wide: the SAH-optimal plan, the emission of the nodes, their SAH
+    /// statistic and their copy to huge pages).
+    pub collapse: Duration,
+    /// Our data layout: the leaf blocks (wide), or the primitive slots and node pairs.
+    pub layout: Duration,
+}
+
+impl BuildStages {
+    /// `(name, time)` of every stage, in build order.
+    pub fn list(&self) -> [(&'static str, Duration); 6] {
+        [
+            ("boxes", self.boxes),
+            ("clusters", self.clusters),
+            ("ploc", self.ploc),
+            ("expand", self.expand),
+            ("collapse", self.collapse),
+            ("layout", self.layout),
+        ]
+    }
 }
 
 /// A BVH over all primitives (triangles and spheres), built by obvhs.
@@ -421,6 +458,8 @@ pub struct Bvh2Build {
     pub core_build: Duration,
     /// The leaf-cluster size PLOC ran over (1: single primitives).
     pub leaf_cluster: usize,
+    /// The stages so far (boxes, clusters, PLOC, expansion; BVH2: obvhs's collapse).
+    pub stages: BuildStages,
 }
 
 /// Builds obvhs's BVH2 with `quality`'s preset: PLOC over the primitive boxes (triangles, then
@@ -444,7 +483,10 @@ pub(crate) fn build_obvhs_tree(
     collapse: bool,
     leaf_cluster: usize,
 ) -> Bvh2Build {
+    let mut stages = BuildStages::default();
+    let clock = std::time::Instant::now();
     let DistinctTriangles { tri_ids, mut aabbs, box_groups, mut morton } = distinct_hittable_triangles(geometry);
+    stages.boxes = clock.elapsed();
     let sphere_ids: Vec<u32> = (0..geometry.spheres.len())
         .filter(|&j| geometry.spheres[j].is_valid())
         .map(|j| geometry.sphere_prim(j))
@@ -490,6 +532,7 @@ pub(crate) fn build_obvhs_tree(
             magnitude,
             core_build: start.elapsed(),
             leaf_cluster: 1,
+            stages,
         };
     }
     let leaf_cluster = match leaf_cluster {
@@ -500,13 +543,20 @@ pub(crate) fn build_obvhs_tree(
         c => c,
     };
     if leaf_cluster > 1 && !params.pre_split && !collapse && aabbs.len() > leaf_cluster {
+        let clock = std::time::Instant::now();
         morton.insert(&aabbs[n_tri..], n_tri as u32);
         let clusters = LeafClusters::new(&aabbs, morton, leaf_cluster);
         let m = clusters.boxes.len();
         let groups = duplicate_groups(m, |c| box_key(&clusters.boxes[c]));
+        stages.clusters = clock.elapsed();
+        let clock = std::time::Instant::now();
         let (mut bvh2, _) = ploc_reinserted(clusters.boxes.clone(), (0..m as u32).collect(), Some(groups), &params);
+        stages.ploc = clock.elapsed();
+        let clock = std::time::Instant::now();
         clusters.expand_leaves(&mut bvh2, crate::intersect::BLOCK_LANES as u32);
-        return Bvh2Build { bvh2, tri_ids, sphere_ids, magnitude, core_build: start.elapsed(), leaf_cluster };
+        stages.expand = clock.elapsed();
+        let core_build = start.elapsed();
+        return Bvh2Build { bvh2, tri_ids, sphere_ids, magnitude, core_build, leaf_cluster, stages };
     }
     // Without pre-splits, leaf i holds primitive i, so builder boxes can be swapped for
     // stand-ins and the true ones put back before anything reads them.
@@ -519,8 +569,11 @@ pub(crate) fn build_obvhs_tree(
         groups.extend(sphere_groups.into_iter().map(|g| g.into_iter().map(|j| j + n_tri as u32).collect()));
         groups
     });
+    let clock = std::time::Instant::now();
     let (mut bvh2, reinsertion_ratio) = ploc_reinserted(aabbs, indices, groups, &params);
+    stages.ploc = clock.elapsed();
     bvh2.uses_spatial_splits = params.pre_split;
+    let clock = std::time::Instant::now();
     if collapse {
         leaf_collapser::collapse(&mut bvh2, params.max_prims_per_leaf.clamp(1, 255), params.collapse_traversal_cost);
         ReinsertionOptimizer::default().run(
@@ -534,7 +587,10 @@ pub(crate) fn build_obvhs_tree(
             bvh2.reorder_in_stack_traversal_order();
         }
     }
-    Bvh2Build { bvh2, tri_ids, sphere_ids, magnitude, core_build: start.elapsed(), leaf_cluster: 1 }
+    if collapse {
+        stages.collapse = clock.elapsed();
+    }
+    Bvh2Build { bvh2, tri_ids, sphere_ids, magnitude, core_build: start.elapsed(), leaf_cluster: 1, stages }
 }
 
 /// obvhs's PLOC over `aabbs` (leaf `i` holding `indices[i]`), then its reinsertion. `groups`:
@@ -586,7 +642,8 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
     /// spheres are left out and keep their indices, as in the list). Uses rayon's current pool.
     pub fn build(geometry: &Geometry, options: BvhOptions) -> Result<Self, BvhBuildError> {
         let tree = build_obvhs_tree(geometry, options.quality, options.layout == BvhLayout::Bvh2, 1);
-        let Bvh2Build { bvh2, tri_ids, sphere_ids, magnitude, mut core_build, .. } = tree;
+        let Bvh2Build { bvh2, tri_ids, sphere_ids, magnitude, mut core_build, mut stages, .. } = tree;
+        let clock = std::time::Instant::now();
         let (nodes, primitive_indices, depth) = if bvh2.nodes.is_empty() {
             (Nodes::Bvh2(Bvh2::default(), Vec::new(), Link::default()), Vec::new(), 0)
         } else {
@@ -601,7 +658,8 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
                     let start = std::time::Instant::now();
                     let params = options.quality.params();
                     let cw = bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), true, false);
-                    core_build += start.elapsed();
+                    stages.collapse = start.elapsed();
+                    core_build += stages.collapse;
                     let depth = cwbvh_depth(&cw.nodes);
                     let slots = cw.primitive_indices.clone();
                     (Nodes::Cwbvh(cw), slots, depth)
@@ -622,8 +680,20 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
             Nodes::Bvh2(b, _, _) => b.nodes.len(),
             Nodes::Cwbvh(b) => b.nodes.len(),
         };
-        let stats =
-            BvhStats { nodes: node_count, slots: prims.len(), depth, leaves: leaf_count, sah: None, core_build };
+        // (CWBVH: less its conversion, timed as the collapse: obvhs converts the uncollapsed tree.)
+        stages.layout = clock.elapsed().saturating_sub(match options.layout {
+            BvhLayout::Cwbvh => stages.collapse,
+            BvhLayout::Bvh2 => Duration::ZERO,
+        });
+        let stats = BvhStats {
+            nodes: node_count,
+            slots: prims.len(),
+            depth,
+            leaves: leaf_count,
+            sah: None,
+            core_build,
+            stages,
+        };
         Ok(BvhAccelerator { nodes, prims, magnitude, options, stats })
     }
 

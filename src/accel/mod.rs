@@ -16,7 +16,9 @@ mod slots;
 pub mod traverse;
 pub mod wide;
 
-pub use bvh::{BvhAccelerator, BvhBuildError, BvhLayout, BvhOptions, BvhQuality, BvhStats, ObvhsTraversal};
+pub use bvh::{
+    BuildStages, BvhAccelerator, BvhBuildError, BvhLayout, BvhOptions, BvhQuality, BvhStats, ObvhsTraversal,
+};
 pub use list::ListAccelerator;
 pub use wide::{WideBvh, WideIsa};
 

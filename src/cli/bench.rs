@@ -14,7 +14,7 @@ use anyhow::{Context, Result};
 use glam::Vec3A;
 use prtracer::accel::raysets::{incoherent_rays, primary_rays, shadow_rays};
 use prtracer::accel::wide::PACKET;
-use prtracer::accel::{BvhOptions, BvhQuality};
+use prtracer::accel::{BuildStages, BvhOptions, BvhQuality};
 use prtracer::plot::{write_loglog_png, PlotPanel, PlotPoint, PlotSeries};
 use prtracer::{AccelConfig, AccelKind, Accelerator, PreparedScene, Ray, RayAccelerator};
 use rayon::prelude::*;
@@ -155,20 +155,31 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
     // default as many as embree_ref takes (at least 3, more until 1 s in all, at most 10), so
     // that both medians are over alike samples: on a small mesh the first, slowest build of a
     // process is then not a third of them.
-    let mut builds = vec![prepared.build_time];
-    let enough = |builds: &[Duration]| match args.build_repeats {
+    // Each build's time and its stages (the BVHs' `BuildStages`).
+    let stages_of = |a: &Accelerator| a.bvh_info().map(|(_, s)| s.stages).or(a.wide_info().map(|(_, _, s)| s.stages));
+    let mut builds = vec![(prepared.build_time, stages_of(&prepared.accel))];
+    let enough = |builds: &[(Duration, Option<BuildStages>)]| match args.build_repeats {
         Some(n) => builds.len() >= n as usize,
-        None => builds.len() >= 10 || (builds.len() >= 3 && builds.iter().sum::<Duration>() >= Duration::from_secs(1)),
+        None => {
+            builds.len() >= 10
+                || (builds.len() >= 3 && builds.iter().map(|b| b.0).sum::<Duration>() >= Duration::from_secs(1))
+        }
     };
     while !enough(&builds) {
         let start = Instant::now();
-        std::hint::black_box(Accelerator::build(&prepared.geometry, &config));
-        builds.push(start.elapsed());
+        let accel = std::hint::black_box(Accelerator::build(&prepared.geometry, &config));
+        builds.push((start.elapsed(), stages_of(&accel)));
     }
     let build_repeats = builds.len();
-    builds.sort();
-    // The median as embree_ref takes it (the mean of the middle two of an even count).
-    let build: Duration = (builds[(builds.len() - 1) / 2] + builds[builds.len() / 2]) / 2;
+    builds.sort_by_key(|b| b.0);
+    // The median as embree_ref takes it (the mean of the middle two of an even count); the
+    // stages are the lower middle build's.
+    let build: Duration = (builds[(builds.len() - 1) / 2].0 + builds[builds.len() / 2].0) / 2;
+    let stages = builds[(builds.len() - 1) / 2].1;
+    let stages_ms = |s: &BuildStages| {
+        let ms = |t: Duration| serde_json::Value::from(t.as_secs_f64() * 1e3);
+        s.list().into_iter().map(|(name, t)| (name.to_string(), ms(t))).collect::<serde_json::Map<_, _>>()
+    };
     let (w, h) = args.size;
     let accel = &prepared.accel;
     let figures: Vec<RayFigure> =
@@ -196,6 +207,7 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
                 "spheres": c.spheres,
                 "build_ms": build_ms,
                 "build_repeats": build_repeats,
+                "build_stages_ms": stages.as_ref().map(stages_ms),
                 "mrays_per_s": f.mrays_per_s,
                 "rays_per_pass": f.rays_per_pass,
                 "hits": f.hits,
@@ -225,6 +237,15 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
                 s.depth,
                 s.sah.map(|v| format!(", SAH {v:.2} (Embree's convention)")).unwrap_or_default()
             );
+        }
+        if let Some(st) = &stages {
+            let parts: Vec<String> = st
+                .list()
+                .iter()
+                .filter(|(_, t)| !t.is_zero())
+                .map(|(name, t)| format!("{name} {:.1}", t.as_secs_f64() * 1e3))
+                .collect();
+            println!("  build stages (ms, the median build): {}", parts.join(", "));
         }
         println!(
             "  {:<11} {:>10} {:>10} {:>7} {:>8} {:>10}",

@@ -200,6 +200,8 @@ impl<I: TriangleIntersector> WideBvh<I> {
             _ => WideIsa::Scalar4,
         };
         let b = build_bvh2(geometry, quality, leaf_cluster);
+        let mut stages = b.stages;
+        let clock = std::time::Instant::now();
         let (tree, depth, nodes, leaf_count, sah, leaf_prims, blocks) = match isa.width() {
             4 => {
                 let c = collapse::<4>(&b.bvh2.nodes, &b.bvh2.primitive_indices)?;
@@ -212,10 +214,13 @@ impl<I: TriangleIntersector> WideBvh<I> {
                 (Tree::W8(HugePageArray::from_slice(&c.nodes)), c.depth, len, leaves, sah, c.leaf_prims, c.blocks)
             }
         };
+        stages.collapse = clock.elapsed();
         if depth * (isa.width() - 1) + 1 > STACK_SIZE {
             return Err(WideBuildError::TooDeep { depth });
         }
+        let clock = std::time::Instant::now();
         let leaves = LeafBlocks::new(geometry, &leaf_prims, &blocks, &b.tri_ids, &b.sphere_ids);
+        stages.layout = clock.elapsed();
         let stats = BvhStats {
             nodes,
             slots: leaf_prims.len(),
@@ -223,6 +228,7 @@ impl<I: TriangleIntersector> WideBvh<I> {
             leaves: leaf_count,
             sah: Some(sah),
             core_build: b.core_build,
+            stages,
         };
         let id = NEXT_TREE_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let shadow_cache = std::env::var_os("PRT_NO_SHADOW_CACHE").is_none();
