@@ -339,6 +339,18 @@ pub(crate) fn duplicate_groups<const K: usize>(n: usize, key: impl Fn(usize) -> 
     let index_mask = (1u64 << index_bits) - 1;
     let mut keys: Vec<u64> = (0..n).into_par_iter().map(|i| hash(&key(i)) & !index_mask | i as u64).collect();
     keys.par_sort_unstable();
+    groups_in_runs(&keys, index_bits, key)
+}
+
+/// The groups of [`duplicate_groups`] from sorted `keys` whose low `index_bits` hold an index
+/// and whose high bits are equal for equal elements (a hash, a Morton code): each run of equal
+/// high bits is sorted by the full `key` and split into its groups of equal keys.
+pub(crate) fn groups_in_runs<const K: usize>(
+    keys: &[u64],
+    index_bits: u32,
+    key: impl Fn(usize) -> [u32; K],
+) -> Vec<Vec<u32>> {
+    let index_mask = (1u64 << index_bits) - 1;
     let mut groups = Vec::new();
     for run in keys.chunk_by(|a, b| a >> index_bits == b >> index_bits).filter(|r| r.len() > 1) {
         let mut run: Vec<([u32; K], u32)> = run
@@ -427,7 +439,7 @@ pub(crate) fn distinct_hittable_triangles(geometry: &Geometry) -> DistinctTriang
 }
 
 /// The bit pattern of a box, for [`duplicate_groups`].
-fn box_key(b: &Aabb) -> [u32; 6] {
+pub(crate) fn box_key(b: &Aabb) -> [u32; 6] {
     [b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z].map(f32::to_bits)
 }
 

@@ -11,6 +11,8 @@ use obvhs::aabb::Aabb;
 use obvhs::ploc::morton::morton_encode_u64;
 use rayon::prelude::*;
 
+use super::bvh::{box_key, groups_in_runs};
+
 /// Most bits per axis of the code (3 × 21 = 63 bits; fewer when the index needs more than 1).
 const MAX_AXIS_BITS: u32 = 21;
 
@@ -69,24 +71,7 @@ impl MortonKeys {
     /// from), each in increasing index order, ordered by their smallest member — the grouping
     /// [`super::bvh::duplicate_groups`] makes, from the runs of equal codes.
     pub(crate) fn equal_box_groups(&self, aabbs: &[Aabb]) -> Vec<Vec<u32>> {
-        let key = |b: &Aabb| [b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z].map(f32::to_bits);
-        let mut groups = Vec::new();
-        let same_code = |a: &u64, b: &u64| a >> self.index_bits == b >> self.index_bits;
-        for run in self.keys.chunk_by(same_code).filter(|r| r.len() > 1) {
-            let mut run: Vec<([u32; 6], u32)> = run
-                .iter()
-                .map(|&k| {
-                    let i = self.index(k);
-                    (key(&aabbs[i as usize]), i)
-                })
-                .collect();
-            run.sort_unstable();
-            for same in run.chunk_by(|a, b| a.0 == b.0).filter(|g| g.len() > 1) {
-                groups.push(same.iter().map(|&(_, i)| i).collect::<Vec<u32>>());
-            }
-        }
-        groups.sort_unstable_by_key(|g| g[0]);
-        groups
+        groups_in_runs(&self.keys, self.index_bits, |i| box_key(&aabbs[i]))
     }
 
     /// Keeps the keys of the indices `new_index[i] != u32::MAX`, renumbered to `new_index[i]`
@@ -141,8 +126,7 @@ mod tests {
         want.sort_unstable_by_key(|g| g[0]);
         assert_eq!(groups, want);
         // The groups agree with the hash grouping of the non-Morton path.
-        let key = |b: &Aabb| [b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z].map(f32::to_bits);
-        assert_eq!(groups, crate::accel::bvh::duplicate_groups(boxes.len(), |i| key(&boxes[i])));
+        assert_eq!(groups, crate::accel::bvh::duplicate_groups(boxes.len(), |i| box_key(&boxes[i])));
     }
 
     #[test]
