@@ -159,6 +159,12 @@ fn bench_reports_the_wide_tree_and_sweeps_every_preset() {
         let sum: f64 = stages.values().map(|v| v.as_f64().unwrap()).sum();
         assert!(stages["ploc"].as_f64().unwrap() > 0.0 && stages["collapse"].as_f64().unwrap() > 0.0);
         assert!(sum <= l["build_ms"].as_f64().unwrap() + 1e-3, "stages {sum} ms within the build's time");
+        // The tree's memory: nodes and blocks of a small scene, too small for huge pages.
+        let m = &l["tree_memory"];
+        assert!(m["node_bytes"].as_u64().unwrap() > 0 && m["leaf_bytes"].as_u64().unwrap() > 0, "{m}");
+        if cfg!(target_os = "linux") {
+            assert_eq!(m["huge_page_bytes"], 0, "arrays under 2 MiB are ordinary allocations");
+        }
     }
     // Without --build-repeats: embree_ref's rule, 3 to 10 builds (10 for a scene built in < 0.1 s).
     let o = prtracer(&["bench", "--json", "--size", "16x12", "--incoherent", "500", "--min-time", "0"], &d);

@@ -303,6 +303,15 @@ impl Accelerator {
         }
     }
 
+    /// The wide BVH's memory ([`WideBvh::memory`]), when the structure is one.
+    pub fn wide_memory(&self) -> Option<wide::TreeMemory> {
+        match self {
+            Accelerator::Plane(a) => a.wide().map(|w| w.memory()),
+            Accelerator::Moller(a) => a.wide().map(|w| w.memory()),
+            Accelerator::Watertight(a) => a.wide().map(|w| w.memory()),
+        }
+    }
+
     /// `list`, or `bvh` with its layout and preset (e.g. `bvh (bvh2 medium)`), or `bvh-wide` with
     /// its instruction set and preset (e.g. `bvh-wide (avx8 medium)`, `bvh-wide (avx8 fast,
     /// leaf clusters of 16)`).

@@ -184,6 +184,8 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
     let accel = &prepared.accel;
     let figures: Vec<RayFigure> =
         sets.iter().map(|(set, rays, any)| time_set(accel, set, rays, *any, args.min_time)).collect();
+    // After the rays: the huge pages the tree had while they were traced.
+    let memory = accel.wide_memory();
     let c = prepared.counts;
     let (layout, quality) = match (accel.bvh_info(), accel.wide_info()) {
         (Some((o, _)), _) => (o.layout.name(), o.quality.name()),
@@ -208,6 +210,7 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
                 "build_ms": build_ms,
                 "build_repeats": build_repeats,
                 "build_stages_ms": stages.as_ref().map(stages_ms),
+                "tree_memory": memory,
                 "mrays_per_s": f.mrays_per_s,
                 "rays_per_pass": f.rays_per_pass,
                 "hits": f.hits,
@@ -246,6 +249,16 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
                 .map(|(name, t)| format!("{name} {:.1}", t.as_secs_f64() * 1e3))
                 .collect();
             println!("  build stages (ms, the median build): {}", parts.join(", "));
+        }
+        if let Some(m) = memory {
+            let mib = |b: usize| b as f64 / f64::from(1 << 20);
+            println!(
+                "  tree memory: nodes {:.1} MiB, leaf blocks {:.1} MiB; {}",
+                mib(m.node_bytes),
+                mib(m.leaf_bytes),
+                m.huge_page_bytes
+                    .map_or("huge pages not known here".to_string(), |h| format!("{:.1} MiB on huge pages", mib(h)))
+            );
         }
         println!(
             "  {:<11} {:>10} {:>10} {:>7} {:>8} {:>10}",

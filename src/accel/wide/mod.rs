@@ -132,6 +132,17 @@ impl WideIsa {
     }
 }
 
+/// Bytes of a wide BVH's nodes and leaf blocks ([`WideBvh::memory`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct TreeMemory {
+    /// The wide nodes.
+    pub node_bytes: usize,
+    /// The leaf blocks.
+    pub leaf_bytes: usize,
+    /// Of the mappings holding both, the bytes on transparent huge pages (`None`: not known here).
+    pub huge_page_bytes: Option<usize>,
+}
+
 thread_local! {
     /// This thread's last occluder: (the tree's [`WideBvh::id`], the index of the inner node its
     /// leaf hangs from). A `Cell` of plain integers per thread: no lock, no allocation per ray.
@@ -254,6 +265,23 @@ impl<I: TriangleIntersector> WideBvh<I> {
     /// Build figures (nodes and depth of the wide tree).
     pub fn stats(&self) -> BvhStats {
         self.stats
+    }
+
+    /// The memory of the nodes and leaf blocks, and how much of it the kernel backs with huge
+    /// pages now (reads `/proc/self/smaps`: a diagnostic, not for a hot path).
+    pub fn memory(&self) -> TreeMemory {
+        let (nodes, node_bytes) = match &self.tree {
+            Tree::W4(n) => (n.address_range(), std::mem::size_of_val(&n[..])),
+            Tree::W8(n) => (n.address_range(), std::mem::size_of_val(&n[..])),
+        };
+        let blocks = self.leaves.blocks.address_range();
+        TreeMemory {
+            node_bytes,
+            leaf_bytes: std::mem::size_of_val(&self.leaves.blocks[..]),
+            huge_page_bytes: super::huge_pages::huge_page_bytes(
+                &[nodes, blocks].into_iter().flatten().collect::<Vec<_>>(),
+            ),
+        }
     }
 
     /// Starts loading child `c` (a node's first lines, or a leaf's first slots) into the cache.
