@@ -15,21 +15,28 @@ use crate::intersect::{TriangleIntersector, BLOCK_LANES};
 use crate::ray::{Hit, Ray};
 use glam::Vec3A;
 
-/// One block: the intersector's SoA data of up to [`BLOCK_LANES`] triangles, their primitive
-/// indices, and which lanes are spheres (a sphere lane's triangle data is a never-hit NaN
-/// triangle; the sphere is tested from [`LeafBlocks::spheres`]).
+/// One block: the intersector's SoA data of up to [`BLOCK_LANES`] triangles and their primitive
+/// indices (`u32::MAX` in an unused lane). A lane whose primitive is a sphere holds a never-hit
+/// NaN triangle; the sphere is tested from [`LeafBlocks::spheres`].
+///
+/// 160 bytes for the watertight and Möller blocks: in an array starting on a cache line a block
+/// then always spans 3 lines. (With a 4-byte sphere-lane mask it was 176 bytes, and half the
+/// blocks spanned 4 lines; the mask is now derived from `prim`, only in scenes with spheres.)
 #[derive(Clone, Copy)]
 #[repr(C, align(16))]
 pub(crate) struct LeafBlock<I: TriangleIntersector> {
     tris: I::Block,
     prim: [u32; BLOCK_LANES],
-    sphere_lanes: u32,
 }
+
+const _: () = assert!(size_of::<LeafBlock<crate::intersect::Watertight>>() == 160);
+const _: () = assert!(size_of::<LeafBlock<crate::intersect::MollerTrumbore>>() == 160);
 
 /// Every leaf block of a wide BVH, in tree order.
 pub(crate) struct LeafBlocks<I: TriangleIntersector> {
     pub(crate) blocks: HugePageArray<LeafBlock<I>>,
     spheres: Vec<Sphere>,
+    /// Primitive index of the first sphere (spheres follow the triangles).
     first_sphere: u32,
 }
 
@@ -49,7 +56,6 @@ impl<I: TriangleIntersector> LeafBlocks<I> {
             {
                 let mut tris = [[Vec3A::NAN; 3]; BLOCK_LANES];
                 let mut prim = [u32::MAX; BLOCK_LANES];
-                let mut sphere_lanes = 0;
                 for (lane, &k) in leaf_prims[start as usize..(start + len) as usize].iter().enumerate() {
                     let k = k as usize;
                     if k < n_tri {
@@ -57,10 +63,9 @@ impl<I: TriangleIntersector> LeafBlocks<I> {
                         tris[lane] = geometry.triangles[tri_ids[k] as usize];
                     } else {
                         prim[lane] = sphere_ids[k - n_tri];
-                        sphere_lanes |= 1 << lane;
                     }
                 }
-                LeafBlock { tris: I::prepare_block(&tris[..len as usize]), prim, sphere_lanes }
+                LeafBlock { tris: I::prepare_block(&tris[..len as usize]), prim }
             }
         });
         LeafBlocks { blocks, spheres: geometry.spheres.clone(), first_sphere: geometry.triangles.len() as u32 }
@@ -70,11 +75,20 @@ impl<I: TriangleIntersector> LeafBlocks<I> {
     #[inline(always)]
     fn confirm(&self, b: &LeafBlock<I>, lane: usize, ray: &Ray, rd: &I::RayData, t_max: f32) -> Option<Hit> {
         let prim = b.prim[lane];
-        if b.sphere_lanes & (1 << lane) == 0 {
+        if prim < self.first_sphere {
             I::intersect(&I::block_triangle(&b.tris, lane), ray, rd, t_max).map(|(t, u, v)| Hit { t, u, v, prim })
         } else {
             self.spheres[(prim - self.first_sphere) as usize].intersect(ray, t_max, prim)
         }
+    }
+
+    /// The lanes of `b` holding spheres (none in a scene without: one predictable branch).
+    #[inline(always)]
+    fn sphere_lanes(&self, b: &LeafBlock<I>) -> u32 {
+        if self.spheres.is_empty() {
+            return 0;
+        }
+        (0..BLOCK_LANES).filter(|&k| b.prim[k] != u32::MAX && b.prim[k] >= self.first_sphere).fold(0, |m, k| m | 1 << k)
     }
 
     /// The closest hit (by [`Hit::is_closer_than`]) among blocks `first..first + n`, if closer
@@ -90,7 +104,7 @@ impl<I: TriangleIntersector> LeafBlocks<I> {
         best: &mut Option<Hit>,
     ) {
         for b in &self.blocks[first as usize..(first + n) as usize] {
-            let mut m = I::block_candidates(&b.tris, ray, rd, *t_best) | b.sphere_lanes;
+            let mut m = I::block_candidates(&b.tris, ray, rd, *t_best) | self.sphere_lanes(b);
             while m != 0 {
                 let lane = m.trailing_zeros() as usize;
                 m &= m - 1;
@@ -110,7 +124,7 @@ impl<I: TriangleIntersector> LeafBlocks<I> {
         // A plain loop: `Iter::any` with this closure stayed an out-of-line call (perf: 39 % of
         // the bunny's shadow-ray time in a separate `any`, compiled without AVX).
         for b in &self.blocks[first as usize..(first + n) as usize] {
-            let mut m = I::block_candidates(&b.tris, ray, rd, ray.t_max) | b.sphere_lanes;
+            let mut m = I::block_candidates(&b.tris, ray, rd, ray.t_max) | self.sphere_lanes(b);
             while m != 0 {
                 let lane = m.trailing_zeros() as usize;
                 m &= m - 1;
