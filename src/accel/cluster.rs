@@ -188,11 +188,15 @@ fn emit_sah(run: &mut [u32], base: u32, nodes: &mut Vec<Bvh2Node>, sorted: &[Aab
         acc = acc.union(&aabbs[run[i] as usize]);
         right_area[i] = acc.half_area();
     }
+    // Primitives counted in whole leaf blocks, as Embree's SAH builders count them (their
+    // `logBlockSize`): a block costs the same for 1 to 4 triangles, so the splits fall on
+    // multiples of 4 where the areas allow, and the leaves below fill their blocks.
+    let blocks = |k: usize| k.div_ceil(crate::intersect::BLOCK_LANES) as f32;
     let (mut best, mut mid) = (f32::INFINITY, n / 2);
     let mut left = Aabb::empty();
     for i in 1..n {
         left = left.union(&aabbs[run[i - 1] as usize]);
-        let cost = left.half_area() * i as f32 + right_area[i] * (n - i) as f32;
+        let cost = left.half_area() * blocks(i) + right_area[i] * blocks(n - i);
         if cost < best {
             (best, mid) = (cost, i);
         }
@@ -281,6 +285,32 @@ mod tests {
             next += count;
         }
         assert_eq!(next, 10);
+    }
+
+    #[test]
+    fn cluster_splits_fill_leaf_blocks() {
+        // Twelve unit boxes in a row: counted per primitive, the SAH splits 6 | 6 and then 3 | 3
+        // (four leaves of 3: four blocks); counted per block of 4, 4 | 8 and 4 | 4 (three full
+        // blocks, the cheaper tree in the cost the collapse minimises).
+        let sorted: Vec<Aabb> =
+            (0..12).map(|i| Aabb::new(Vec3A::new(i as f32, 0.0, 0.0), Vec3A::new(i as f32 + 1.0, 1.0, 1.0))).collect();
+        let mut run: Vec<u32> = (0..12).collect();
+        let mut nodes = Vec::new();
+        let root = emit_sah(&mut run, 0, &mut nodes, &sorted, 4);
+        let mut leaves = Vec::new();
+        let mut todo = vec![root];
+        while let Some(n) = todo.pop() {
+            if n.prim_count > 0 {
+                leaves.push(n.prim_count);
+            } else {
+                todo.extend([nodes[n.first_index as usize], nodes[n.first_index as usize + 1]]);
+            }
+        }
+        leaves.sort_unstable();
+        assert_eq!(leaves, [4, 4, 4]);
+        let mut seen = run.clone();
+        seen.sort_unstable();
+        assert_eq!(seen, (0..12).collect::<Vec<u32>>(), "every primitive once");
     }
 
     #[test]
