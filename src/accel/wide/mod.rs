@@ -10,11 +10,13 @@
 //! ([`super::huge_pages`]), closest-hit queries visiting hit children nearest first, any-hit
 //! queries in lane order after the subtree of this thread's last occluder (a shadow cache), and packets
 //! of camera rays (up to [`PACKET`] rays from one origin, [`RayAccelerator::closest_hits`])
-//! walking the top of the tree together.
+//! walking the top of the tree together; a batch of rays that is not a packet (incoherent rays)
+//! is walked [`INTERLEAVED`] rays at a time, one node of each in turn, so that one ray's memory
+//! latency overlaps the others' work ([`traverse::Walk`]; knot, 2 threads: +34 %).
 //!
-//! `PRT_WIDE_ISA=scalar4|scalar8|sse4|avx8`, `PRT_NO_PACKETS=1` and `PRT_NO_SHADOW_CACHE=1`
-//! (environment, for benchmarking) force an instruction set, turn the packet path off and turn
-//! the shadow cache off.
+//! `PRT_WIDE_ISA=scalar4|scalar8|sse4|avx8`, `PRT_NO_PACKETS=1`, `PRT_NO_SHADOW_CACHE=1` and
+//! `PRT_NO_INTERLEAVE=1` (environment, for benchmarking) force an instruction set, turn the packet
+//! path off, turn the shadow cache off and walk every ray of a batch alone.
 //!
 //! The identical-hits contract holds as for [`super::BvhAccelerator`]: the node test is the
 //! BVH2 traversal's conservative slab test lane by lane ([`simd`]), culling is inclusive, a leaf's
@@ -64,6 +66,11 @@ pub const PACKET: usize = 64;
 /// knot's camera rays in 8×8 tiles, 2 threads, 3 rounds (BENCHMARKS.md, issue 7): 2 levels
 /// 19.4, 3 levels 19.8, 4 levels 21.5 [15.8, 22.0], 5 levels 17.2 Mrays/s, against 15.1 one by one.
 const PACKET_LEVELS: u8 = 3;
+
+/// Rays a thread walks interleaved when a batch is not a packet ([`traverse::Walk`]). Measured on
+/// the knot's incoherent rays, 2 threads, 3 alternating rounds (BENCHMARKS.md, issue 7): 2 walks
+/// 3.13, 4 walks 3.84, 8 walks 3.36 Mrays/s, against 2.72 one by one.
+const INTERLEAVED: usize = 4;
 
 /// Entries of the traversal's fixed stack: a tree is accepted when depth × (W − 1) fits.
 pub const STACK_SIZE: usize = 256;
@@ -174,6 +181,9 @@ pub struct WideBvh<I: TriangleIntersector> {
     shadow_cache: bool,
     /// See [`Self::leaf_cluster`].
     leaf_cluster: u32,
+    /// Whether batches that are not packets walk several rays interleaved (`PRT_NO_INTERLEAVE=1`
+    /// turns it off, for benchmarking).
+    interleave: bool,
 }
 
 impl<I: TriangleIntersector> WideBvh<I> {
@@ -243,8 +253,20 @@ impl<I: TriangleIntersector> WideBvh<I> {
         };
         let id = NEXT_TREE_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let shadow_cache = std::env::var_os("PRT_NO_SHADOW_CACHE").is_none();
+        let interleave = std::env::var_os("PRT_NO_INTERLEAVE").is_none();
         let leaf_cluster = b.leaf_cluster as u32;
-        Ok(WideBvh { tree, isa, leaves, magnitude: b.magnitude, quality, leaf_cluster, stats, id, shadow_cache })
+        Ok(WideBvh {
+            tree,
+            isa,
+            leaves,
+            magnitude: b.magnitude,
+            quality,
+            leaf_cluster,
+            stats,
+            id,
+            shadow_cache,
+            interleave,
+        })
     }
 
     /// The instruction set in use.
@@ -376,6 +398,65 @@ impl<I: TriangleIntersector> WideBvh<I> {
         )
     }
 
+    /// The closest hits of `rays`, [`INTERLEAVED`] walks at a time, one step of each in turn
+    /// ([`traverse::Walk`]); each ray's answer is its [`Self::closest_with`]'s.
+    #[inline(always)]
+    fn closest_interleaved<const W: usize, T: simd::BoxTest<W>>(
+        &self,
+        nodes: &[WideNode<W>],
+        rays: &[Ray],
+        hits: &mut [Option<Hit>],
+    ) {
+        if nodes.is_empty() {
+            hits.fill(None);
+            return;
+        }
+        struct Slot<R> {
+            ray: usize,
+            nr: NodeRay,
+            rd: R,
+            walk: traverse::Walk,
+            best: Option<Hit>,
+        }
+        let start = |k: usize| Slot {
+            ray: k,
+            nr: NodeRay::new(&rays[k], self.magnitude),
+            rd: I::prepare_ray(&rays[k]),
+            walk: traverse::Walk::new(ChildRef(0), rays[k].t_max),
+            best: None,
+        };
+        let mut slots: [Option<Slot<I::RayData>>; INTERLEAVED] =
+            std::array::from_fn(|k| (k < rays.len()).then(|| start(k)));
+        let mut next = INTERLEAVED.min(rays.len());
+        let mut active = next;
+        while active > 0 {
+            for slot in slots.iter_mut() {
+                let Some(s) = slot else { continue };
+                let (ray, rd, best) = (&rays[s.ray], &s.rd, &mut s.best);
+                let more = s.walk.step::<W, T>(
+                    nodes,
+                    &s.nr,
+                    #[inline(always)]
+                    |first, count, t_best| {
+                        self.leaves.closest(first, count.div_ceil(BLOCK_LANES as u32), ray, rd, t_best, best)
+                    },
+                    #[inline(always)]
+                    |c| self.prefetch(nodes, c),
+                );
+                if !more {
+                    hits[s.ray] = s.best;
+                    if next < rays.len() {
+                        *slot = Some(start(next));
+                        next += 1;
+                    } else {
+                        *slot = None;
+                        active -= 1;
+                    }
+                }
+            }
+        }
+    }
+
     /// Closest hits of up to [`PACKET`] valid rays: the top [`PACKET_LEVELS`] levels walked once
     /// for the packet with the interval test of [`PacketRay`] (a packet of camera rays that misses
     /// the model's boxes costs one or a few node tests instead of one traversal per ray), then
@@ -405,9 +486,13 @@ impl<I: TriangleIntersector> WideBvh<I> {
             None
         };
         let Some(packet) = packet else {
-            // Not a packet: one by one.
-            for (h, r) in hits.iter_mut().zip(rays) {
-                *h = self.closest_with::<W, T>(nodes, r);
+            // Not a packet: each ray alone, several walked interleaved.
+            if self.interleave {
+                self.closest_interleaved::<W, T>(nodes, rays, hits);
+            } else {
+                for (h, r) in hits.iter_mut().zip(rays) {
+                    *h = self.closest_with::<W, T>(nodes, r);
+                }
             }
             return;
         };

@@ -90,6 +90,90 @@ pub fn traverse<const W: usize, T: BoxTest<W>>(
     }
 }
 
+/// One closest-hit walk advanced a node or a leaf at a time ([`Walk::step`]), so that a thread can
+/// walk several rays interleaved: an incoherent ray waits on memory at nearly every node (most of
+/// its samples sit on the first load of a node or a leaf block), and while its next node is being
+/// fetched the other rays' steps run (the "asynchronous memory access chaining" of Kocberber,
+/// Falsafi, Grot 2015). Each ray's walk is [`traverse`]'s — the same tests, the same order, the
+/// same culling — so its hit is too; only the steps of different rays are interleaved.
+pub struct Walk {
+    stack: [MaybeUninit<(ChildRef, f32)>; STACK_SIZE],
+    sp: usize,
+    current: ChildRef,
+    /// The walk's `t_best` (lowered by the leaf tests).
+    pub t_best: f32,
+}
+
+impl Walk {
+    /// A walk of the subtree `start` (`ChildRef(0)`: the whole tree, which must not be empty).
+    #[inline(always)]
+    pub fn new(start: ChildRef, t_best: f32) -> Self {
+        Walk { stack: [const { MaybeUninit::uninit() }; STACK_SIZE], sp: 0, current: start, t_best }
+    }
+
+    /// Tests the current node (or leaf: `leaf(first_slot, count, &mut t_best)`) and moves to the
+    /// next subtree, starting its load (`prefetch`); false when the walk is over. As [`traverse`]
+    /// (whose loop body this is), with the same stack-size guarantee from the caller.
+    #[inline(always)]
+    pub fn step<const W: usize, T: BoxTest<W>>(
+        &mut self,
+        nodes: &[WideNode<W>],
+        ray: &NodeRay,
+        leaf: impl FnOnce(u32, u32, &mut f32),
+        prefetch: impl Fn(ChildRef),
+    ) -> bool {
+        let current = self.current;
+        if !current.is_leaf() {
+            let node = &nodes[current.0 as usize];
+            let mut t_near = [0f32; W];
+            let mut mask = T::test(node, ray, self.t_best, &mut t_near);
+            if mask != 0 {
+                let first = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                self.current = ChildRef(node.child[first]);
+                if mask == 0 {
+                    prefetch(self.current);
+                    return true;
+                }
+                prefetch_children(node, mask | 1 << first, &prefetch);
+                let (stack, base) = (&mut self.stack, self.sp);
+                let mut sp = base;
+                stack[sp].write((ChildRef(node.child[first]), t_near[first]));
+                sp += 1;
+                while mask != 0 {
+                    let i = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    let entry = (ChildRef(node.child[i]), t_near[i]);
+                    let mut j = sp;
+                    // SAFETY: entries base..sp were written above.
+                    while j > base && unsafe { stack[j - 1].assume_init() }.1 < entry.1 {
+                        stack[j] = stack[j - 1];
+                        j -= 1;
+                    }
+                    stack[j].write(entry);
+                    sp += 1;
+                }
+                sp -= 1;
+                // SAFETY: written above.
+                self.current = unsafe { stack[sp].assume_init() }.0;
+                self.sp = sp;
+                return true;
+            }
+        } else {
+            let (first, count) = current.slots();
+            leaf(first, count, &mut self.t_best);
+        }
+        // SAFETY: every entry below sp was written before sp passed it.
+        match unsafe { crate::accel::traverse::pop_within(&self.stack, &mut self.sp, self.t_best) } {
+            Some(c) => {
+                self.current = c;
+                true
+            }
+            None => false,
+        }
+    }
+}
+
 /// The any-hit walk of the subtree `start` with a fixed `t_max`. Hit children are not sorted, as
 /// in Embree's any-hit traversal: the first hit lane is visited next and the others are pushed in
 /// lane order (measured on the knot's shadow rays: nearest-first visits 4.25 leaf blocks per ray
