@@ -407,52 +407,52 @@ impl<I: TriangleIntersector> WideBvh<I> {
         rays: &[Ray],
         hits: &mut [Option<Hit>],
     ) {
-        if nodes.is_empty() {
-            hits.fill(None);
+        hits.fill(None);
+        if nodes.is_empty() || rays.is_empty() {
             return;
         }
+        // Per slot: its ray (`None`: idle) with its set-up, and a walk reused in place (a walk
+        // is 2 KiB; a new one per ray would be copied).
         struct Slot<R> {
             ray: usize,
             nr: NodeRay,
             rd: R,
-            walk: traverse::Walk,
-            best: Option<Hit>,
         }
-        let start = |k: usize| Slot {
-            ray: k,
-            nr: NodeRay::new(&rays[k], self.magnitude),
-            rd: I::prepare_ray(&rays[k]),
-            walk: traverse::Walk::new(ChildRef(0), rays[k].t_max),
-            best: None,
-        };
-        let mut slots: [Option<Slot<I::RayData>>; INTERLEAVED] =
-            std::array::from_fn(|k| (k < rays.len()).then(|| start(k)));
-        let mut next = INTERLEAVED.min(rays.len());
-        let mut active = next;
-        while active > 0 {
-            for slot in slots.iter_mut() {
+        let mut slots: [Option<Slot<I::RayData>>; INTERLEAVED] = std::array::from_fn(|_| None);
+        let mut walks: [traverse::Walk; INTERLEAVED] =
+            std::array::from_fn(|_| traverse::Walk::new(ChildRef(0), f32::NEG_INFINITY));
+        let mut next = 0;
+        loop {
+            let mut busy = false;
+            for (slot, walk) in slots.iter_mut().zip(walks.iter_mut()) {
+                if slot.is_none() {
+                    if next == rays.len() {
+                        continue;
+                    }
+                    let r = &rays[next];
+                    *slot = Some(Slot { ray: next, nr: NodeRay::new(r, self.magnitude), rd: I::prepare_ray(r) });
+                    walk.restart(ChildRef(0), r.t_max);
+                    next += 1;
+                }
+                busy = true;
                 let Some(s) = slot else { continue };
-                let (ray, rd, best) = (&rays[s.ray], &s.rd, &mut s.best);
-                let more = s.walk.step::<W, T>(
+                let (ray, rd, hit) = (&rays[s.ray], &s.rd, &mut hits[s.ray]);
+                let more = walk.step::<W, T>(
                     nodes,
                     &s.nr,
                     #[inline(always)]
                     |first, count, t_best| {
-                        self.leaves.closest(first, count.div_ceil(BLOCK_LANES as u32), ray, rd, t_best, best)
+                        self.leaves.closest(first, count.div_ceil(BLOCK_LANES as u32), ray, rd, t_best, hit)
                     },
                     #[inline(always)]
                     |c| self.prefetch(nodes, c),
                 );
                 if !more {
-                    hits[s.ray] = s.best;
-                    if next < rays.len() {
-                        *slot = Some(start(next));
-                        next += 1;
-                    } else {
-                        *slot = None;
-                        active -= 1;
-                    }
+                    *slot = None;
                 }
+            }
+            if !busy {
+                return;
             }
         }
     }

@@ -111,6 +111,12 @@ impl Walk {
         Walk { stack: [const { MaybeUninit::uninit() }; STACK_SIZE], sp: 0, current: start, t_best }
     }
 
+    /// Starts over, in place (a `Walk` is 2 KiB: moving a new one costs a copy).
+    #[inline(always)]
+    pub fn restart(&mut self, start: ChildRef, t_best: f32) {
+        (self.sp, self.current, self.t_best) = (0, start, t_best);
+    }
+
     /// Tests the current node (or leaf: `leaf(first_slot, count, &mut t_best)`) and moves to the
     /// next subtree, starting its load (`prefetch`); false when the walk is over. As [`traverse`]
     /// (whose loop body this is), with the same stack-size guarantee from the caller.
