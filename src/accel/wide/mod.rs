@@ -342,8 +342,7 @@ impl<I: TriangleIntersector> WideBvh<I> {
             ray.t_max,
             #[inline(always)]
             |first, count, t_best| {
-                self.leaves.closest(first, count.div_ceil(BLOCK_LANES as u32), ray, &rd, t_best, &mut best);
-                false
+                self.leaves.closest(first, count.div_ceil(BLOCK_LANES as u32), ray, &rd, t_best, &mut best)
             },
             #[inline(always)]
             |c| self.prefetch(nodes, c),
@@ -528,8 +527,7 @@ impl<I: TriangleIntersector> WideBvh<I> {
                         t_best[k],
                         #[inline(always)]
                         |first, count, tb| {
-                            self.leaves.closest(first, count.div_ceil(BLOCK_LANES as u32), ray, rdk, tb, hit);
-                            false
+                            self.leaves.closest(first, count.div_ceil(BLOCK_LANES as u32), ray, rdk, tb, hit)
                         },
                         #[inline(always)]
                         |ch| self.prefetch(nodes, ch),

@@ -7,10 +7,11 @@ use super::build::{ChildRef, WideNode};
 use super::simd::{BoxTest, NodeRay};
 use super::STACK_SIZE;
 
-/// Walks the subtree `start` of `nodes` (`ChildRef(0)`: the whole tree) with the box test `T`. `leaf(first_slot, count, &mut t_best)`
-/// tests a leaf, may lower `t_best`, and returns true to stop. Subtrees are visited when
-/// their box is entered no later than `t_best` (inclusive, as in [`crate::accel::traverse`]: an
-/// equal-`t` hit with a smaller primitive index must still be found).
+/// Walks the subtree `start` of `nodes` (`ChildRef(0)`: the whole tree) with the box test `T`.
+/// `leaf(first_slot, count, &mut t_best)` tests a leaf and may lower `t_best`. Subtrees are
+/// visited when their box is entered no later than `t_best` (inclusive, as in
+/// [`crate::accel::traverse`]: an equal-`t` hit with a smaller primitive index must still be
+/// found). Returns the final `t_best`.
 ///
 /// `prefetch(child)` is called for every child whose box is hit, before any of them is visited:
 /// on large scenes the first touch of a node or a leaf's triangles is a cache miss (measured with
@@ -18,7 +19,7 @@ use super::STACK_SIZE;
 /// of all hit children early overlaps those misses.
 ///
 /// The caller guarantees that the tree's depth × (W − 1) is at most [`STACK_SIZE`] (checked when
-/// the tree is built), so the stack cannot overflow.
+/// the tree is built), so the stack cannot overflow. The loop is [`Walk::step`]'s, one ray alone.
 ///
 /// Any-hit queries take [`traverse_any`].
 #[inline(always)]
@@ -26,68 +27,16 @@ pub fn traverse<const W: usize, T: BoxTest<W>>(
     nodes: &[WideNode<W>],
     start: ChildRef,
     ray: &NodeRay,
-    mut t_best: f32,
-    mut leaf: impl FnMut(u32, u32, &mut f32) -> bool,
+    t_best: f32,
+    mut leaf: impl FnMut(u32, u32, &mut f32),
     prefetch: impl Fn(ChildRef),
-) {
+) -> f32 {
     if nodes.is_empty() {
-        return;
+        return t_best;
     }
-    let mut stack: [MaybeUninit<(ChildRef, f32)>; STACK_SIZE] = [const { MaybeUninit::uninit() }; STACK_SIZE];
-    let mut sp = 0usize;
-    let mut current = start;
-    let mut t_near = [0f32; W];
-    loop {
-        if !current.is_leaf() {
-            let node = &nodes[current.0 as usize];
-            let mut mask = T::test(node, ray, t_best, &mut t_near);
-            if mask != 0 {
-                let first = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                if mask == 0 {
-                    current = ChildRef(node.child[first]);
-                    continue;
-                }
-                // Every hit child, the lowest lane's too: the nearest, visited next, is known only
-                // after the sort below, and every other one is pushed.
-                prefetch_children(node, mask | 1 << first, &prefetch);
-                // Two or more children: push them all, sort the run by decreasing entry distance
-                // (insertion sort, stable: ties keep lane order, so traversal is deterministic),
-                // then continue with the nearest, on top.
-                let base = sp;
-                stack[sp].write((ChildRef(node.child[first]), t_near[first]));
-                sp += 1;
-                while mask != 0 {
-                    let i = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    let entry = (ChildRef(node.child[i]), t_near[i]);
-                    let mut j = sp;
-                    // SAFETY: entries base..sp were written above.
-                    while j > base && unsafe { stack[j - 1].assume_init() }.1 < entry.1 {
-                        stack[j] = stack[j - 1];
-                        j -= 1;
-                    }
-                    stack[j].write(entry);
-                    sp += 1;
-                }
-                sp -= 1;
-                // SAFETY: written above.
-                current = unsafe { stack[sp].assume_init() }.0;
-                continue;
-            }
-        } else {
-            let (first, count) = current.slots();
-            if leaf(first, count, &mut t_best) {
-                return;
-            }
-        }
-        // Pop the next subtree that can still hold a hit no farther than t_best (inclusive).
-        // SAFETY: every entry below sp was written before sp passed it.
-        match unsafe { crate::accel::traverse::pop_within(&stack, &mut sp, t_best) } {
-            Some(c) => current = c,
-            None => return,
-        }
-    }
+    let mut walk = Walk::new(start, t_best);
+    while walk.step::<W, T>(nodes, ray, &mut leaf, &prefetch) {}
+    walk.t_best
 }
 
 /// One closest-hit walk advanced a node or a leaf at a time ([`Walk::step`]), so that a thread can
@@ -118,8 +67,10 @@ impl Walk {
     }
 
     /// Tests the current node (or leaf: `leaf(first_slot, count, &mut t_best)`) and moves to the
-    /// next subtree, starting its load (`prefetch`); false when the walk is over. As [`traverse`]
-    /// (whose loop body this is), with the same stack-size guarantee from the caller.
+    /// next subtree, starting its load (`prefetch`); false when the walk is over. Hit children
+    /// are pushed and sorted by decreasing entry distance (insertion sort, stable: ties keep lane
+    /// order, so the walk is deterministic) and the nearest is visited next. The caller
+    /// guarantees [`traverse`]'s stack bound.
     #[inline(always)]
     pub fn step<const W: usize, T: BoxTest<W>>(
         &mut self,
