@@ -186,17 +186,20 @@ impl TriangleIntersector for Watertight {
     /// determinant check, as in the scalar test.
     #[inline(always)]
     fn block_candidates(b: &VertexBlock, ray: &Ray, s: &ShearedRay, t_max: f32) -> u32 {
-        let ([kx, ky, kz], [sx, sy, sz], [ox, oy, oz]) = (s.k, s.shear, s.origin);
         // The indexed form, `(p[kx] − Sx·p[kz], p[ky] − Sy·p[kz], Sz·p[kz])` with `p = v − o`:
         // bitwise the scalar's `M·p` (see [`ShearedRay`]), in 8 operations per vertex instead of
-        // the product's 18.
-        let sheared = |i: usize| -> [Lanes; 3] {
-            let px = lanes(|k| b.v[i][kx][k] - ox);
-            let py = lanes(|k| b.v[i][ky][k] - oy);
-            let pz = lanes(|k| b.v[i][kz][k] - oz);
+        // the product's 18. A function inlined by force: as a closure LLVM left it an out-of-line
+        // call, compiled without AVX outside the wide BVH's AVX functions (perf: 14 % of the
+        // knot's shadow-ray time in the call).
+        #[inline(always)]
+        fn sheared(v: &[Lanes; 3], s: &ShearedRay) -> [Lanes; 3] {
+            let ([kx, ky, kz], [sx, sy, sz], [ox, oy, oz]) = (s.k, s.shear, s.origin);
+            let px = lanes(|k| v[kx][k] - ox);
+            let py = lanes(|k| v[ky][k] - oy);
+            let pz = lanes(|k| v[kz][k] - oz);
             [lanes(|k| px[k] - sx * pz[k]), lanes(|k| py[k] - sy * pz[k]), lanes(|k| sz * pz[k])]
-        };
-        let (a, bb, c) = (sheared(0), sheared(1), sheared(2));
+        }
+        let (a, bb, c) = (sheared(&b.v[0], s), sheared(&b.v[1], s), sheared(&b.v[2], s));
         let u = lanes(|k| c[0][k] * bb[1][k] - c[1][k] * bb[0][k]);
         let v = lanes(|k| a[0][k] * c[1][k] - a[1][k] * c[0][k]);
         let w = lanes(|k| bb[0][k] * a[1][k] - bb[1][k] * a[0][k]);
