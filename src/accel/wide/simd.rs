@@ -79,7 +79,9 @@ pub struct PacketRay {
 
 impl PacketRay {
     /// The packet of `rays` (at least one), or `None` when they do not share origin, `t_min` and
-    /// direction signs.
+    /// direction signs. Inlined by force into the traversal functions (compiled with AVX there;
+    /// out of line it took 4–5 % of the knot's camera-ray time).
+    #[inline(always)]
     pub fn new(rays: &[NodeRay]) -> Option<Self> {
         let r0 = rays[0];
         let mut p = PacketRay { shared: r0, inv_lo: r0.inv, inv_hi: r0.inv };
