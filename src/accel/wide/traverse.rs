@@ -11,7 +11,7 @@ use super::STACK_SIZE;
 /// `leaf(first_slot, count, &mut t_best)` tests a leaf and may lower `t_best`. Subtrees are
 /// visited when their box is entered no later than `t_best` (inclusive, as in
 /// [`crate::accel::traverse`]: an equal-`t` hit with a smaller primitive index must still be
-/// found). Returns the final `t_best`.
+/// found).
 ///
 /// `prefetch(child)` is called for every child whose box is hit, before any of them is visited:
 /// on large scenes the first touch of a node or a leaf's triangles is a cache miss (measured with
@@ -30,13 +30,12 @@ pub fn traverse<const W: usize, T: BoxTest<W>>(
     t_best: f32,
     mut leaf: impl FnMut(u32, u32, &mut f32),
     prefetch: impl Fn(ChildRef),
-) -> f32 {
+) {
     if nodes.is_empty() {
-        return t_best;
+        return;
     }
     let mut walk = Walk::new(start, t_best);
     while walk.step::<W, T>(nodes, ray, &mut leaf, &prefetch) {}
-    walk.t_best
 }
 
 /// One closest-hit walk advanced a node or a leaf at a time ([`Walk::step`]), so that a thread can
@@ -50,7 +49,7 @@ pub struct Walk {
     sp: usize,
     current: ChildRef,
     /// The walk's `t_best` (lowered by the leaf tests).
-    pub t_best: f32,
+    t_best: f32,
 }
 
 impl Walk {
@@ -89,10 +88,15 @@ impl Walk {
                 mask &= mask - 1;
                 self.current = ChildRef(node.child[first]);
                 if mask == 0 {
+                    // One child: visited next; its load starts now, while other walks step.
                     prefetch(self.current);
                     return true;
                 }
+                // Every hit child, the lowest lane's too: the nearest, visited next, is known only
+                // after the sort below, and every other one is pushed.
                 prefetch_children(node, mask | 1 << first, &prefetch);
+                // Push them all, sort the run by decreasing entry distance, continue with the
+                // nearest, on top.
                 let (stack, base) = (&mut self.stack, self.sp);
                 let mut sp = base;
                 stack[sp].write((ChildRef(node.child[first]), t_near[first]));
@@ -120,6 +124,7 @@ impl Walk {
             let (first, count) = current.slots();
             leaf(first, count, &mut self.t_best);
         }
+        // Pop the next subtree that can still hold a hit no farther than t_best (inclusive).
         // SAFETY: every entry below sp was written before sp passed it.
         match unsafe { crate::accel::traverse::pop_within(&self.stack, &mut self.sp, self.t_best) } {
             Some(c) => {
