@@ -407,7 +407,7 @@ impl<I: TriangleIntersector> WideBvh<I> {
         hits: &mut [Option<Hit>],
     ) {
         hits.fill(None);
-        if nodes.is_empty() || rays.is_empty() {
+        if nodes.is_empty() {
             return;
         }
         // Per slot: its ray (`None`: idle) with its set-up, and a walk reused in place (a walk
@@ -460,7 +460,8 @@ impl<I: TriangleIntersector> WideBvh<I> {
     /// for the packet with the interval test of [`PacketRay`] (a packet of camera rays that misses
     /// the model's boxes costs one or a few node tests instead of one traversal per ray), then
     /// every ray alone from each reached subtree, nearest subtree first, with its own `t_best`.
-    /// Rays that are not a packet (different origins or direction signs) go one by one. The
+    /// Rays that are not a packet (different origins or direction signs) go alone, several walked
+    /// interleaved ([`Self::closest_interleaved`]). The
     /// answers are each ray's `closest_with`: every subtree that holds a hit of a ray is visited
     /// for it (the interval test is conservative for each ray, culling is inclusive), and the
     /// closest hit is chosen by [`Hit::is_closer_than`], whatever the order.
