@@ -198,18 +198,34 @@ impl Scene {
 
     /// The light added when the scene has none and is seen through `camera` — one of the file's
     /// own cameras or a command-line one, which may look from any side (so the fixed offset of
-    /// [`Scene::default_light`] could light the model from behind): a white point light above
-    /// and to the left of the eye, at `eye + (0.5·up − 0.5·right)·r` with `r` the eye's distance
-    /// to the centre of the bounds (at least the diagonal), giving 2.5 W/m² at that centre like
-    /// [`Scene::default_light`].
+    /// [`Scene::default_light`] could light the model from behind).
+    ///
+    /// From outside the scene's bounds: a white point light above and to the left of the eye, at
+    /// `eye + (0.5·up − 0.5·right)·r` with `r` the eye's distance to the centre of the bounds (at
+    /// least the diagonal), giving 2.5 W/m² at that centre like [`Scene::default_light`].
+    ///
+    /// From inside them (a camera in a room, such as Sponza's atrium): a headlight, the light
+    /// `0.01·diagonal` above and to the left of the eye — a light pushed a diagonal away would
+    /// sit outside the walls and leave every surface the camera sees in shadow; next to the eye it
+    /// lights whatever the camera sees (up to the small offset's shadows). It gives 2.5 W/m² at the
+    /// distance from the eye to the nearest face of the bounds.
     pub fn default_light_for(&self, camera: &Camera) -> Option<Light> {
         let b = self.bounds();
         if b.is_empty() {
             return None;
         }
+        let up_left = camera.up * 0.5 - camera.right * 0.5;
+        let diagonal = b.diagonal().max(1e-6);
+        if b.contains(camera.eye) {
+            let p = camera.eye + up_left * (0.01 * diagonal);
+            // The distance to the nearest face of the bounds (a floor, a wall of the room), at
+            // least 1 % of the diagonal: nearer surfaces are brighter, farther ones dimmer.
+            let nearest_face = (camera.eye - b.min).min(b.max - camera.eye).min_element().max(0.01 * diagonal);
+            return Some(Light::point(p.into(), Color::splat(2.5 * nearest_face * nearest_face)));
+        }
         let c = b.center();
-        let r = (c - camera.eye).length().max(b.diagonal()).max(1e-6);
-        let p = camera.eye + (camera.up * 0.5 - camera.right * 0.5) * r;
+        let r = (c - camera.eye).length().max(diagonal);
+        let p = camera.eye + up_left * r;
         let d2 = (p - c).length_squared();
         Some(Light::point(p.into(), Color::splat(2.5 * d2)))
     }

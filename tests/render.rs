@@ -212,3 +212,42 @@ fn tiled_image_equals_pixel_by_pixel() {
         assert_eq!(counts, want_counts, "samples {samples}");
     }
 }
+
+/// The closed box [−5, 5]³ as 12 triangles (winding irrelevant: surfaces are shaded from the side
+/// the ray arrives on).
+fn closed_box(material: u32) -> Mesh {
+    let mut m = Mesh::new("room", material);
+    m.positions = (0..8)
+        .map(|i| {
+            let c = |bit: u32| if i & bit == 0 { -5.0 } else { 5.0 };
+            Vec3::new(c(1), c(2), c(4))
+        })
+        .collect();
+    // Faces as quads of corner indices (bit 0 = x, bit 1 = y, bit 2 = z).
+    for [a, b, c, d] in [[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]] {
+        m.indices.push([a, b, c]);
+        m.indices.push([a, c, d]);
+    }
+    m
+}
+
+#[test]
+fn the_default_light_of_a_camera_inside_a_closed_room_lights_what_it_sees() {
+    // A light placed a diagonal away from the eye (the rule for cameras outside the scene) would
+    // sit outside the walls and leave the whole image black.
+    let mut scene = Scene::new("room");
+    let m = scene.add_material(Material::diffuse("wall", Color::splat(0.8)));
+    scene.meshes.push(closed_box(m));
+    let cam = Camera::look_at(Vec3::new(1.0, 0.5, 2.0), Vec3::new(-1.0, 0.0, -5.0), Vec3::Y, 60.0).unwrap();
+    let light = scene.default_light_for(&cam).expect("a non-empty scene gets a light");
+    scene.lights.push(light);
+    let scene = prepare(scene);
+    let (w, h) = (16, 12);
+    let (film, _) = WhittedTracer::new(&scene, cam, settings(w, h, 1, false)).compute_image(None);
+    for y in 0..h {
+        for x in 0..w {
+            let c = film.get(x, y);
+            assert!(c.r > 1e-3 && c.r.is_finite(), "pixel ({x}, {y}) is {c}: the room is not lit");
+        }
+    }
+}

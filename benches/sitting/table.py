@@ -1,8 +1,12 @@
 #!/usr/bin/env python3
 """Summarises the output of benches/sitting/run.sh as the Markdown table of BENCHMARKS.md: per mesh,
 thread count and accelerator the best of the rounds (build: the smallest), and each round's ratio to
-Embree of the same round (the range over rounds). Usage: table.py OUTPUT"""
-import json,re,sys,collections
+Embree of the same round (the range over rounds; with --median, absolute figures are medians and ratios
+"median [min, max]"). Usage:
+table.py [--median] OUTPUT"""
+import json,re,sys,collections,statistics
+MEDIAN="--median" in sys.argv[1:]
+sys.argv=[a for a in sys.argv if a!="--median"]
 rows=collections.defaultdict(list)   # (mesh,T,accel) -> list of dict per round
 emb={}
 emb_robust={}
@@ -39,6 +43,7 @@ def ratio(rs,ref,mesh,T,k):
         if e: v.append(r[k]/e[k])
     if not v: return ""
     lo,hi=min(v),max(v)
+    if MEDIAN: return "%.2f [%.2f, %.2f]"%(statistics.median(v),lo,hi)
     return ("%.2f"%lo) if abs(hi-lo)<0.005 else "%.2f–%.2f"%(lo,hi)
 for mesh in ["knot","bunny"]:
     for T in [1,2]:
@@ -46,7 +51,9 @@ for mesh in ["knot","bunny"]:
             rs=rows.get((mesh,T,a))
             if not rs: continue
             def fmt(k):
-                v=[r[k] for _,r in rs]; return "%.2f"%max(v) if k!="build" else "%.0f"%min(v)
+                v=[r[k] for _,r in rs]
+                if MEDIAN: return ("%.2f" if k!="build" else "%.0f")%statistics.median(v)
+                return "%.2f"%max(v) if k!="build" else "%.0f"%min(v)
             cells=[fmt(k) for k in KEYS]
             rat=[ratio(rs,emb,mesh,T,k) for k in KEYS] if a!="Embree" else ["1"]*4
             label = "**%s**"%a if a=="bvh-wide avx8" else a

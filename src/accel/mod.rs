@@ -103,6 +103,16 @@ impl AccelKind {
         }
     }
 
+    /// The obvhs preset this structure is built with unless one is asked for: the wide BVH's own
+    /// ([`wide::DEFAULT_QUALITY`], for `auto` too, which picks it for any scene a BVH serves),
+    /// otherwise [`BvhOptions::default`]'s.
+    pub fn default_quality(self) -> BvhQuality {
+        match self {
+            AccelKind::BvhWide | AccelKind::Auto => wide::DEFAULT_QUALITY,
+            AccelKind::List | AccelKind::Bvh | AccelKind::BvhObvhs => BvhOptions::default().quality,
+        }
+    }
+
     /// The `--accel` name.
     pub fn name(self) -> &'static str {
         match self {
@@ -141,13 +151,14 @@ pub struct AccelConfig {
 }
 
 impl Default for AccelConfig {
-    /// `auto` (the wide BVH for any scene a BVH serves) with the wide BVH's preset,
-    /// [`wide::DEFAULT_QUALITY`].
+    /// `auto` (the wide BVH for any scene a BVH serves) with its preset,
+    /// [`AccelKind::default_quality`].
     fn default() -> Self {
+        let kind = AccelKind::default();
         AccelConfig {
-            kind: AccelKind::default(),
+            kind,
             intersector: IntersectorKind::default(),
-            bvh: BvhOptions { quality: wide::DEFAULT_QUALITY, ..BvhOptions::default() },
+            bvh: BvhOptions { quality: kind.default_quality(), ..BvhOptions::default() },
         }
     }
 }

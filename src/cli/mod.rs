@@ -177,21 +177,16 @@ pub struct BvhArgs {
 
 impl BvhArgs {
     /// The options for accelerator `kind`, defaults filled in: the preset defaults to
-    /// [`prtracer::accel::wide::DEFAULT_QUALITY`] for the wide BVH (and `auto`, which picks it for any scene a
-    /// BVH serves), to [`BvhOptions::default`]'s for the BVH2 paths.
+    /// [`AccelKind::default_quality`] (the wide BVH's own for `bvh-wide` and `auto`).
     /// `--bvh-leaf-cluster` is refused for the accelerators it does not apply to.
     pub fn options_for(&self, kind: AccelKind) -> anyhow::Result<BvhOptions> {
         let d = BvhOptions::default();
-        let quality = match kind {
-            AccelKind::BvhWide | AccelKind::Auto => prtracer::accel::wide::DEFAULT_QUALITY,
-            AccelKind::List | AccelKind::Bvh | AccelKind::BvhObvhs => d.quality,
-        };
         if self.leaf_cluster.is_some() && !matches!(kind, AccelKind::BvhWide | AccelKind::Auto) {
             anyhow::bail!("--bvh-leaf-cluster applies to --accel bvh-wide (or auto) only, not {}", kind.name());
         }
         Ok(BvhOptions {
             layout: self.layout.unwrap_or(d.layout),
-            quality: self.quality.unwrap_or(quality),
+            quality: self.quality.unwrap_or(kind.default_quality()),
             leaf_cluster: self.leaf_cluster.unwrap_or(0),
         })
     }

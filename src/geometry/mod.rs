@@ -43,6 +43,11 @@ impl Bounds {
         (self.min + self.max) * 0.5
     }
 
+    /// True when `p` lies in the closed box.
+    pub fn contains(&self, p: Vec3A) -> bool {
+        p.cmpge(self.min).all() && p.cmple(self.max).all()
+    }
+
     /// Length of the diagonal.
     pub fn diagonal(&self) -> f32 {
         if self.is_empty() {
