@@ -67,9 +67,10 @@ impl Walk {
 
     /// Tests the current node (or leaf: `leaf(first_slot, count, &mut t_best)`) and moves to the
     /// next subtree, starting its load (`prefetch`); false when the walk is over. Hit children
-    /// are pushed and sorted by decreasing entry distance (insertion sort, stable: ties keep lane
-    /// order, so the walk is deterministic) and the nearest is visited next. The caller
-    /// guarantees [`traverse`]'s stack bound.
+    /// are pushed and sorted by decreasing entry distance (two by a select, more by an insertion
+    /// sort; stable either way: of equal distances the higher lane is visited first, so the walk
+    /// is deterministic) and the nearest is visited next. The caller guarantees [`traverse`]'s
+    /// stack bound.
     #[inline(always)]
     pub fn step<const W: usize, T: BoxTest<W>>(
         &mut self,
@@ -95,6 +96,19 @@ impl Walk {
                 // Every hit child, the lowest lane's too: the nearest, visited next, is known only
                 // after the sort below, and every other one is pushed.
                 prefetch_children(node, mask | 1 << first, &prefetch);
+                if mask & (mask - 1) == 0 {
+                    // Two children, the commonest case of incoherent rays: the nearer visited
+                    // next, the other pushed, chosen with selects (ties: the higher lane first,
+                    // as in the sort below). +4 % bunny, +2 % knot incoherent rays against the
+                    // insertion sort (BENCHMARKS.md, ninth sitting).
+                    let second = mask.trailing_zeros() as usize;
+                    let swap = t_near[second] <= t_near[first];
+                    let (near, far) = if swap { (second, first) } else { (first, second) };
+                    self.current = ChildRef(node.child[near]);
+                    self.stack[self.sp].write((ChildRef(node.child[far]), t_near[far]));
+                    self.sp += 1;
+                    return true;
+                }
                 // Push them all, sort the run by decreasing entry distance, continue with the
                 // nearest, on top.
                 let (stack, base) = (&mut self.stack, self.sp);
