@@ -97,7 +97,7 @@ impl Walk {
                 // after the sort below, and every other one is pushed.
                 prefetch_children(node, mask | 1 << first, &prefetch);
                 if mask & (mask - 1) == 0 {
-                    // Two children, the commonest case of incoherent rays: the nearer visited
+                    // Two children (common for incoherent rays): the nearer visited
                     // next, the other pushed, chosen with selects (ties: the higher lane first,
                     // as in the sort below). +4 % bunny, +2 % knot incoherent rays against the
                     // insertion sort (BENCHMARKS.md, ninth sitting).
