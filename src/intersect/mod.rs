@@ -34,6 +34,13 @@ pub trait TriangleIntersector: Copy + Send + Sync + 'static {
     fn prepare_triangle(v: &[Vec3A; 3]) -> Self::Triangle;
     /// Precomputes what the test needs of `ray`.
     fn prepare_ray(ray: &Ray) -> Self::RayData;
+    /// [`Self::prepare_ray`] for rays of unrelated directions (a batch of incoherent rays): the
+    /// same data, bit for bit, computed without data-dependent branches where the usual form has
+    /// them (predicted well for coherent rays, and cheaper then).
+    #[inline(always)]
+    fn prepare_ray_incoherent(ray: &Ray) -> Self::RayData {
+        Self::prepare_ray(ray)
+    }
     /// The test: `(t, u, v)` on a hit within `[ray.t_min, t_max]`.
     fn intersect(tri: &Self::Triangle, ray: &Ray, rd: &Self::RayData, t_max: f32) -> Option<(f32, f32, f32)>;
 

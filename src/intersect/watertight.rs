@@ -70,6 +70,21 @@ impl ShearedRay {
         ([kx, ky, kz], [d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]])
     }
 
+    /// [`Self::permutation`] without branches (comparisons turned into integers, components read
+    /// from an array): the same result for every direction, NaN components included.
+    #[inline(always)]
+    fn permutation_branch_free(d: Vec3A) -> ([usize; 3], [f32; 3]) {
+        let a = d.abs();
+        let (xy, xz, yz) = ((a.x > a.y) as usize, (a.x > a.z) as usize, (a.y > a.z) as usize);
+        // x > y: x if x > z, else z; otherwise y if y > z, else z — the `if` chain above.
+        let kz = xy * (2 - 2 * xz) + (1 - xy) * (2 - yz);
+        let d: [f32; 3] = d.into();
+        let (kx, ky) = ([1, 2, 0][kz], [2, 0, 1][kz]);
+        let swap = (d[kz] < 0.0) as usize;
+        let (kx, ky) = (kx * (1 - swap) + ky * swap, ky * (1 - swap) + kx * swap);
+        ([kx, ky, kz], [d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]])
+    }
+
     #[inline(always)]
     fn shear(&self, p: Vec3A) -> Vec3A {
         self.cols[0] * p.x + self.cols[1] * p.y + self.cols[2] * p.z
@@ -118,6 +133,35 @@ impl TriangleIntersector for Watertight {
         let o = ray.origin;
         ShearedRay {
             cols: [col(0), col(1), col(2)],
+            k: [kx, ky, kz],
+            shear: [sx, sy, sz],
+            origin: [o[kx], o[ky], o[kz]],
+        }
+    }
+
+    /// Branch-free: the rows of M (`e_kx − Sx·e_kz`, `e_ky − Sy·e_kz`, `Sz·e_kz`) by selects on
+    /// the axes' masks, each entry the same literal or shear factor as in [`Self::prepare_ray`],
+    /// transposed to its columns. For incoherent rays the branches of `prepare_ray` (the axis
+    /// choice and the column entries) mispredict: +6 % on the bunny's incoherent rays; for
+    /// coherent rays, predicted, they are cheaper (shadow rays −3 to −5 % branch-free;
+    /// BENCHMARKS.md, ninth sitting).
+    #[inline(always)]
+    fn prepare_ray_incoherent(ray: &Ray) -> ShearedRay {
+        const AXIS: [glam::BVec3A; 3] = [
+            glam::BVec3A::new(true, false, false),
+            glam::BVec3A::new(false, true, false),
+            glam::BVec3A::new(false, false, true),
+        ];
+        let ([kx, ky, kz], [sx, sy, sz]) = ShearedRay::permutation_branch_free(ray.dir);
+        let row = |k: usize, s: f32| {
+            Vec3A::select(AXIS[kz], Vec3A::splat(s), Vec3A::select(AXIS[k], Vec3A::ONE, Vec3A::ZERO))
+        };
+        let rows =
+            glam::Mat3A::from_cols(row(kx, -sx), row(ky, -sy), Vec3A::select(AXIS[kz], Vec3A::splat(sz), Vec3A::ZERO));
+        let m = rows.transpose();
+        let o: [f32; 3] = ray.origin.into();
+        ShearedRay {
+            cols: [m.x_axis, m.y_axis, m.z_axis],
             k: [kx, ky, kz],
             shear: [sx, sy, sz],
             origin: [o[kx], o[ky], o[kz]],
@@ -249,6 +293,36 @@ mod tests {
             return None;
         }
         Some((t, v * (1.0 / det), w * (1.0 / det)))
+    }
+
+    #[test]
+    fn branch_free_ray_setup_equals_the_usual_one_bit_for_bit() {
+        let mut state = 777u64;
+        let mut f = move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+        };
+        let bits = |s: &ShearedRay| {
+            let c = s.cols.map(|v| v.to_array().map(f32::to_bits));
+            (c, s.k, s.shear.map(f32::to_bits), s.origin.map(f32::to_bits))
+        };
+        // Ties between |components| (every axis order), signed zeros, infinities and NaN among
+        // the random directions.
+        let special = [0.0, -0.0, 1.0, -1.0, 0.5, -0.5, f32::INFINITY, f32::NEG_INFINITY, f32::NAN, 1e-40];
+        let mut n = 0;
+        for a in special {
+            for b in special {
+                for c in special {
+                    for d in [Vec3A::new(a, b, c), Vec3A::new(a, b, c) * f(), Vec3A::new(f(), f(), f())] {
+                        let r = Ray::new(Vec3A::new(f(), f(), f()) * 10.0, d);
+                        let (x, y) = (Watertight::prepare_ray(&r), Watertight::prepare_ray_incoherent(&r));
+                        assert!(bits(&x) == bits(&y), "{d}: {x:?} vs {y:?}");
+                        n += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(n, 3000);
     }
 
     #[test]

@@ -429,7 +429,8 @@ impl<I: TriangleIntersector> WideBvh<I> {
                         continue;
                     }
                     let r = &rays[next];
-                    *slot = Some(Slot { ray: next, nr: NodeRay::new(r, self.magnitude), rd: I::prepare_ray(r) });
+                    *slot =
+                        Some(Slot { ray: next, nr: NodeRay::new(r, self.magnitude), rd: I::prepare_ray_incoherent(r) });
                     walk.restart(ChildRef(0), r.t_max);
                     next += 1;
                 }
