@@ -21,6 +21,15 @@
 // comparison, so the negated form sends it down the "miss" branch.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+/// A warning on stderr that cannot panic (`eprintln!` does when stderr is a closed pipe, which
+/// would abort a render over a note).
+macro_rules! warn_stderr {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+
 pub mod accel;
 pub mod builtin;
 pub mod camera;

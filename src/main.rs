@@ -1,5 +1,6 @@
 //! The `prtracer` command line: a thin layer over the library.
 
+#[macro_use]
 mod cli;
 
 use clap::Parser;
@@ -17,7 +18,7 @@ fn main() {
         Some(Command::Bench(args)) => cli::bench::run(args),
     };
     if let Err(e) = result {
-        eprintln!("error: {e:#}");
+        diag!("error: {e:#}");
         std::process::exit(1);
     }
 }

@@ -196,3 +196,24 @@ fn bench_reports_the_wide_tree_and_sweeps_every_preset() {
     let o = prtracer(&["bench", "--rounds", "2"], &d);
     assert!(!o.status.success());
 }
+
+#[test]
+fn a_closed_stdout_and_stderr_do_not_stop_a_render() {
+    // `prtracer render … 2>&1 | head -1` closes the pipe after the first line: the notes and the
+    // summary that follow must not abort the render (`eprintln!` panics on a broken pipe).
+    let d = scratch("closed-pipes");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_prtracer"))
+        .args(["render", "--size", "16x12", "-o", "img.png"])
+        .current_dir(&d)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run prtracer");
+    // Close the read ends before the child writes its first line.
+    drop(child.stdout.take());
+    drop(child.stderr.take());
+    let status = child.wait().expect("wait for prtracer");
+    assert!(status.success(), "{status}");
+    let img = image::open(d.join("img.png")).expect("the PNG was still written");
+    assert_eq!((img.width(), img.height()), (16, 12));
+}

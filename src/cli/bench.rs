@@ -219,10 +219,10 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
                 "width": w,
                 "height": h,
             });
-            println!("{line}");
+            out!("{line}");
         }
     } else {
-        println!(
+        out!(
             "{name}: {} triangles, {} spheres; {} / {}, {threads} threads; build {build_ms:.1} ms (median of {})",
             c.triangles,
             c.spheres,
@@ -231,7 +231,7 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
             builds.len()
         );
         if let Some(s) = accel.bvh_info().map(|(_, s)| s).or(accel.wide_info().map(|(_, _, s)| s)) {
-            println!(
+            out!(
                 "  tree: {} nodes, {} leaves, {} primitive slots ({:.2} per leaf), depth {}{}",
                 s.nodes,
                 s.leaves,
@@ -248,11 +248,11 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
                 .filter(|(_, t)| !t.is_zero())
                 .map(|(name, t)| format!("{name} {:.1}", t.as_secs_f64() * 1e3))
                 .collect();
-            println!("  build stages (ms, the median build): {}", parts.join(", "));
+            out!("  build stages (ms, the median build): {}", parts.join(", "));
         }
         if let Some(m) = memory {
             let mib = |b: usize| b as f64 / f64::from(1 << 20);
-            println!(
+            out!(
                 "  tree memory: nodes {:.1} MiB, leaf blocks {:.1} MiB; {}",
                 mib(m.node_bytes),
                 mib(m.leaf_bytes),
@@ -260,14 +260,16 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
                     .map_or("huge pages not known here".to_string(), |h| format!("{:.1} MiB on huge pages", mib(h)))
             );
         }
-        println!(
-            "  {:<11} {:>10} {:>10} {:>7} {:>8} {:>10}",
-            "rays", "per pass", "hits", "passes", "seconds", "Mrays/s"
-        );
+        out!("  {:<11} {:>10} {:>10} {:>7} {:>8} {:>10}", "rays", "per pass", "hits", "passes", "seconds", "Mrays/s");
         for f in &figures {
-            println!(
+            out!(
                 "  {:<11} {:>10} {:>10} {:>7} {:>8.2} {:>10.3}",
-                f.rays, f.rays_per_pass, f.hits, f.passes, f.seconds, f.mrays_per_s
+                f.rays,
+                f.rays_per_pass,
+                f.hits,
+                f.passes,
+                f.seconds,
+                f.mrays_per_s
             );
         }
     }
@@ -362,7 +364,7 @@ fn sweep_quality(args: &BenchArgs, threads: usize) -> Result<()> {
                     (n.to_string(), serde_json::json!(median_min_max(&v).0))
                 })
                 .collect();
-            println!(
+            out!(
                 "{}",
                 serde_json::json!({
                     "scene": scene_name, "accel": prepared.accel.kind().name(), "quality": r.quality.name(),
@@ -374,7 +376,7 @@ fn sweep_quality(args: &BenchArgs, threads: usize) -> Result<()> {
             );
         }
     } else {
-        println!(
+        out!(
             "{}: {} triangles; {} / {}, {threads} threads; {} rounds, median [min, max]; trace = ms per pass of {}",
             scene_name,
             prepared.counts.triangles,
@@ -383,14 +385,14 @@ fn sweep_quality(args: &BenchArgs, threads: usize) -> Result<()> {
             args.rounds.max(1),
             names.join(" + ")
         );
-        println!("  {:<8} {:>26} {:>26}   Mrays/s ({})", "preset", "build ms", "trace ms", names.join(" / "));
+        out!("  {:<8} {:>26} {:>26}   Mrays/s ({})", "preset", "build ms", "trace ms", names.join(" / "));
         for r in &runs {
             let (b, b_lo, b_hi) = median_min_max(&r.build_ms);
             let (t, t_lo, t_hi) = median_min_max(&r.trace_ms);
             let m: Vec<String> = (0..names.len())
                 .map(|i| format!("{:.2}", median_min_max(&r.mrays.iter().map(|m| m[i]).collect::<Vec<_>>()).0))
                 .collect();
-            println!(
+            out!(
                 "  {:<8} {:>9.1} [{:>6.1}, {:>6.1}] {:>9.1} [{:>6.1}, {:>6.1}]   {}",
                 r.label(),
                 b,

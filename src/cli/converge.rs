@@ -110,11 +110,11 @@ fn converge_in_pool(args: &ConvergeArgs, sweep: &[Sampling]) -> Result<()> {
         Some(path) => read_reference(path, width, height)?,
         None => {
             let n = args.reference_samples;
-            eprintln!("rendering the {n}x{n} reference ({width}x{height}) ...");
+            diag!("rendering the {n}x{n} reference ({width}x{height}) ...");
             let (film, seconds, _) = converge::render(&prepared, camera, &base, Sampling::Uniform(n), REFERENCE_SEED);
             let path = args.out_dir.join("reference.pfm");
             write_film(&film, &path)?;
-            eprintln!("reference: {seconds:.1} s, written to {}", path.display());
+            diag!("reference: {seconds:.1} s, written to {}", path.display());
             film
         }
     };
@@ -127,7 +127,7 @@ fn converge_in_pool(args: &ConvergeArgs, sweep: &[Sampling]) -> Result<()> {
         &reference,
         !args.no_flip,
         |done, total, s, run| {
-            eprintln!(
+            diag!(
                 "[{done}/{total}] {:<8} {:<14} {:6.2} spp {:7.3} s  rmse {:.4e}  relmse {:.4e}{}",
                 s.method(),
                 s.label(),
@@ -141,7 +141,7 @@ fn converge_in_pool(args: &ConvergeArgs, sweep: &[Sampling]) -> Result<()> {
     )?;
     converge::write_runs_csv(&args.out_dir.join("converge_runs.csv"), &points)?;
     let title = args.title.clone().unwrap_or_else(|| prepared.scene.name.clone());
-    println!(
+    out!(
         "{}: {} settings x {} repeats, {} + {}",
         title,
         sweep.len(),
@@ -158,15 +158,15 @@ fn write_outputs(args: &ConvergeArgs, title: &str, points: &[converge::SweepPoin
     converge::write_summary_csv(&csv, points)?;
     let png = args.out_dir.join("converge.png");
     converge::write_plot(&png, title, points)?;
-    println!("fastest adaptive setting at most as far from the reference as each uniform one:");
+    out!("fastest adaptive setting at most as far from the reference as each uniform one:");
     for line in converge::match_lines(points) {
-        println!("  {line}");
+        out!("  {line}");
     }
-    println!("at equal error (uniform time interpolated log-log between measured settings):");
+    out!("at equal error (uniform time interpolated log-log between measured settings):");
     for line in converge::equal_error_lines(points) {
-        println!("  {line}");
+        out!("  {line}");
     }
-    println!("wrote {} and {}", csv.display(), png.display());
+    out!("wrote {} and {}", csv.display(), png.display());
     Ok(())
 }
 

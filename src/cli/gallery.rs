@@ -22,13 +22,7 @@ pub fn run(args: &GalleryArgs) -> Result<()> {
         PngEncoder::new_with_quality(std::io::BufWriter::new(file), CompressionType::Best, FilterType::Adaptive);
     img.write_with_encoder(encoder).with_context(|| format!("{}: cannot write the gallery", args.output.display()))?;
     if !args.quiet {
-        println!(
-            "{}: {}x{} in {:.2} s",
-            args.output.display(),
-            img.width(),
-            img.height(),
-            start.elapsed().as_secs_f64()
-        );
+        out!("{}: {}x{} in {:.2} s", args.output.display(), img.width(), img.height(), start.elapsed().as_secs_f64());
     }
     Ok(())
 }

@@ -11,20 +11,22 @@ pub fn run(args: &InfoArgs) -> Result<()> {
     let (scene, report) = super::render::load_with_report(&args.scene)?;
     let c = scene.counts();
     let bounds = scene.bounds();
-    println!("{}", super::render::summary_line(&scene.name, &c, &bounds));
+    out!("{}", super::render::summary_line(&scene.name, &c, &bounds));
     if let Some(f) = report.format {
-        println!("format: {f}");
+        out!("format: {f}");
     }
-    println!("bounds: {bounds} (diagonal {})", bounds.diagonal());
-    println!(
+    out!("bounds: {bounds} (diagonal {})", bounds.diagonal());
+    out!(
         "triangles: {} ({} with NaN/Inf vertices and {} of zero area are left out of the accelerator)",
-        c.triangles, c.non_finite_triangles, c.zero_area_triangles
+        c.triangles,
+        c.non_finite_triangles,
+        c.zero_area_triangles
     );
-    println!("spheres: {}", c.spheres);
-    println!("meshes: {}", c.meshes);
+    out!("spheres: {}", c.spheres);
+    out!("meshes: {}", c.meshes);
     for m in &scene.meshes {
         let mat = scene.materials.get(m.material as usize).map_or("?", |m| m.name.as_str());
-        println!(
+        out!(
             "  {:<28} {:>9} triangles {:>9} vertices, normals: {}, uvs: {}, tangents: {}, material: {mat}",
             m.name,
             m.triangle_count(),
@@ -34,13 +36,13 @@ pub fn run(args: &InfoArgs) -> Result<()> {
             if m.tangents.is_empty() { "no" } else { "yes" },
         );
     }
-    println!("materials: {}", c.materials);
+    out!("materials: {}", c.materials);
     for (i, m) in scene.materials.iter().enumerate() {
         let brdf = match &m.brdf {
             prtracer::Brdf::BlinnPhong(b) => format!("blinn-phong (specular {}, exponent {})", b.specular, b.shininess),
             other => other.name().to_string(),
         };
-        println!(
+        out!(
             "  {:<28} {brdf}, base {}{}, reflect {}, transmit {} (ior {}), emission {}",
             m.name,
             m.base_color,
@@ -51,28 +53,28 @@ pub fn run(args: &InfoArgs) -> Result<()> {
             m.emission
         );
         if let Some(src) = report.material_sources.get(i) {
-            println!("  {:<28} from {src}", "");
+            out!("  {:<28} from {src}", "");
         }
     }
-    println!("textures: {}", c.textures);
+    out!("textures: {}", c.textures);
     let mut seen = Vec::new();
     for m in &scene.materials {
         if let Some(t) = &m.base_color_texture {
             if !seen.contains(&std::sync::Arc::as_ptr(t)) {
                 seen.push(std::sync::Arc::as_ptr(t));
-                println!("  {:<28} {}×{}, wrap {:?}/{:?}", t.name, t.width, t.height, t.wrap_u, t.wrap_v);
+                out!("  {:<28} {}×{}, wrap {:?}/{:?}", t.name, t.width, t.height, t.wrap_u, t.wrap_v);
             }
         }
     }
-    println!("lights: {}", c.lights);
+    out!("lights: {}", c.lights);
     for (i, l) in scene.lights.iter().enumerate() {
         let at_centre = l.illuminate(bounds.center()).map(|s| s.irradiance);
-        println!(
+        out!(
             "  {l}{}",
             at_centre.map(|e| format!("; irradiance at the centre of the bounds {e} W/m²")).unwrap_or_default()
         );
         if let Some(src) = report.light_sources.get(i) {
-            println!("    from {src}");
+            out!("    from {src}");
         }
     }
     if scene.lights.is_empty() {
@@ -82,30 +84,31 @@ pub fn run(args: &InfoArgs) -> Result<()> {
         };
         match light {
             Some(Light::Point(l)) => {
-                println!(
+                out!(
                     "  (none: render adds a point light at {} of {} W/sr unless --light is given)",
-                    l.position, l.intensity
+                    l.position,
+                    l.intensity
                 )
             }
-            _ => println!("  (none)"),
+            _ => out!("  (none)"),
         }
     }
-    println!("cameras: {}", c.cameras);
+    out!("cameras: {}", c.cameras);
     for (i, cam) in scene.cameras.iter().enumerate() {
-        println!("  [{i}] {cam}");
+        out!("  [{i}] {cam}");
         if let Some(src) = report.camera_sources.get(i) {
-            println!("      from {src}");
+            out!("      from {src}");
         }
     }
     if scene.cameras.is_empty() {
         if let Some(cam) = scene.framing_camera() {
-            println!("  (none: render frames the bounds with a {cam})");
+            out!("  (none: render frames the bounds with a {cam})");
         }
     }
     if !report.warnings.is_empty() {
-        println!("warnings: {}", report.warnings.len());
+        out!("warnings: {}", report.warnings.len());
         for w in &report.warnings {
-            println!("  {w}");
+            out!("  {w}");
         }
     }
     Ok(())

@@ -38,7 +38,7 @@ pub fn load(args: &SceneArgs, quiet: bool) -> Result<Scene> {
     let (scene, report) = load_with_report(args)?;
     if !quiet {
         for w in &report.warnings {
-            eprintln!("warning: {}: {w}", scene.name);
+            diag!("warning: {}: {w}", scene.name);
         }
     }
     Ok(scene)
@@ -55,7 +55,7 @@ pub fn apply_lights(scene: &mut Scene, view: &ViewArgs, camera: &Camera, framed:
     if scene.lights.is_empty() {
         let light = if framed { scene.default_light() } else { scene.default_light_for(camera) };
         if let Some(l) = light {
-            eprintln!("note: the scene has no lights; added {l}");
+            diag!("note: the scene has no lights; added {l}");
             scene.lights.push(l);
         }
     }
@@ -130,7 +130,7 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
     let prepared = scene.prepare(&config)?;
     let c = prepared.counts;
     if !args.quiet {
-        eprintln!("{}", summary_line(&prepared.scene.name, &c, &prepared.geometry.bounds()));
+        diag!("{}", summary_line(&prepared.scene.name, &c, &prepared.geometry.bounds()));
     }
     let (width, height) = args.size;
     let start = Instant::now();
@@ -186,7 +186,7 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
         threads,
     };
     if !args.quiet {
-        println!("{}: {stats}", args.output.display());
+        out!("{}: {stats}", args.output.display());
     }
     if let Some(path) = &args.stats {
         let json = serde_json::to_string_pretty(&stats)?;

@@ -30,7 +30,7 @@ pub fn run(args: &StressArgs) -> Result<()> {
     let model = if args.model.exists() {
         Some(args.model.clone())
     } else {
-        eprintln!("note: {} not found; the real-model watertightness test is left out", args.model.display());
+        diag!("note: {} not found; the real-model watertightness test is left out", args.model.display());
         None
     };
     let mut cfg = if args.quick { StressConfig::quick(model) } else { StressConfig::full(model) };
@@ -41,16 +41,25 @@ pub fn run(args: &StressArgs) -> Result<()> {
         cfg.intersectors = args.intersectors.clone();
     }
     let rows = stress::run(&cfg, |r| {
-        eprintln!(
+        diag!(
             "{:<22} {:<10} {:<5} rays {:>9} leaks {:>6} false {:>6} self {:>7} acne {:>5} nan {:>3} ({:.2} s)",
-            r.test, r.intersector, r.accel, r.rays, r.leaks, r.false_hits, r.self_hits, r.acne, r.nan, r.seconds
+            r.test,
+            r.intersector,
+            r.accel,
+            r.rays,
+            r.leaks,
+            r.false_hits,
+            r.self_hits,
+            r.acne,
+            r.nan,
+            r.seconds
         )
     });
-    println!("{}", stress::table(&rows));
+    out!("{}", stress::table(&rows));
     for r in rows.iter().filter(|r| !r.failures.is_empty()) {
-        println!("{} / {} / {}:", r.test, r.intersector, r.accel);
+        out!("{} / {} / {}:", r.test, r.intersector, r.accel);
         for f in &r.failures {
-            println!("  {f}");
+            out!("  {f}");
         }
     }
     if let Some(path) = &args.json {
