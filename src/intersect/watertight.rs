@@ -156,9 +156,10 @@ impl TriangleIntersector for Watertight {
         let row = |k: usize, s: f32| {
             Vec3A::select(AXIS[kz], Vec3A::splat(s), Vec3A::select(AXIS[k], Vec3A::ONE, Vec3A::ZERO))
         };
-        let rows =
+        // Mᵀ: M's rows as columns.
+        let m_transposed =
             glam::Mat3A::from_cols(row(kx, -sx), row(ky, -sy), Vec3A::select(AXIS[kz], Vec3A::splat(sz), Vec3A::ZERO));
-        let m = rows.transpose();
+        let m = m_transposed.transpose();
         let o: [f32; 3] = ray.origin.into();
         ShearedRay {
             cols: [m.x_axis, m.y_axis, m.z_axis],
