@@ -21,9 +21,11 @@
 // comparison, so the negated form sends it down the "miss" branch.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-/// A warning on stderr that cannot panic (`eprintln!` does when stderr is a closed pipe, which
-/// would abort a render over a note).
-macro_rules! warn_stderr {
+/// `eprintln!` that cannot panic: a line on stderr, best-effort. `eprintln!` panics when stderr
+/// is a closed pipe (`prtracer render … 2>&1 | head -1`), which would abort a render over a note.
+/// Used by the library's warnings and the command line's diagnostics.
+#[macro_export]
+macro_rules! diag {
     ($($arg:tt)*) => {{
         use std::io::Write as _;
         let _ = writeln!(std::io::stderr(), $($arg)*);

@@ -1,6 +1,9 @@
 //! The `prtracer` command line: a thin layer over the library.
 
 #[macro_use]
+extern crate prtracer;
+
+#[macro_use]
 mod cli;
 
 use clap::Parser;

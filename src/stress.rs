@@ -847,7 +847,7 @@ pub fn run(cfg: &StressConfig, mut progress: impl FnMut(&StressRow)) -> Vec<Stre
                 let name = path.file_stem().and_then(|s| s.to_str()).unwrap_or("model");
                 meshes.push(TestMesh::from_scene(name, &scene));
             }
-            Err(e) => warn_stderr!("note: stress: {e}; the real-model test is left out"),
+            Err(e) => diag!("note: stress: {e}; the real-model test is left out"),
         }
     }
     let mut rows = Vec::new();

@@ -185,7 +185,7 @@ impl<I: TriangleIntersector> AccelFor<I> {
             {
                 Ok(w) => AccelFor::Wide(w),
                 Err(e) => {
-                    warn_stderr!("warning: {e}; using the list accelerator");
+                    diag!("warning: {e}; using the list accelerator");
                     AccelFor::List(ListAccelerator::build(geometry))
                 }
             },
@@ -193,7 +193,7 @@ impl<I: TriangleIntersector> AccelFor<I> {
                 Ok(b) if kind == AccelKind::Bvh => AccelFor::Bvh(b),
                 Ok(b) => AccelFor::BvhObvhs(ObvhsTraversal(b)),
                 Err(e) => {
-                    warn_stderr!("warning: {e}; using the list accelerator");
+                    diag!("warning: {e}; using the list accelerator");
                     AccelFor::List(ListAccelerator::build(geometry))
                 }
             },

@@ -1,18 +1,9 @@
 //! The command line: argument definitions and one module per subcommand. Binary-only; all the
 //! work is done by the library.
 
-/// `eprintln!` that does not panic when stderr is gone (`prtracer render … 2>&1 | head -1`
-/// closes the pipe after the first note; `eprintln!` would then panic and lose the image being
-/// rendered). Diagnostics are best-effort; the work goes on.
-macro_rules! diag {
-    ($($arg:tt)*) => {{
-        use std::io::Write as _;
-        let _ = writeln!(std::io::stderr(), $($arg)*);
-    }};
-}
-
 /// `println!` that does not panic when stdout is a closed pipe (`prtracer info … | head`): the
-/// rest of the output is dropped, the command finishes normally.
+/// rest of the output is dropped, the command finishes normally. (Its stderr twin is the
+/// library's [`prtracer::diag!`].)
 macro_rules! out {
     ($($arg:tt)*) => {{
         use std::io::Write as _;

@@ -298,11 +298,8 @@ mod tests {
 
     #[test]
     fn branch_free_ray_setup_equals_the_usual_one_bit_for_bit() {
-        let mut state = 777u64;
-        let mut f = move || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((state >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
-        };
+        let mut rng = crate::stress::Rng::new(777);
+        let mut f = move || rng.f32() * 2.0 - 1.0;
         let bits = |s: &ShearedRay| {
             let c = s.cols.map(|v| v.to_array().map(f32::to_bits));
             (c, s.k, s.shear.map(f32::to_bits), s.origin.map(f32::to_bits))

@@ -122,7 +122,7 @@ impl WideIsa {
         if let Some(v) = std::env::var_os("PRT_WIDE_ISA") {
             match WideIsa::ALL.into_iter().find(|k| v == k.name()) {
                 Some(k) if k.is_available() => return k,
-                _ => warn_stderr!("warning: PRT_WIDE_ISA={v:?} is unknown or unavailable here; ignored"),
+                _ => diag!("warning: PRT_WIDE_ISA={v:?} is unknown or unavailable here; ignored"),
             }
         }
         [WideIsa::Avx8, WideIsa::Sse4, WideIsa::Scalar4]
