@@ -9,9 +9,10 @@ use std::path::PathBuf;
 
 use glam::Vec3A;
 
-use crate::geometry::{Geometry, Sphere};
+use crate::geometry::{AlphaSource, Geometry, HitFilter, Sphere};
 use crate::ray::Ray;
 use crate::rng::Rng;
+use crate::texture::{Texels, Texture};
 
 /// An indexed triangle mesh in world space, with what the watertightness tests need to know.
 #[derive(Clone, Debug, Default)]
@@ -91,7 +92,7 @@ impl TestMesh {
 
     /// The flat primitive list of the mesh (no spheres).
     pub fn geometry(&self) -> Geometry {
-        Geometry { triangles: self.triangles(), spheres: Vec::new() }
+        Geometry { triangles: self.triangles(), spheres: Vec::new(), filter: None }
     }
 }
 
@@ -277,6 +278,30 @@ pub fn ray_packets(rng: &mut Rng, g: &Geometry, packet: usize) -> Vec<Ray> {
     rays
 }
 
+/// A hit filter for `triangles` triangles: about a third of them alpha-masked (by an 8×8 texture of
+/// random alphas with a random cutoff, read at random texture coordinates in [−1, 2]² so every
+/// wrap of the texture is used and with random vertex alphas, or by vertex alpha and factor
+/// alone), about a third single-sided, some both.
+pub fn random_hit_filter(rng: &mut Rng, triangles: usize) -> HitFilter {
+    let texels = (0..64).map(|_| [255, 255, 255, rng.below(256) as u8]).collect();
+    let texture =
+        std::sync::Arc::new(Texture::from_texels("random alpha", 8, 8, Texels::Linear8(texels)).expect("8×8"));
+    let mut f = HitFilter::new(triangles);
+    let textured = f.add_source(AlphaSource { factor: 1.0, cutoff: rng.range(0.2, 0.8), texture: Some(texture) });
+    let plain = f.add_source(AlphaSource { factor: rng.range(0.5, 1.0), cutoff: 0.5, texture: None });
+    for prim in 0..triangles as u32 {
+        if rng.below(3) == 0 {
+            let uv = [(); 3].map(|_| glam::Vec2::new(rng.range(-1.0, 2.0), rng.range(-1.0, 2.0)));
+            let alpha = [(); 3].map(|_| rng.range(0.5, 1.0));
+            f.mask(prim, if rng.coin() { textured } else { plain }, uv, alpha);
+        }
+        if rng.below(3) == 0 {
+            f.single_sided(prim);
+        }
+    }
+    f
+}
+
 /// The shared models folder (`../shared/models` beside the crate), found through the
 /// `CARGO_MANIFEST_DIR` that cargo sets when it runs tests and benches, or
 /// `PRTRACER_MODELS`; `None` when neither points at an existing folder.
@@ -350,8 +375,9 @@ mod tests {
 
     #[test]
     fn generators_are_seeded() {
-        let g = Geometry { triangles: triangle_soup(&mut Rng::new(3), 50, 0.01, 0.1), spheres: vec![] };
-        let again = Geometry { triangles: triangle_soup(&mut Rng::new(3), 50, 0.01, 0.1), spheres: vec![] };
+        let g = Geometry { triangles: triangle_soup(&mut Rng::new(3), 50, 0.01, 0.1), spheres: vec![], filter: None };
+        let again =
+            Geometry { triangles: triangle_soup(&mut Rng::new(3), 50, 0.01, 0.1), spheres: vec![], filter: None };
         assert_eq!(g.triangles, again.triangles);
         let rays = hard_rays(&mut Rng::new(4), &g, 200);
         assert_eq!(rays.len(), 200);

@@ -17,17 +17,25 @@ pub struct Ray {
     pub t_min: f32,
     /// Largest accepted hit distance.
     pub t_max: f32,
+    /// Single-sided surfaces seen from behind are not hits (camera and reflection rays; see
+    /// [`crate::geometry::HitFilter`]). In the padding after `t_max`: a ray stays 48 bytes.
+    pub cull_back_faces: bool,
 }
 
 impl Ray {
-    /// A ray over `[0, +inf]`.
+    /// A ray over `[0, +inf]` that sees both sides of every surface.
     pub fn new(origin: Vec3A, dir: Vec3A) -> Self {
-        Ray { origin, dir, t_min: 0.0, t_max: f32::INFINITY }
+        Ray { origin, dir, t_min: 0.0, t_max: f32::INFINITY, cull_back_faces: false }
     }
 
-    /// A ray over `[t_min, t_max]`.
+    /// A ray over `[t_min, t_max]` that sees both sides of every surface.
     pub fn with_range(origin: Vec3A, dir: Vec3A, t_min: f32, t_max: f32) -> Self {
-        Ray { origin, dir, t_min, t_max }
+        Ray { origin, dir, t_min, t_max, cull_back_faces: false }
+    }
+
+    /// The same ray, not seeing single-sided surfaces from behind.
+    pub fn culling_back_faces(self) -> Self {
+        Ray { cull_back_faces: true, ..self }
     }
 
     /// The point at distance parameter `t`.
@@ -43,7 +51,11 @@ impl Ray {
 
 impl fmt::Debug for Ray {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "Ray {{ o: {}, d: {}, t: [{}, {}] }}", self.origin, self.dir, self.t_min, self.t_max)
+        write!(f, "Ray {{ o: {}, d: {}, t: [{}, {}]", self.origin, self.dir, self.t_min, self.t_max)?;
+        if self.cull_back_faces {
+            write!(f, ", culling back faces")?;
+        }
+        write!(f, " }}")
     }
 }
 impl fmt::Display for Ray {
@@ -106,3 +118,5 @@ mod tests {
         assert!(!Ray::new(Vec3A::NAN, Vec3A::X).is_valid());
     }
 }
+
+const _: () = assert!(std::mem::size_of::<Ray>() == 48);

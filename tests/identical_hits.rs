@@ -38,7 +38,18 @@ fn make_geometry(rng: &mut Rng, kind: u8, n: usize, spheres: usize, scale: f32, 
         .into_iter()
         .map(|s| Sphere::new(s.center * scale + offset, s.radius * scale, 0))
         .collect();
-    Geometry { triangles: tris, spheres }
+    Geometry { triangles: tris, spheres, filter: None }
+}
+
+/// Alpha masks and single-sided triangles on `g` (`fixtures::random_hit_filter`), and half the
+/// rays culling back faces: the accelerators must filter hits alike, during traversal.
+fn with_random_filter(rng: &mut Rng, g: &mut Geometry, rays: &mut [Ray]) {
+    g.filter = Some(std::sync::Arc::new(fixtures::random_hit_filter(rng, g.triangles.len())));
+    for r in rays.iter_mut() {
+        if rng.coin() {
+            *r = r.culling_back_faces();
+        }
+    }
 }
 
 /// The shared hard ray sets: packets for the wide BVH's packet path, then rays of every hard kind.
@@ -200,12 +211,16 @@ proptest! {
         spheres in 0usize..4,
         scale_exp in -3i32..4,
         far in any::<bool>(),
+        filtered in any::<bool>(),
     ) {
         let mut rng = Rng::new(seed);
         let scale = 10f32.powi(scale_exp);
         let offset = if far { Vec3A::new(1.0, -2.0, 0.5) * scale * 100.0 } else { Vec3A::ZERO };
-        let g = make_geometry(&mut rng, kind, n, spheres, scale, offset);
-        let rays = make_rays(&mut rng, &g, 160);
+        let mut g = make_geometry(&mut rng, kind, n, spheres, scale, offset);
+        let mut rays = make_rays(&mut rng, &g, 160);
+        if filtered {
+            with_random_filter(&mut rng, &mut g, &mut rays);
+        }
         let r = check_every_intersector(&g, &rays);
         prop_assert!(r.is_ok(), "{}", r.unwrap_err());
     }
@@ -222,6 +237,15 @@ fn bvh_returns_the_lists_hits_on_a_larger_mesh() {
     g.spheres = soup.spheres;
     let rays = make_rays(&mut rng, &g, 1500);
     check_every_intersector(&g, &rays).unwrap();
+    // And with alpha masks and single-sided triangles: the filters must reject some hits and cull
+    // some back faces, or the check above says nothing about them.
+    let (mut filtered, mut culling) = (g.clone(), rays.clone());
+    with_random_filter(&mut rng, &mut filtered, &mut culling);
+    let list = ListAccelerator::<Watertight>::build(&g);
+    let list_filtered = ListAccelerator::<Watertight>::build(&filtered);
+    let changed = culling.iter().filter(|r| !same(list.closest_hit(r), list_filtered.closest_hit(r))).count();
+    assert!(changed > culling.len() / 20, "the filter changed only {changed} of {} closest hits", culling.len());
+    check_every_intersector(&filtered, &culling).unwrap();
 }
 
 /// Hand-picked cases the BVH notes report as failing with obvhs's own traversal.
@@ -234,6 +258,7 @@ fn obvhs_gotchas_are_mended() {
             [Vec3A::new(0.0, 0.0, 0.0), Vec3A::new(0.5, 0.0, -1.0), Vec3A::new(1.0, 0.0, 0.0)],
         ],
         spheres: vec![],
+        filter: None,
     };
     let rays = [
         // G3: vertical rays exactly onto the shared axis-aligned edge, d.z = +0 and −0.
@@ -270,7 +295,8 @@ fn empty_and_single_primitive_scenes() {
     for opt in all_options() {
         let bvh = BvhAccelerator::<Watertight>::build(&empty, opt).unwrap();
         assert!(bvh.closest_hit(&r).is_none() && !bvh.occluded(&r));
-        let one = Geometry { triangles: vec![], spheres: vec![Sphere::new(Vec3::new(3.0, 0.0, 0.0), 1.0, 0)] };
+        let one =
+            Geometry { triangles: vec![], spheres: vec![Sphere::new(Vec3::new(3.0, 0.0, 0.0), 1.0, 0)], filter: None };
         let bvh = BvhAccelerator::<Watertight>::build(&one, opt).unwrap();
         let h = bvh.closest_hit(&r).unwrap();
         assert_eq!((h.t, h.prim), (2.0, 0), "{opt}");
@@ -278,7 +304,8 @@ fn empty_and_single_primitive_scenes() {
     for (quality, isa) in wide_variants() {
         let (wide, _) = build_wide::<Watertight>(&empty, quality, LeafCluster::Off, isa).unwrap();
         assert!(wide.closest_hit(&r).is_none() && !wide.occluded(&r));
-        let one = Geometry { triangles: vec![], spheres: vec![Sphere::new(Vec3::new(3.0, 0.0, 0.0), 1.0, 0)] };
+        let one =
+            Geometry { triangles: vec![], spheres: vec![Sphere::new(Vec3::new(3.0, 0.0, 0.0), 1.0, 0)], filter: None };
         let (wide, _) = build_wide::<Watertight>(&one, quality, LeafCluster::Off, isa).unwrap();
         let h = wide.closest_hit(&r).unwrap();
         assert_eq!((h.t, h.prim), (2.0, 0), "wide {isa:?}");
@@ -291,6 +318,7 @@ fn auto_picks_the_list_for_tiny_scenes_and_the_wide_bvh_for_large_ones() {
     let tiny = Geometry {
         triangles: vec![[Vec3A::ZERO, Vec3A::X, Vec3A::Y]],
         spheres: vec![Sphere::new(Vec3::new(3.0, 0.0, 0.0), 1.0, 0)],
+        filter: None,
     };
     let large = make_geometry(&mut rng, 0, 500, 0, 1.0, Vec3A::ZERO);
     let cfg = AccelConfig::default();
@@ -333,4 +361,53 @@ fn render_aovs_are_byte_identical_between_list_and_bvh() {
         assert!(v.iter().any(|x| x.is_finite() && *x >= 0.0) && v.iter().any(|x| !x.is_finite() || *x < 0.0), "{aov}");
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A quad at z = 0 whose left half is cut out by its alpha texture, and an opaque quad behind it:
+/// in every accelerator, with every intersector, a ray through the hole hits the quad behind, a
+/// shadow ray through it is not occluded, the opaque half still blocks both; a single-sided quad
+/// is culled from behind only by rays that cull back faces.
+#[test]
+fn a_cut_out_texel_is_a_miss_and_a_back_face_is_culled_in_every_accelerator() {
+    use prtracer::geometry::{AlphaSource, HitFilter};
+    use prtracer::texture::{Texels, Texture};
+    let quad = |z: f32| {
+        let p = |x: f32, y: f32| Vec3A::new(x, y, z);
+        [[p(0.0, 0.0), p(1.0, 0.0), p(1.0, 1.0)], [p(0.0, 0.0), p(1.0, 1.0), p(0.0, 1.0)]]
+    };
+    let mut triangles: Vec<[Vec3A; 3]> = quad(0.0).to_vec();
+    triangles.extend(quad(-1.0));
+    // Left texel transparent, right opaque; the quad's uvs are its x, y.
+    let alpha = Texture::from_texels("a", 2, 1, Texels::Linear8(vec![[0, 0, 0, 0], [0, 0, 0, 255]])).unwrap();
+    let mut filter = HitFilter::new(triangles.len());
+    let s = filter.add_source(AlphaSource { factor: 1.0, cutoff: 0.5, texture: Some(std::sync::Arc::new(alpha)) });
+    for (prim, t) in triangles.iter().enumerate().take(2) {
+        filter.mask(prim as u32, s, t.map(|p| glam::Vec2::new(p.x, p.y)), [1.0; 3]);
+        filter.single_sided(prim as u32);
+    }
+    let g = Geometry { triangles, spheres: vec![], filter: Some(std::sync::Arc::new(filter)) };
+    let down = |x: f32| Ray::new(Vec3A::new(x, 0.5, 1.0), -Vec3A::Z);
+    let up = |x: f32| Ray::new(Vec3A::new(x, 0.5, -0.5), Vec3A::Z);
+    for kind in [AccelKind::List, AccelKind::Bvh, AccelKind::BvhObvhs, AccelKind::BvhWide] {
+        for intersector in prtracer::IntersectorKind::ALL {
+            let a = Accelerator::build(&g, &AccelConfig { kind, intersector, ..Default::default() });
+            let what = format!("{kind:?} {intersector:?}");
+            // Through the hole (x < y: triangles 1 and 3): the quad behind (t = 2); shadow ray short of it: not occluded.
+            assert_eq!(a.closest_hit(&down(0.25)).map(|h| (h.prim, h.t)), Some((3, 2.0)), "{what}");
+            assert!(!a.occluded(&Ray { t_max: 1.5, ..down(0.25) }), "{what}");
+            // The opaque half: the front quad (t = 1) blocks both.
+            assert_eq!(a.closest_hit(&down(0.75)).map(|h| h.t), Some(1.0), "{what}");
+            assert!(a.occluded(&Ray { t_max: 1.5, ..down(0.75) }), "{what}");
+            // From behind, at the opaque half: seen by a plain ray, culled by a culling one (and
+            // nothing else is above it); shadow rays do not cull.
+            assert_eq!(a.closest_hit(&up(0.75)).map(|h| h.t), Some(0.5), "{what}");
+            assert_eq!(a.closest_hit(&up(0.75).culling_back_faces()), None, "{what}");
+            assert!(a.occluded(&up(0.75)), "{what}");
+            // The packet path filters alike.
+            let rays = [down(0.25), down(0.75), up(0.75).culling_back_faces(), up(0.75)];
+            let mut hits = [None; 4];
+            a.closest_hits(&rays, &mut hits);
+            assert_eq!(hits.map(|h| h.map(|h| h.t)), [Some(2.0), Some(1.0), None, Some(0.5)], "{what}");
+        }
+    }
 }

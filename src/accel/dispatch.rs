@@ -144,6 +144,7 @@ mod tests {
         let g = Geometry {
             triangles: (0..16).map(|i| [Vec3A::ZERO, Vec3A::X, Vec3A::new(0.0, 1.0, i as f32)]).collect(),
             spheres: Vec::new(),
+            filter: None,
         };
         for kind in [AccelKind::List, AccelKind::Bvh, AccelKind::BvhObvhs, AccelKind::BvhWide] {
             for intersector in IntersectorKind::ALL {

@@ -1,9 +1,12 @@
 //! The baseline accelerator: test every primitive.
 
+use std::sync::Arc;
+
 use super::config::AccelConfig;
+use super::confirm::confirm_triangle;
 use super::report::{AccelBuildError, AccelInfo};
 use super::{AccelStructure, RayAccelerator};
-use crate::geometry::{Geometry, Sphere};
+use crate::geometry::{Geometry, HitFilter, Sphere};
 use crate::intersect::TriangleIntersector;
 use crate::ray::{Hit, Ray};
 
@@ -14,6 +17,7 @@ pub struct ListAccelerator<I: TriangleIntersector> {
     triangle_ids: Vec<u32>,
     spheres: Vec<Sphere>,
     sphere_ids: Vec<u32>,
+    filter: Option<Arc<HitFilter>>,
 }
 
 impl<I: TriangleIntersector> ListAccelerator<I> {
@@ -29,7 +33,7 @@ impl<I: TriangleIntersector> ListAccelerator<I> {
             .filter(|(_, s)| s.is_valid())
             .map(|(j, s)| (geometry.sphere_prim(j), *s))
             .unzip();
-        ListAccelerator { triangles, triangle_ids, spheres, sphere_ids }
+        ListAccelerator { triangles, triangle_ids, spheres, sphere_ids, filter: geometry.filter.clone() }
     }
 }
 
@@ -39,11 +43,10 @@ impl<I: TriangleIntersector> RayAccelerator for ListAccelerator<I> {
         let mut best: Option<Hit> = None;
         let mut t_max = ray.t_max;
         for (tri, &prim) in self.triangles.iter().zip(&self.triangle_ids) {
-            if let Some((t, u, v)) = I::intersect(tri, ray, &rd, t_max) {
-                let h = Hit { t, u, v, prim };
+            if let Some(h) = confirm_triangle::<I>(&self.filter, tri, prim, ray, &rd, t_max) {
                 if best.is_none_or(|b| h.is_closer_than(&b)) {
                     best = Some(h);
-                    t_max = t;
+                    t_max = h.t;
                 }
             }
         }
@@ -60,7 +63,11 @@ impl<I: TriangleIntersector> RayAccelerator for ListAccelerator<I> {
 
     fn occluded(&self, ray: &Ray) -> bool {
         let rd = I::prepare_ray(ray);
-        self.triangles.iter().any(|tri| I::intersect(tri, ray, &rd, ray.t_max).is_some())
+        let filter = &self.filter;
+        self.triangles
+            .iter()
+            .zip(&self.triangle_ids)
+            .any(|(tri, &prim)| confirm_triangle::<I>(filter, tri, prim, ray, &rd, ray.t_max).is_some())
             || self.spheres.iter().any(|s| s.intersect(ray, ray.t_max, 0).is_some())
     }
 }

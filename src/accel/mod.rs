@@ -25,6 +25,7 @@
 pub mod build;
 mod bvh2;
 mod config;
+mod confirm;
 mod dispatch;
 pub mod huge_pages;
 mod list;

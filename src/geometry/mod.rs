@@ -1,9 +1,11 @@
 //! Shapes: spheres, triangles and triangle meshes, and the flat world-space primitive list the
 //! accelerators are built over.
 
+mod filter;
 mod mesh;
 mod sphere;
 
+pub use filter::{AlphaSource, HitFilter};
 pub use mesh::{Mesh, MeshStats};
 pub use sphere::Sphere;
 
@@ -98,6 +100,9 @@ pub struct Geometry {
     pub triangles: Vec<[Vec3A; 3]>,
     /// World-space spheres.
     pub spheres: Vec<Sphere>,
+    /// The checks every accelerator applies to triangle hits (alpha masks, single-sided
+    /// surfaces); `None` when no triangle needs one.
+    pub filter: Option<std::sync::Arc<HitFilter>>,
 }
 
 impl Geometry {
@@ -171,6 +176,7 @@ mod tests {
                 [Vec3A::NAN, Vec3A::X, Vec3A::Y],
             ],
             spheres: vec![],
+            filter: None,
         };
         assert_eq!(g.hittable_triangles().collect::<Vec<_>>(), vec![1]);
         assert_eq!(g.bounds().max, Vec3A::new(1.0, 1.0, 0.0));

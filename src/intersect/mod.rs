@@ -46,6 +46,17 @@ pub trait TriangleIntersector: Copy + Send + Sync + 'static {
     /// The test: `(t, u, v)` on a hit within `[ray.t_min, t_max]`.
     fn intersect(tri: &Self::Triangle, ray: &Ray, rd: &Self::RayData, t_max: f32) -> Option<(f32, f32, f32)>;
 
+    /// The triangle's winding normal `(v1 − v0) × (v2 − v0)` (unnormalised): the side it points to
+    /// is the front. Only asked for single-sided triangles a ray has hit, to cull back faces.
+    fn winding_normal(tri: &Self::Triangle) -> Vec3A;
+
+    /// True when `ray` sees `tri` from behind (or edge-on): the winding normal does not face the
+    /// ray (`n·d ≥ 0`; [`crate::Intersection::front_face`] is its complement).
+    #[inline(always)]
+    fn sees_back_face(tri: &Self::Triangle, ray: &Ray) -> bool {
+        !(Self::winding_normal(tri).dot(ray.dir) < 0.0)
+    }
+
     /// Up to [`BLOCK_LANES`] triangles laid out for a test of all of them at once (SoA: one array
     /// of lanes per coordinate), as the wide BVH stores its leaves.
     type Block: Copy + Send + Sync;

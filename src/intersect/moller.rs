@@ -53,6 +53,11 @@ impl TriangleIntersector for MollerTrumbore {
     fn prepare_ray(_: &Ray) {}
 
     #[inline(always)]
+    fn winding_normal(tri: &MollerTriangle) -> Vec3A {
+        tri.e1.cross(tri.e2)
+    }
+
+    #[inline(always)]
     fn intersect(tri: &MollerTriangle, ray: &Ray, _: &(), t_max: f32) -> Option<(f32, f32, f32)> {
         let p = ray.dir.cross(tri.e2);
         let det = tri.e1.dot(p);

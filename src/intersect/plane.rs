@@ -55,6 +55,11 @@ impl TriangleIntersector for PlaneBarycentric {
     fn prepare_ray(_: &Ray) {}
 
     #[inline(always)]
+    fn winding_normal(tri: &PlaneTriangle) -> Vec3A {
+        tri.e1.cross(tri.e2)
+    }
+
+    #[inline(always)]
     fn intersect(tri: &PlaneTriangle, ray: &Ray, _: &(), t_max: f32) -> Option<(f32, f32, f32)> {
         let denom = tri.n.dot(ray.dir);
         if denom == 0.0 {

@@ -169,6 +169,11 @@ impl TriangleIntersector for Watertight {
     }
 
     #[inline(always)]
+    fn winding_normal(tri: &[Vec3A; 3]) -> Vec3A {
+        (tri[1] - tri[0]).cross(tri[2] - tri[0])
+    }
+
+    #[inline(always)]
     fn intersect(tri: &[Vec3A; 3], ray: &Ray, s: &ShearedRay, t_max: f32) -> Option<(f32, f32, f32)> {
         let a = s.shear(tri[0] - ray.origin);
         let b = s.shear(tri[1] - ray.origin);

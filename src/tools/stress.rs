@@ -540,7 +540,7 @@ fn reintersect_cell<I: TriangleIntersector>(offset: Offset, cfg: &StressConfig) 
 fn edge_case_cells<I: TriangleIntersector>(accel_kind: AccelKind, cfg: &StressConfig) -> Vec<StressRow> {
     let build = |tris: Vec<[Vec3A; 3]>, spheres: Vec<Sphere>| {
         Accelerator::build(
-            &Geometry { triangles: tris, spheres },
+            &Geometry { triangles: tris, spheres, filter: None },
             &AccelConfig { kind: accel_kind, intersector: I::KIND, ..Default::default() },
         )
     };

@@ -1,7 +1,10 @@
 //! The primitives of an obvhs-built tree in the tree's slot order, as the BVH2/CWBVH layouts
 //! test them (the wide BVH packs its leaves into SoA blocks instead: `wide/leaves.rs`).
 
-use crate::geometry::{Geometry, Sphere};
+use std::sync::Arc;
+
+use crate::accel::confirm::confirm_triangle;
+use crate::geometry::{Geometry, HitFilter, Sphere};
 use crate::intersect::TriangleIntersector;
 use crate::ray::{Hit, Ray};
 use glam::Vec3A;
@@ -19,6 +22,7 @@ pub(crate) struct PrimitiveSlots<I: TriangleIntersector> {
     pub(crate) slots: Vec<PrimSlot<I>>,
     spheres: Vec<Sphere>,
     first_sphere: u32,
+    filter: Option<Arc<HitFilter>>,
 }
 
 impl<I: TriangleIntersector> PrimitiveSlots<I> {
@@ -41,7 +45,12 @@ impl<I: TriangleIntersector> PrimitiveSlots<I> {
                 }
             })
             .collect();
-        PrimitiveSlots { slots, spheres: geometry.spheres.clone(), first_sphere: geometry.triangles.len() as u32 }
+        PrimitiveSlots {
+            slots,
+            spheres: geometry.spheres.clone(),
+            first_sphere: geometry.triangles.len() as u32,
+            filter: geometry.filter.clone(),
+        }
     }
 
     /// Number of slots.
@@ -55,7 +64,7 @@ impl<I: TriangleIntersector> PrimitiveSlots<I> {
         let s = &self.slots[slot as usize];
         let prim = s.prim;
         if prim < self.first_sphere {
-            I::intersect(&s.tri, ray, rd, t_max).map(|(t, u, v)| Hit { t, u, v, prim })
+            confirm_triangle::<I>(&self.filter, &s.tri, prim, ray, rd, t_max)
         } else {
             self.spheres[(prim - self.first_sphere) as usize].intersect(ray, t_max, prim)
         }

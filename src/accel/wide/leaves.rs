@@ -10,7 +10,10 @@
 //! lines, where slots tested one by one read a line each.
 
 use crate::accel::huge_pages::HugePageArray;
-use crate::geometry::{Geometry, Sphere};
+use std::sync::Arc;
+
+use crate::accel::confirm::confirm_triangle;
+use crate::geometry::{Geometry, HitFilter, Sphere};
 use crate::intersect::{TriangleIntersector, BLOCK_LANES};
 use crate::ray::{Hit, Ray};
 use glam::Vec3A;
@@ -38,6 +41,7 @@ pub(crate) struct LeafBlocks<I: TriangleIntersector> {
     spheres: Vec<Sphere>,
     /// Primitive index of the first sphere (spheres follow the triangles).
     first_sphere: u32,
+    filter: Option<Arc<HitFilter>>,
 }
 
 impl<I: TriangleIntersector> LeafBlocks<I> {
@@ -68,7 +72,12 @@ impl<I: TriangleIntersector> LeafBlocks<I> {
                 LeafBlock { tris: I::prepare_block(&tris[..len as usize]), prim }
             }
         });
-        LeafBlocks { blocks, spheres: geometry.spheres.clone(), first_sphere: geometry.triangles.len() as u32 }
+        LeafBlocks {
+            blocks,
+            spheres: geometry.spheres.clone(),
+            first_sphere: geometry.triangles.len() as u32,
+            filter: geometry.filter.clone(),
+        }
     }
 
     /// Tests lane `lane` of block `b` up to `t_max`, in scalar.
@@ -76,7 +85,7 @@ impl<I: TriangleIntersector> LeafBlocks<I> {
     fn confirm(&self, b: &LeafBlock<I>, lane: usize, ray: &Ray, rd: &I::RayData, t_max: f32) -> Option<Hit> {
         let prim = b.prim[lane];
         if prim < self.first_sphere {
-            I::intersect(&I::block_triangle(&b.tris, lane), ray, rd, t_max).map(|(t, u, v)| Hit { t, u, v, prim })
+            confirm_triangle::<I>(&self.filter, &I::block_triangle(&b.tris, lane), prim, ray, rd, t_max)
         } else {
             self.spheres[(prim - self.first_sphere) as usize].intersect(ray, t_max, prim)
         }

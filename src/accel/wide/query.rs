@@ -382,7 +382,7 @@ mod tests {
                 }
             }
         }
-        (Geometry { triangles, spheres: Vec::new() }, rays)
+        (Geometry { triangles, spheres: Vec::new(), filter: None }, rays)
     }
 
     fn shadow_cache_answers_equal_the_list<I: TriangleIntersector>() {
