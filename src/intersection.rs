@@ -2,10 +2,10 @@
 
 use crate::color::Color;
 use crate::light::LightSample;
-use crate::material::{refract, Material, ShadingFrame};
+use crate::material::{refract, Material, ShadingFrame, SurfacePoint, SurfaceSample};
 use crate::numerics::{offset_ray_origin, orthonormal_basis};
 use crate::ray::Ray;
-use glam::{Vec2, Vec3A};
+use glam::{Vec2, Vec3A, Vec4};
 
 /// A shadow ray stops this fraction short of the light, so that geometry exactly at the light's
 /// position does not shadow it (pbrt-v4's `ShadowEpsilon`, `util/math.h`).
@@ -17,6 +17,9 @@ pub const SHADOW_EPSILON: f32 = 1e-4;
 /// Surfaces are two-sided: both normals face the incoming ray (`view` side); `front_face` says
 /// whether the ray hit the side the surface's own normal points to (the outside, for a closed
 /// mesh or a sphere), which decides entering or leaving at dielectrics.
+///
+/// The geometric normal decides sides, ray offsets and the shadow terminator; the shading normal
+/// (interpolated, then bent by a normal map in [`Intersection::evaluate`]) only shades.
 #[derive(Clone, Copy, Debug)]
 pub struct Intersection<'a> {
     /// Hit point (from barycentrics for triangles, re-projected onto spheres).
@@ -28,8 +31,14 @@ pub struct Intersection<'a> {
     pub shading_normal: Vec3A,
     /// Unit direction back along the incoming ray (towards the viewer).
     pub view: Vec3A,
-    /// Texture coordinates (origin bottom left).
-    pub uv: Vec2,
+    /// Texture coordinates of sets 0 and 1 (origin bottom left; zero where the mesh has none).
+    pub uv: [Vec2; 2],
+    /// Interpolated linear RGBA vertex colour; (1, 1, 1, 1) where the mesh has none.
+    pub color: Vec4,
+    /// The normal map's frame where the material has a normal map: the tangent, the bitangent
+    /// `w·(n × t)` and the interpolated normal `n`, as the mesh defines them (not turned towards
+    /// the viewer). `None` without a normal map or without a tangent here.
+    pub normal_frame: Option<ShadingFrame>,
     /// Unit tangent perpendicular to `shading_normal` (from the mesh's tangents or uv
     /// derivatives when it has them), for anisotropic BRDFs.
     pub tangent: Option<Vec3A>,
@@ -44,6 +53,31 @@ pub struct Intersection<'a> {
 }
 
 impl<'a> Intersection<'a> {
+    /// What the material needs of this point: both uv sets and the vertex colour.
+    #[inline]
+    pub fn point(&self) -> SurfacePoint {
+        SurfacePoint { uv: self.uv, color: self.color }
+    }
+
+    /// Evaluates the material here ([`Material::evaluate`]) and, where it has a normal map, bends
+    /// the shading normal: `n' = normalize(t·x + b·y + n·z)` for the map's tangent-space normal
+    /// (x, y, z) in [`Self::normal_frame`] (glTF 2.0 §3.9.3), turned to the viewer's side like the
+    /// interpolated normal, then adapted by [`adapt_shading_normal`] so that the mirror direction
+    /// stays above the geometric surface.
+    #[inline]
+    pub fn evaluate(&mut self) -> SurfaceSample {
+        let sample = self.material.evaluate(&self.point());
+        if let (Some(nt), Some(frame)) = (sample.normal, &self.normal_frame) {
+            let mapped = frame.to_world(nt).normalize_or_zero();
+            if mapped != Vec3A::ZERO && mapped.is_finite() {
+                // The frame is the mesh's; the shading normal was turned to the viewer with it.
+                let mapped = if frame.n.dot(self.shading_normal) < 0.0 { -mapped } else { mapped };
+                self.shading_normal = adapt_shading_normal(self.geometric_normal, self.view, mapped);
+            }
+        }
+        sample
+    }
+
     /// The orthonormal shading frame: the shading normal, with the tangent when there is one
     /// (Gram–Schmidt against the normal) or else Duff et al. 2017's branchless basis.
     #[inline]
@@ -60,10 +94,10 @@ impl<'a> Intersection<'a> {
     }
 
     /// The material's BRDF `f_r(light_dir → view)` here ([`Material::eval_brdf`] in this hit's
-    /// shading frame and at its texture coordinates), without the cosine factor.
+    /// shading frame, for the evaluated material `s`), without the cosine factor.
     #[inline]
-    pub fn eval_brdf(&self, light_dir: Vec3A) -> Color {
-        self.material.eval_brdf(&self.shading_frame(), self.view, light_dir, self.uv)
+    pub fn eval_brdf(&self, s: &SurfaceSample, light_dir: Vec3A) -> Color {
+        self.material.eval_brdf(&self.shading_frame(), self.view, light_dir, s)
     }
 
     /// The origin for a ray leaving towards `dir`: the hit point moved off the surface along the
@@ -107,11 +141,38 @@ impl<'a> Intersection<'a> {
     }
 
     /// The refraction direction by Snell's law (see [`refract`]), `None` on total internal
-    /// reflection.
+    /// reflection. A refracted direction that a bent shading normal would keep on the viewer's
+    /// side of the geometric surface is refracted about the geometric normal instead.
     #[inline]
     pub fn refracted_dir(&self) -> Option<Vec3A> {
-        refract(-self.view, self.shading_normal, self.eta()).map(|t| t.normalize())
+        let t = refract(-self.view, self.shading_normal, self.eta()).map(|t| t.normalize());
+        match t {
+            Some(d) if d.dot(self.geometric_normal) >= 0.0 && self.shading_normal != self.geometric_normal => {
+                refract(-self.view, self.geometric_normal, self.eta()).map(|t| t.normalize())
+            }
+            t => t,
+        }
     }
+}
+
+/// Keller et al. 2017, "The Iray Light Transport Simulation and Rendering System" (appendix A.3,
+/// "Local Shading Normal Adaption"), in the form of Cycles' `ensure_valid_reflection`: if the mirror
+/// direction `r` of the view `v` about the shading normal `n` is not at least
+/// `min(0.9·(ng·v), 0.01)` above the geometric surface (`ng` and `v` on the same side), it is
+/// lifted to exactly that elevation, and the normal becomes the half vector of `v` and the lifted
+/// `r`. The result reflects `v` above the surface and has `v` in its upper hemisphere, so neither
+/// a mirror ray nor the BRDF's view direction falls below what the geometry allows. A view below
+/// `n`'s hemisphere (`n·v ≤ 0`) starts from `r = −v`.
+#[inline]
+pub fn adapt_shading_normal(ng: Vec3A, v: Vec3A, n: Vec3A) -> Vec3A {
+    let nv = n.dot(v);
+    let (r, threshold) = if nv > 0.0 { (n * (2.0 * nv) - v, (0.9 * ng.dot(v)).min(0.01)) } else { (-v, 0.01) };
+    let ngr = ng.dot(r);
+    if nv > 0.0 && ngr >= threshold {
+        return n;
+    }
+    let r = r + ng * (threshold - ngr);
+    (v * r.length() + r).normalize()
 }
 
 #[cfg(test)]
@@ -124,7 +185,9 @@ mod tests {
             geometric_normal: n,
             shading_normal: n,
             view,
-            uv: Vec2::ZERO,
+            uv: [Vec2::ZERO; 2],
+            color: Vec4::ONE,
+            normal_frame: None,
             tangent: None,
             t: 1.0,
             prim: 0,
@@ -183,14 +246,15 @@ mod tests {
         let light = Vec3A::new(0.5, 1.0, 0.0).normalize();
         let with_tangent = |tangent: Option<Vec3A>| Intersection { tangent, ..at(&m, Vec3A::Y, view, true) };
         // Tangent +X: local x = X, y = n × t = −Z, z = Y: the tilt is along αx = 0.4.
-        let along = with_tangent(Some(Vec3A::X)).eval_brdf(light).r;
+        let s = m.evaluate(&SurfacePoint::default());
+        let along = with_tangent(Some(Vec3A::X)).eval_brdf(&s, light).r;
         let local = |w: Vec3A| Vec3A::new(w.x, -w.z, w.y);
         assert!((along - ward.eval(local(view), local(light), Color::BLACK).r).abs() <= 1e-6 * along);
         // Tangent +Z: the same tilt is now along the bitangent, αy = 0.05 — far dimmer.
-        let across = with_tangent(Some(Vec3A::Z)).eval_brdf(light).r;
+        let across = with_tangent(Some(Vec3A::Z)).eval_brdf(&s, light).r;
         assert!(across < 0.01 * along, "{across} vs {along}");
         // A tangent given off the tangent plane is made orthogonal to the normal first.
-        let tilted = with_tangent(Some(Vec3A::new(1.0, 0.7, 0.0))).eval_brdf(light).r;
+        let tilted = with_tangent(Some(Vec3A::new(1.0, 0.7, 0.0))).eval_brdf(&s, light).r;
         assert!((tilted - along).abs() <= 1e-5 * along, "{tilted} vs {along}");
     }
 }

@@ -44,7 +44,8 @@ pub fn write_film(film: &Film, path: &Path) -> Result<()> {
 }
 
 /// Writes an AOV image to `path`. PFM and EXR hold the exact values; PNG holds a preview
-/// (depth: near = white, far = dark, miss = black; prim: a colour per primitive; normal: n/2 + ½).
+/// (depth: near = white, far = dark, miss = black; prim: a colour per primitive; normal and
+/// shading-normal: n/2 + ½; albedo: the colour, sRGB-encoded).
 pub fn write_aov(aov: &AovImage, path: &Path) -> Result<()> {
     if ImageFormat::from_path(path)? == ImageFormat::Png {
         let preview = aov_preview(aov);
@@ -83,9 +84,10 @@ fn aov_preview(aov: &AovImage) -> Film {
                 Color::new(c(0), c(8), c(16))
             })
             .collect(),
-        Aov::Normal => {
+        Aov::Normal | Aov::ShadingNormal => {
             (0..n).map(px).map(|v| Color::new(v[0] * 0.5 + 0.5, v[1] * 0.5 + 0.5, v[2] * 0.5 + 0.5)).collect()
         }
+        Aov::Albedo => (0..n).map(px).map(|v| Color::new(v[0], v[1], v[2])).collect(),
     };
     Film { width: aov.width, height: aov.height, pixels }
 }

@@ -4,12 +4,12 @@ use crate::accel::{AccelConfig, Accelerator, RayAccelerator};
 use crate::camera::Camera;
 use crate::color::Color;
 use crate::error::{Error, Result};
-use crate::geometry::{Bounds, Geometry, Mesh, Sphere};
+use crate::geometry::{tangent_frame, Bounds, Geometry, Mesh, Sphere};
 use crate::intersection::Intersection;
 use crate::light::Light;
-use crate::material::Material;
+use crate::material::{Material, ShadingFrame};
 use crate::ray::{Hit, Ray};
-use glam::{Vec2, Vec3A};
+use glam::{Vec2, Vec3, Vec3A, Vec4};
 use std::time::{Duration, Instant};
 
 /// A scene as loaded or built: meshes (each with its object-to-world transform), spheres,
@@ -39,7 +39,7 @@ pub struct SceneFeatures {
     pub reflection: bool,
     /// Some material has a dielectric part: refraction rays may be needed.
     pub refraction: bool,
-    /// Some material has a texture.
+    /// Some material has a texture (of any input).
     pub textures: bool,
     /// Some light exists: shadow rays may be needed.
     pub lights: bool,
@@ -112,8 +112,8 @@ impl Scene {
         }
         let mut seen: Vec<*const crate::material::Texture> = Vec::new();
         for m in &self.materials {
-            if let Some(t) = &m.base_color_texture {
-                let p = std::sync::Arc::as_ptr(t);
+            for (_, slot, _) in m.texture_slots() {
+                let p = std::sync::Arc::as_ptr(&slot.texture);
                 if !seen.contains(&p) {
                     seen.push(p);
                 }
@@ -162,7 +162,7 @@ impl Scene {
         for (i, m) in self.materials.iter().enumerate().filter(|(i, _)| used(*i)) {
             f.reflection |= m.reflects();
             f.refraction |= m.transmits();
-            f.textures |= m.base_color_texture.is_some();
+            f.textures |= m.lookups_per_hit() > 0;
             let _ = i;
         }
         f
@@ -301,7 +301,9 @@ impl PreparedScene {
         (m, (prim - self.mesh_first_triangle[m]) as usize)
     }
 
-    /// Builds the shading record of `hit` on `ray`.
+    /// Builds the shading record of `hit` on `ray`: position, normals, both uv sets, the vertex
+    /// colour and, for a normal-mapped material, the normal map's frame. Attributes the mesh does
+    /// not have are not interpolated, and the frame is only built where the material uses it.
     pub fn intersection(&self, ray: &Ray, hit: &Hit) -> Intersection<'_> {
         let view = -ray.dir;
         let n_tri = self.geometry.triangles.len() as u32;
@@ -318,21 +320,30 @@ impl PreparedScene {
                 0.5 + outward.y.clamp(-1.0, 1.0).asin() * std::f32::consts::FRAC_1_PI,
             );
             let tangent = Some(Vec3A::new(-outward.z, 0.0, outward.x)).filter(|t| t.length_squared() > 1e-12);
+            let material = &self.scene.materials[s.material as usize];
+            // The longitude tangent with w = 1: the bitangent n × t points towards the north pole.
+            let normal_frame = match (&material.maps.normal, tangent) {
+                (Some(_), Some(t)) => frame(Vec3::from(outward), Vec4::from((Vec3::from(t), 1.0))),
+                _ => None,
+            };
             return Intersection {
                 position,
                 geometric_normal: n,
                 shading_normal: n,
                 view,
-                uv,
+                uv: [uv; 2],
+                color: Vec4::ONE,
+                normal_frame,
                 tangent,
                 t: hit.t,
                 prim: hit.prim,
-                material: &self.scene.materials[s.material as usize],
+                material,
                 front_face,
             };
         }
         let (mi, ti) = self.triangle_source(hit.prim);
         let mesh = &self.scene.meshes[mi];
+        let material = &self.scene.materials[mesh.material as usize];
         let idx = mesh.indices[ti];
         let [p0, p1, p2] = self.geometry.triangles[hit.prim as usize];
         let (u, v) = (hit.u, hit.v);
@@ -342,18 +353,21 @@ impl PreparedScene {
         let front_face = ng_out.dot(ray.dir) < 0.0;
         let ng = if front_face { ng_out } else { -ng_out };
         let mut ns = ng;
+        // The interpolated normal as the mesh defines it (the geometric one without normals).
+        let mut n_mesh = ng_out;
         if !mesh.normals.is_empty() {
             let [a, b, c] = idx.map(|k| Vec3A::from(mesh.normals[k as usize]));
             let n = (a * w + b * u + c * v).normalize_or_zero();
             if n != Vec3A::ZERO && n.is_finite() {
                 ns = if n.dot(ng) < 0.0 { -n } else { n };
+                n_mesh = n;
             }
         }
-        let mut uv = Vec2::ZERO;
+        let mut uv = [Vec2::ZERO; 2];
         let mut tangent = None;
         if !mesh.uvs.is_empty() {
             let [ta, tb, tc] = idx.map(|k| mesh.uvs[k as usize]);
-            uv = ta * w + tb * u + tc * v;
+            uv[0] = ta * w + tb * u + tc * v;
             // dp/du from the uv parametrisation (pbrt-v4 `Triangle::InteractionFromIntersection`).
             let (duv02, duv12) = (ta - tc, tb - tc);
             let det = duv02.x * duv12.y - duv02.y * duv12.x;
@@ -363,9 +377,25 @@ impl PreparedScene {
                 tangent = Some(dpdu).filter(|t| t.is_finite() && t.length_squared() > 0.0);
             }
         }
+        if !mesh.uvs1.is_empty() {
+            let [ta, tb, tc] = idx.map(|k| mesh.uvs1[k as usize]);
+            uv[1] = ta * w + tb * u + tc * v;
+        }
+        let mut color = Vec4::ONE;
+        if !mesh.colors.is_empty() {
+            let [a, b, c] = idx.map(|k| mesh.colors[k as usize]);
+            color = a * w + b * u + c * v;
+        }
+        let mut normal_frame = None;
         if !mesh.tangents.is_empty() {
-            let [a, b, c] = idx.map(|k| Vec3A::from(mesh.tangents[k as usize].truncate()));
-            tangent = Some(a * w + b * u + c * v).filter(|t| t.is_finite() && t.length_squared() > 0.0);
+            let [a, b, c] = idx.map(|k| mesh.tangents[k as usize]);
+            let t4 = a * w + b * u + c * v;
+            let t = Vec3A::from(t4.truncate());
+            tangent = Some(t).filter(|t| t.is_finite() && t.length_squared() > 0.0);
+            if material.maps.normal.is_some() {
+                // The handedness of the triangle's first vertex (glTF requires one per triangle).
+                normal_frame = frame(Vec3::from(n_mesh), t4.truncate().extend(a.w));
+            }
         }
         Intersection {
             position,
@@ -373,11 +403,20 @@ impl PreparedScene {
             shading_normal: ns,
             view,
             uv,
+            color,
+            normal_frame,
             tangent,
             t: hit.t,
             prim: hit.prim,
-            material: &self.scene.materials[mesh.material as usize],
+            material,
             front_face,
         }
     }
+}
+
+/// The normal map's frame for the unit normal `n` and the tangent `t` with handedness `t.w`
+/// ([`tangent_frame`]).
+#[inline]
+fn frame(n: Vec3, t: Vec4) -> Option<ShadingFrame> {
+    tangent_frame(n, t).map(|(t, b)| ShadingFrame { t: t.into(), b: b.into(), n: n.into() })
 }

@@ -46,12 +46,15 @@ pub fn run(args: &InfoArgs) -> Result<()> {
             "  {:<28} {brdf}, base {}{}, reflect {}, transmit {} (ior {}), emission {}",
             m.name,
             m.base_color,
-            m.base_color_texture.as_ref().map(|t| format!(" × texture {}", t.name)).unwrap_or_default(),
+            m.base_color_texture.as_ref().map(|t| format!(" × texture {}", t.texture.name)).unwrap_or_default(),
             m.reflectivity,
             m.transparency,
             m.ior,
             m.emission
         );
+        for (slot, texture, what) in m.texture_slots() {
+            out!("  {:<28} {slot}: {texture} ({what})", "");
+        }
         if let Some(src) = report.material_sources.get(i) {
             out!("  {:<28} from {src}", "");
         }
@@ -59,7 +62,8 @@ pub fn run(args: &InfoArgs) -> Result<()> {
     out!("textures: {}", c.textures);
     let mut seen = Vec::new();
     for m in &scene.materials {
-        if let Some(t) = &m.base_color_texture {
+        for (_, slot, _) in m.texture_slots() {
+            let t = &slot.texture;
             if !seen.contains(&std::sync::Arc::as_ptr(t)) {
                 seen.push(std::sync::Arc::as_ptr(t));
                 out!("  {:<28} {}×{}, wrap {:?}/{:?}", t.name, t.width, t.height, t.wrap_u, t.wrap_v);

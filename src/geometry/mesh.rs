@@ -5,8 +5,8 @@ use glam::{Affine3A, Vec2, Vec3, Vec3A, Vec4};
 
 /// An indexed triangle mesh with one material.
 ///
-/// Attributes are per vertex; `normals`, `uvs` and `tangents` are either empty or as long as
-/// `positions`. With normals the mesh is shaded smoothly (interpolated), without them flat.
+/// Attributes are per vertex; `normals`, `uvs`, `uvs1`, `colors` and `tangents` are either empty or
+/// as long as `positions`. With normals the mesh is shaded smoothly (interpolated), without them flat.
 /// `transform` takes the mesh to world space; [`Scene::prepare`](crate::Scene::prepare) applies it.
 #[derive(Clone, Debug)]
 pub struct Mesh {
@@ -16,10 +16,15 @@ pub struct Mesh {
     pub positions: Vec<Vec3>,
     /// Vertex normals (object space), or empty.
     pub normals: Vec<Vec3>,
-    /// Texture coordinates with the origin at the bottom left (OBJ's convention; glTF loaders
-    /// flip v), or empty.
+    /// Texture coordinates of set 0 with the origin at the bottom left (OBJ's convention; glTF
+    /// loaders flip v), or empty.
     pub uvs: Vec<Vec2>,
-    /// Tangents `xyz` with handedness `w` (glTF's convention), or empty.
+    /// Texture coordinates of set 1 (glTF `TEXCOORD_1`), as `uvs`, or empty.
+    pub uvs1: Vec<Vec2>,
+    /// Linear RGBA vertex colours (glTF `COLOR_0`, OBJ `v x y z r g b`), or empty.
+    pub colors: Vec<Vec4>,
+    /// Tangents `xyz` with handedness `w` (glTF's convention: bitangent = `w·(normal × tangent)`),
+    /// or empty.
     pub tangents: Vec<Vec4>,
     /// Triangles as vertex indices.
     pub indices: Vec<[u32; 3]>,
@@ -46,6 +51,8 @@ impl Mesh {
             positions: Vec::new(),
             normals: Vec::new(),
             uvs: Vec::new(),
+            uvs1: Vec::new(),
+            colors: Vec::new(),
             tangents: Vec::new(),
             indices: Vec::new(),
             material,
@@ -69,8 +76,14 @@ impl Mesh {
     /// Returns a description of the first problem.
     pub fn validate(&self) -> Result<(), String> {
         let n = self.positions.len();
-        for (what, len) in [("normals", self.normals.len()), ("uvs", self.uvs.len()), ("tangents", self.tangents.len())]
-        {
+        let lengths = [
+            ("normals", self.normals.len()),
+            ("uvs", self.uvs.len()),
+            ("uvs of set 1", self.uvs1.len()),
+            ("colours", self.colors.len()),
+            ("tangents", self.tangents.len()),
+        ];
+        for (what, len) in lengths {
             if len != 0 && len != n {
                 return Err(format!("mesh '{}': {len} {what} for {n} positions", self.name));
             }
@@ -120,7 +133,9 @@ impl Mesh {
 
     /// Takes the mesh to world space: positions, normals (by the inverse transpose) and tangents
     /// are transformed, and the transform becomes the identity. A transform that mirrors
-    /// (negative determinant) also reverses the winding, so geometric normals keep facing out.
+    /// (negative determinant) also reverses the winding, so geometric normals keep facing out, and
+    /// negates the tangents' handedness: the bitangent `M·b` of the mirrored frame is
+    /// `−(n' × t')` for the transformed normal `n'` and tangent `t'`.
     pub fn bake_transform(&mut self) {
         if self.transform == Affine3A::IDENTITY {
             return;
@@ -133,11 +148,12 @@ impl Mesh {
         for n in &mut self.normals {
             *n = Vec3::from(normal_matrix * Vec3A::from(*n)).normalize_or_zero();
         }
+        let mirrors = m.matrix3.determinant() < 0.0;
         for t in &mut self.tangents {
             let v = Vec3::from(m.matrix3 * Vec3A::from(t.truncate())).normalize_or_zero();
-            *t = v.extend(t.w);
+            *t = v.extend(if mirrors { -t.w } else { t.w });
         }
-        if m.matrix3.determinant() < 0.0 {
+        if mirrors {
             for tri in &mut self.indices {
                 tri.swap(1, 2);
             }
@@ -174,5 +190,20 @@ mod tests {
         let ng = (b - a).cross(c - a);
         assert!(ng.z < 0.0, "winding follows the mirror: {ng}");
         assert_eq!(m.normals[0], -Vec3::Z);
+    }
+
+    #[test]
+    fn mirroring_transform_negates_the_handedness() {
+        // n = z, t = x, w = 1: b = w·(n × t) = y. Mirrored in z: n' = −z, t' = x, b' = M·b = y,
+        // and n' × t' = −z × x = −y, so w' = −1 keeps b' = w'·(n' × t').
+        let mut m = Mesh::new("m", 0);
+        m.push_triangle(Vec3::ZERO, Vec3::X, Vec3::Y);
+        m.normals = vec![Vec3::Z; 3];
+        m.tangents = vec![Vec4::new(1.0, 0.0, 0.0, 1.0); 3];
+        m.transform = Affine3A::from_scale(Vec3::new(1.0, 1.0, -1.0));
+        m.bake_transform();
+        let (n, t) = (m.normals[0], m.tangents[0]);
+        assert_eq!(t, Vec4::new(1.0, 0.0, 0.0, -1.0));
+        assert_eq!(n.cross(t.truncate()) * t.w, Vec3::Y);
     }
 }

@@ -4,10 +4,12 @@
 mod filter;
 mod mesh;
 mod sphere;
+mod tangents;
 
 pub use filter::{AlphaSource, HitFilter};
 pub use mesh::{Mesh, MeshStats};
 pub use sphere::Sphere;
+pub use tangents::{tangent_frame, TangentReport};
 
 use glam::Vec3A;
 

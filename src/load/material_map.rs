@@ -21,7 +21,7 @@ use super::report::LoadReport;
 use crate::color::Color;
 use crate::geometry::Mesh;
 use crate::material::brdf::{CookTorrance, DiffuseMix, Masking, MicrofacetDistribution};
-use crate::material::{BlinnPhong, Brdf, Lambert, Material, Texture};
+use crate::material::{BlinnPhong, Brdf, Lambert, Material, Texture, TextureSlot};
 use crate::scene::Scene;
 use std::collections::HashMap;
 use std::hash::Hash;
@@ -421,12 +421,13 @@ impl Surface {
         Material {
             name: self.name.clone(),
             base_color: if unlit { Color::BLACK } else { base_color },
-            base_color_texture: if unlit { None } else { self.texture.clone() },
+            base_color_texture: if unlit { None } else { self.texture.clone().map(TextureSlot::new) },
             brdf,
             reflectivity: self.reflectivity.clamp(0.0, 1.0),
             transparency: self.transparency.clamp(0.0, 1.0),
             ior: self.ior,
             emission: self.emission,
+            ..Material::default()
         }
     }
 }

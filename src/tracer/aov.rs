@@ -1,9 +1,20 @@
-//! Arbitrary output variables: depth, primitive index and normal of the primary hit through each
-//! pixel centre (one sample, no shading), for checking hits against other tracers.
+//! Arbitrary output variables: depth, primitive index, normals and albedo of the primary hit
+//! through each pixel centre (one sample, no lighting), for checking hits against other tracers
+//! and as the auxiliary images of denoisers.
 
 use crate::camera::Camera;
+use crate::color::Color;
+use crate::intersection::Intersection;
+use crate::material::AlphaMode;
+use crate::ray::Ray;
 use crate::scene::PreparedScene;
 use rayon::prelude::*;
+
+/// The most surfaces an AOV ray passes through (alpha-blended or cut-out texels) before it
+/// stops; a path weight below [`MIN_WEIGHT`] stops it earlier.
+const MAX_LAYERS: u32 = 64;
+/// The weight of what lies behind the surfaces passed so far below which the rest is left out.
+const MIN_WEIGHT: f32 = 1e-3;
 
 /// Which variable to write.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -16,6 +27,12 @@ pub enum Aov {
     Prim,
     /// Unit geometric normal as the surface defines it (not flipped to the viewer); 0 on a miss.
     Normal,
+    /// Linear base colour after textures, vertex colours and alpha (the colour of unlit
+    /// surfaces), at the first visible hit; 0 on a miss.
+    Albedo,
+    /// Unit world-space shading normal after interpolation and normal mapping, on the side the
+    /// surface's own normal points to, as `Normal` is; 0 on a miss.
+    ShadingNormal,
 }
 
 impl std::str::FromStr for Aov {
@@ -26,12 +43,15 @@ impl std::str::FromStr for Aov {
             "depth" => Ok(Aov::Depth),
             "prim" => Ok(Aov::Prim),
             "normal" => Ok(Aov::Normal),
-            _ => Err(format!("unknown AOV '{s}' (expected color, depth, prim or normal)")),
+            "albedo" => Ok(Aov::Albedo),
+            "shading-normal" => Ok(Aov::ShadingNormal),
+            _ => Err(format!("unknown AOV '{s}' (expected color, depth, prim, normal, albedo or shading-normal)")),
         }
     }
 }
 
-/// A float image of 1 (depth, prim) or 3 (normal) channels, row 0 at the top.
+/// A float image of 1 (depth, prim) or 3 (normal, albedo, shading-normal) channels, row 0 at the
+/// top.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AovImage {
     /// Which variable.
@@ -48,7 +68,7 @@ pub struct AovImage {
 
 /// Traces one ray through each pixel centre and records `aov` (not `Aov::Color`).
 pub fn render_aov(scene: &PreparedScene, camera: &Camera, width: u32, height: u32, aov: Aov) -> AovImage {
-    let channels = if aov == Aov::Normal { 3 } else { 1 };
+    let channels = if matches!(aov, Aov::Normal | Aov::Albedo | Aov::ShadingNormal) { 3 } else { 1 };
     let rows: Vec<Vec<f32>> = (0..height)
         .into_par_iter()
         .map(|y| {
@@ -67,10 +87,62 @@ pub fn render_aov(scene: &PreparedScene, camera: &Camera, width: u32, height: u3
                         }
                         None => row.extend([0.0; 3]),
                     },
+                    Aov::Albedo => row.extend(albedo(scene, ray).to_array()),
+                    Aov::ShadingNormal => row.extend(shading_normal(scene, ray)),
                 }
             }
             row
         })
         .collect();
     AovImage { aov, width, height, channels, data: rows.concat() }
+}
+
+/// The alpha coverage of the surface at `is` (`sample_alpha` = the evaluated alpha): 1 for opaque
+/// materials, 0 or 1 for masked ones (below the cutoff the texel is not there), the alpha itself
+/// for blended ones.
+fn coverage(is: &Intersection<'_>, sample_alpha: f32) -> f32 {
+    match is.material.alpha_mode {
+        AlphaMode::Opaque => 1.0,
+        AlphaMode::Mask { cutoff } => (sample_alpha >= cutoff) as u32 as f32,
+        AlphaMode::Blend => sample_alpha.clamp(0.0, 1.0),
+    }
+}
+
+/// The ray that continues through the surface at `is`.
+fn through(is: &Intersection<'_>, ray: &Ray) -> Ray {
+    Ray::new(is.spawn_origin(ray.dir), ray.dir)
+}
+
+/// The albedo seen along `ray`: the base colour of the first surface, composited over what lies
+/// behind it by its coverage (`α·albedo + (1 − α)·behind`, front to back), up to [`MAX_LAYERS`]
+/// surfaces.
+fn albedo(scene: &PreparedScene, mut ray: Ray) -> Color {
+    let (mut sum, mut weight) = (Color::BLACK, 1.0f32);
+    for _ in 0..MAX_LAYERS {
+        let Some(mut is) = scene.intersect(&ray) else { break };
+        let s = is.evaluate();
+        let a = coverage(&is, s.alpha);
+        sum += s.base_color * (weight * a);
+        weight *= 1.0 - a;
+        if weight < MIN_WEIGHT {
+            break;
+        }
+        ray = through(&is, &ray);
+    }
+    sum
+}
+
+/// The shading normal of the first surface along `ray` that is not cut out (coverage > 0), on
+/// the side the surface's own normal points to.
+fn shading_normal(scene: &PreparedScene, mut ray: Ray) -> [f32; 3] {
+    for _ in 0..MAX_LAYERS {
+        let Some(mut is) = scene.intersect(&ray) else { break };
+        let s = is.evaluate();
+        if coverage(&is, s.alpha) > 0.0 {
+            let n = if is.front_face { is.shading_normal } else { -is.shading_normal };
+            return n.to_array();
+        }
+        ray = through(&is, &ray);
+    }
+    [0.0; 3]
 }

@@ -10,7 +10,7 @@ use crate::accel::PACKET;
 use crate::camera::Camera;
 use crate::color::Color;
 use crate::intersection::Intersection;
-use crate::material::fresnel_schlick;
+use crate::material::{fresnel_schlick, SurfaceSample};
 use crate::ray::{Hit, Ray};
 use crate::rng::Rng;
 use crate::scene::PreparedScene;
@@ -149,19 +149,22 @@ impl<'s> WhittedTracer<'s> {
 
     /// [`Self::trace`] for a ray whose closest hit is already known (`None`: a miss).
     pub fn shade(&self, ray: &Ray, hit: Option<&Hit>, depth: u32, throughput: f32, counts: &mut RayCounts) -> Color {
-        let Some(is) = hit.map(|h| self.scene.intersection(ray, h)) else {
+        let Some(mut is) = hit.map(|h| self.scene.intersection(ray, h)) else {
             return self.scene.scene.background;
         };
         let m = is.material;
-        let mut radiance = m.emission;
-        let w_direct = m.diffuse_weight();
+        // Every input of the material at this point, and the shading normal bent by its normal map.
+        let s = is.evaluate();
+        counts.texture_lookups += m.lookups_per_hit() as u64;
+        let mut radiance = s.emission;
+        let w_direct = m.direct_weight(&s);
         if w_direct > 0.0 && self.scene.features.lights {
-            radiance += self.direct_light(&is, counts) * w_direct;
+            radiance += self.direct_light(&is, &s, counts) * w_direct;
         }
         let features = &self.scene.features;
-        let opaque = 1.0 - m.transparency;
-        let w_mirror = opaque * m.reflectivity;
-        let transmits = features.refraction && m.transparency > 0.0;
+        let opaque = 1.0 - s.transmission;
+        let w_mirror = opaque * s.reflectivity;
+        let transmits = features.refraction && s.transmission > 0.0;
         if depth >= self.settings.max_depth {
             counts.cut_depth += (w_mirror > 0.0 || transmits) as u64;
             return radiance;
@@ -171,8 +174,8 @@ impl<'s> WhittedTracer<'s> {
         if transmits {
             let cos_i = is.view.dot(is.shading_normal);
             let f = fresnel_schlick(cos_i, is.eta());
-            w_reflect += m.transparency * f;
-            w_refract = m.transparency * (1.0 - f);
+            w_reflect += s.transmission * f;
+            w_refract = s.transmission * (1.0 - f);
         }
         let min = self.settings.min_throughput;
         if w_refract > 0.0 {
@@ -203,9 +206,11 @@ impl<'s> WhittedTracer<'s> {
         radiance
     }
 
-    /// `Σ_lights E · f_r · cosθ · visibility`. No shadow ray where the light is below the shading
-    /// or geometric surface, or where the BRDF is black.
-    fn direct_light(&self, is: &Intersection<'_>, counts: &mut RayCounts) -> Color {
+    /// `Σ_lights E · f_r · cosθ · visibility` for the evaluated surface `sample`. No shadow ray
+    /// where the light is below the shading or the geometric surface (a light below the geometric
+    /// surface gives nothing however a normal map bends the shading normal), or where the BRDF is
+    /// black.
+    fn direct_light(&self, is: &Intersection<'_>, sample: &SurfaceSample, counts: &mut RayCounts) -> Color {
         let mut sum = Color::BLACK;
         for light in &self.scene.scene.lights {
             let Some(s) = light.illuminate(is.position) else { continue };
@@ -214,9 +219,7 @@ impl<'s> WhittedTracer<'s> {
                 counts.shadow_skipped += 1;
                 continue;
             }
-            // `eval_brdf` samples the base-colour texture iff the material has one.
-            counts.texture_lookups += is.material.base_color_texture.is_some() as u64;
-            let f = is.eval_brdf(s.wi);
+            let f = is.eval_brdf(sample, s.wi);
             if f.is_black() {
                 counts.shadow_skipped += 1;
                 continue;

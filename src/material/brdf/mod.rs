@@ -51,6 +51,7 @@ pub use spec::{BrdfSpecError, Key};
 pub use ward::{Ward, WardNormalization};
 
 use crate::color::Color;
+use crate::material::SurfaceSample;
 use glam::Vec3A;
 use spec::Params;
 use std::fmt;
@@ -137,6 +138,44 @@ impl Brdf {
             Lafortune::NAME => Lafortune::KEYS,
             _ => return None,
         })
+    }
+
+    /// `f_r(wi → wo)` for the evaluated surface `s` (local unit directions, without the cosine):
+    /// the model with the parameters that vary per texel taken from `s` — metallic and roughness
+    /// for [`CookTorrance`], the specular colour and exponent for [`BlinnPhong`] — and the base
+    /// colour from `s`. Where `s` holds the model's own parameters (no maps), this is
+    /// [`Bxdf::eval`] bit for bit.
+    #[inline]
+    pub fn eval_sample(&self, wo: Vec3A, wi: Vec3A, s: &SurfaceSample) -> Color {
+        match self {
+            Brdf::CookTorrance(c) => {
+                CookTorrance { metallic: s.metallic, roughness: s.roughness, ..*c }.eval(wo, wi, s.base_color)
+            }
+            Brdf::BlinnPhong(b) => {
+                BlinnPhong { specular: s.specular, shininess: s.shininess, ..*b }.eval(wo, wi, s.base_color)
+            }
+            other => other.eval(wo, wi, s.base_color),
+        }
+    }
+
+    /// The (metallic, roughness) factors a metallic-roughness map multiplies: [`CookTorrance`]'s,
+    /// (0, 1) for the other models.
+    #[inline]
+    pub fn metallic_roughness(&self) -> (f32, f32) {
+        match self {
+            Brdf::CookTorrance(c) => (c.metallic, c.roughness),
+            _ => (0.0, 1.0),
+        }
+    }
+
+    /// The (specular colour, exponent) factors a specular or exponent map multiplies:
+    /// [`BlinnPhong`]'s, (black, 0) for the other models.
+    #[inline]
+    pub fn phong(&self) -> (Color, f32) {
+        match self {
+            Brdf::BlinnPhong(b) => (b.specular, b.shininess),
+            _ => (Color::BLACK, 0.0),
+        }
     }
 
     /// Parses `NAME[:key=value,...]` (the same as [`str::parse`]).
