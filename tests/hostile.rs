@@ -353,7 +353,7 @@ fn with_allow_external_files_escapes_load_but_the_network_stays_refused() {
     assert_eq!(l.scene.materials[0].name, "m", "the material of ../x.mtl");
     let l = load(&asset.join("escape-map-kd.obj"), &open).unwrap();
     let t = l.scene.materials[0].base_color_texture.as_ref().expect("the texture ../t.png");
-    assert_eq!((t.width, t.height), (2, 2));
+    assert_eq!((t.texture.width, t.texture.height), (2, 2));
     for name in ["http-buffer.gltf", "https-image.gltf", "ftp-buffer.gltf"] {
         let e = error_of(&asset.join(name), &open);
         assert!(e.contains("URIs are refused (the renderer never reads from the network)"), "{name}: {e}");
