@@ -73,7 +73,7 @@ fn has_vertex(m: &prtracer::Mesh, p: Vec3) -> bool {
 fn colour_seen(scene: &prtracer::PreparedScene, origin: Vec3, dir: Vec3) -> (String, Color) {
     let ray = Ray::new(Vec3A::from(origin), Vec3A::from(dir.normalize()));
     let is = scene.intersect(&ray).expect("the ray hits");
-    (is.material.name.clone(), is.material.base_color_at(is.uv))
+    (is.material.name.clone(), is.material.base_color_at(&is.point()))
 }
 
 const RED: Color = Color::new(1.0, 0.0, 0.0);
@@ -105,7 +105,7 @@ fn obj_objects_counts_and_material_mapping() {
     assert_eq!(material(s, "emitter").emission, Color::new(4.0, 4.0, 3.5));
     let t = material(s, "textured");
     assert_eq!(t.brdf.name(), "lambert");
-    assert_eq!(t.base_color_texture.as_ref().map(|t| (t.width, t.height)), Some((32, 32)));
+    assert_eq!(t.base_color_texture.as_ref().map(|t| (t.texture.width, t.texture.height)), Some((32, 32)));
     // Pr 0.4, no Pm: a dielectric Cook-Torrance (glTF's GGX/Smith) of roughness 0.4 and F0 0.04.
     match &material(s, "pbr").brdf {
         Brdf::CookTorrance(b) => {
@@ -198,7 +198,7 @@ fn check_hierarchy(s: &Scene) {
     assert_eq!(material(s, "emitter").emission, Color::new(4.0, 2.0, 1.0));
     let g = material(s, "glass");
     assert_eq!((g.transparency, g.ior), (1.0, 1.45));
-    let tex = material(s, "textured").base_color_texture.clone().expect("textured");
+    let tex = material(s, "textured").base_color_texture.clone().expect("textured").texture;
     assert_eq!(
         (tex.wrap_u, tex.wrap_v),
         (prtracer::material::WrapMode::ClampToEdge, prtracer::material::WrapMode::MirroredRepeat)
@@ -223,7 +223,7 @@ fn glb_is_the_same_scene_as_gltf() {
     }
     let ta = material(&a, "textured").base_color_texture.clone().unwrap();
     let tb = material(&b, "textured").base_color_texture.clone().unwrap();
-    assert_eq!(ta.texels(), tb.texels());
+    assert_eq!(ta.texture.texels(), tb.texture.texels());
 }
 
 #[test]
@@ -626,7 +626,7 @@ fn obj_material_on_faces_with_and_without_vt_gets_a_texture_less_variant() {
     assert_eq!(mesh(s, "without_uv_with_vn").material, plain);
     let (t, p) = (&s.materials[textured as usize], &s.materials[plain as usize]);
     assert_eq!((t.name.as_str(), p.name.as_str()), ("wood", "wood"));
-    assert_eq!(t.base_color_texture.as_ref().map(|t| t.name.as_str()), Some("tex.png"));
+    assert_eq!(t.base_color_texture.as_ref().map(|t| t.texture.name.as_str()), Some("tex.png"));
     assert!(p.base_color_texture.is_none());
     assert_eq!((t.base_color, p.base_color), (Color::splat(0.5), Color::splat(0.5)));
     assert_eq!(l.report.warnings.len(), 1, "{:?}", l.report.warnings);

@@ -144,8 +144,7 @@ fn glass_refracts_and_reflects_once_each() {
 #[test]
 fn textures_are_looked_up_only_for_textured_materials() {
     let tex = Texture::new("t", 2, 2, vec![Color::WHITE, Color::BLACK, Color::BLACK, Color::WHITE]).unwrap();
-    let textured =
-        Material { base_color_texture: Some(std::sync::Arc::new(tex)), ..Material::diffuse("t", Color::WHITE) };
+    let textured = Material::diffuse("t", Color::WHITE).with_texture(std::sync::Arc::new(tex));
     let mut s = floor_scene(textured);
     s.lights.push(Light::point(Vec3::new(0.0, 10.0, 0.0), Color::splat(100.0)));
     assert!(s.features().textures);
