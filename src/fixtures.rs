@@ -287,8 +287,9 @@ pub fn random_hit_filter(rng: &mut Rng, triangles: usize) -> HitFilter {
     let texture =
         std::sync::Arc::new(Texture::from_texels("random alpha", 8, 8, Texels::Linear8(texels)).expect("8×8"));
     let mut f = HitFilter::new(triangles);
-    let textured = f.add_source(AlphaSource { factor: 1.0, cutoff: rng.range(0.2, 0.8), texture: Some(texture) });
-    let plain = f.add_source(AlphaSource { factor: rng.range(0.5, 1.0), cutoff: 0.5, texture: None });
+    let textured =
+        f.add_source(AlphaSource { factor: 1.0, cutoff: rng.range(0.2, 0.8), texture: Some(texture), channel: 3 });
+    let plain = f.add_source(AlphaSource { factor: rng.range(0.5, 1.0), cutoff: 0.5, texture: None, channel: 3 });
     for prim in 0..triangles as u32 {
         if rng.below(3) == 0 {
             let uv = [(); 3].map(|_| glam::Vec2::new(rng.range(-1.0, 2.0), rng.range(-1.0, 2.0)));

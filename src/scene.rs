@@ -4,12 +4,13 @@ use crate::accel::{AccelConfig, Accelerator, RayAccelerator};
 use crate::camera::Camera;
 use crate::color::Color;
 use crate::error::{Error, Result};
-use crate::geometry::{tangent_frame, Bounds, Geometry, Mesh, Sphere};
+use crate::geometry::{tangent_frame, AlphaSource, Bounds, Geometry, HitFilter, Mesh, Sphere};
 use crate::intersection::Intersection;
 use crate::light::Light;
-use crate::material::{Material, ShadingFrame};
+use crate::material::{AlphaMode, Material, ShadingFrame};
 use crate::ray::{Hit, Ray};
 use glam::{Vec2, Vec3, Vec3A, Vec4};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// A scene as loaded or built: meshes (each with its object-to-world transform), spheres,
@@ -43,6 +44,14 @@ pub struct SceneFeatures {
     pub textures: bool,
     /// Some light exists: shadow rays may be needed.
     pub lights: bool,
+    /// Some material is alpha-blended (glTF `BLEND`): camera and secondary rays continue through
+    /// its surfaces, and shadow rays gather their transmittance.
+    pub blend: bool,
+    /// Some material is alpha-masked (glTF `MASK`): the accelerators filter its cut-out texels.
+    pub masked: bool,
+    /// Some material is single-sided: the accelerators cull its back faces for camera and
+    /// mirror rays.
+    pub single_sided: bool,
 }
 
 /// Counts for the one-line summary.
@@ -163,7 +172,10 @@ impl Scene {
             f.reflection |= m.reflects();
             f.refraction |= m.transmits();
             f.textures |= m.lookups_per_hit() > 0;
-            let _ = i;
+            f.blend |= m.alpha_mode == AlphaMode::Blend;
+            f.masked |= matches!(m.alpha_mode, AlphaMode::Mask { .. });
+            // Spheres are always two-sided (the filter covers triangles only).
+            f.single_sided |= !m.double_sided && self.meshes.iter().any(|mesh| mesh.material as usize == i);
         }
         f
     }
@@ -243,6 +255,10 @@ impl Scene {
             geometry.triangles.extend((0..m.triangle_count()).map(|i| m.world_triangle(i)));
         }
         geometry.spheres = self.spheres.clone();
+        if features.masked || features.single_sided {
+            let n = geometry.triangles.len();
+            geometry.filter = Some(Arc::new(hit_filter(&self.meshes, &self.materials, &mesh_first_triangle, n)));
+        }
         let start = Instant::now();
         let accel = Accelerator::build(&geometry, config);
         let build_time = start.elapsed();
@@ -419,4 +435,44 @@ impl PreparedScene {
 #[inline]
 fn frame(n: Vec3, t: Vec4) -> Option<ShadingFrame> {
     tangent_frame(n, t).map(|(t, b)| ShadingFrame { t: t.into(), b: b.into(), n: n.into() })
+}
+
+/// The accelerators' hit filter for the world-space `meshes` (their triangles from
+/// `first_triangle[i]` on, `triangles` in all): every triangle of a single-sided material is
+/// flagged, and every triangle of an alpha-masked one gets its alpha test — the material's alpha
+/// factor, the alpha texture (the alpha map's channel, else the base colour texture's A) read
+/// through the slot's uv set and transform, and the vertex colours' alpha; the same inputs as
+/// [`Material::alpha_at`]. The slot's affine transform is applied to the vertices' uvs, which
+/// barycentric interpolation commutes with.
+fn hit_filter(meshes: &[Mesh], materials: &[Material], first_triangle: &[u32], triangles: usize) -> HitFilter {
+    let mut filter = HitFilter::new(triangles);
+    let mut sources: Vec<Option<u32>> = vec![None; materials.len()];
+    for (mesh, &first) in meshes.iter().zip(first_triangle) {
+        let mi = mesh.material as usize;
+        let m = &materials[mi];
+        if !m.double_sided {
+            (0..mesh.indices.len() as u32).for_each(|t| filter.single_sided(first + t));
+        }
+        let AlphaMode::Mask { cutoff } = m.alpha_mode else { continue };
+        let (slot, channel) = match (&m.maps.alpha, &m.base_color_texture) {
+            (Some(a), _) => (Some(&a.slot), a.channel as usize),
+            (None, Some(t)) => (Some(t), 3),
+            (None, None) => (None, 3),
+        };
+        let source = *sources[mi].get_or_insert_with(|| {
+            let texture = slot.map(|s| s.texture.clone());
+            filter.add_source(AlphaSource { factor: m.alpha, cutoff, texture, channel })
+        });
+        let uvs = if slot.is_some_and(|s| s.tex_coord == 1) { &mesh.uvs1 } else { &mesh.uvs };
+        let transform = slot.and_then(|s| s.transform);
+        for (t, idx) in mesh.indices.iter().enumerate() {
+            let uv = idx.map(|k| {
+                let uv = uvs.get(k as usize).copied().unwrap_or(Vec2::ZERO);
+                transform.map_or(uv, |tr| tr.apply(uv))
+            });
+            let alpha = idx.map(|k| mesh.colors.get(k as usize).map_or(1.0, |c| c.w));
+            filter.mask(first + t as u32, source, uv, alpha);
+        }
+    }
+    filter
 }

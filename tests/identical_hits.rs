@@ -380,7 +380,12 @@ fn a_cut_out_texel_is_a_miss_and_a_back_face_is_culled_in_every_accelerator() {
     // Left texel transparent, right opaque; the quad's uvs are its x, y.
     let alpha = Texture::from_texels("a", 2, 1, Texels::Linear8(vec![[0, 0, 0, 0], [0, 0, 0, 255]])).unwrap();
     let mut filter = HitFilter::new(triangles.len());
-    let s = filter.add_source(AlphaSource { factor: 1.0, cutoff: 0.5, texture: Some(std::sync::Arc::new(alpha)) });
+    let s = filter.add_source(AlphaSource {
+        factor: 1.0,
+        cutoff: 0.5,
+        texture: Some(std::sync::Arc::new(alpha)),
+        channel: 3,
+    });
     for (prim, t) in triangles.iter().enumerate().take(2) {
         filter.mask(prim as u32, s, t.map(|p| glam::Vec2::new(p.x, p.y)), [1.0; 3]);
         filter.single_sided(prim as u32);

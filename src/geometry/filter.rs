@@ -33,8 +33,11 @@ pub struct AlphaSource {
     pub factor: f32,
     /// The cutoff (glTF `alphaCutoff`, default 0.5).
     pub cutoff: f32,
-    /// The texture whose alpha channel multiplies the factor, if any.
+    /// The texture whose channel `channel` (0..=3: R, G, B, A) multiplies the factor, if any:
+    /// the base colour texture's alpha, or an alpha map's channel (MTL `map_d`).
     pub texture: Option<Arc<Texture>>,
+    /// Which channel of `texture` is the alpha.
+    pub channel: usize,
 }
 
 /// A masked triangle's per-vertex inputs of the alpha test: the texture coordinates the alpha
@@ -121,7 +124,7 @@ impl HitFilter {
         let w = 1.0 - u - v;
         let mut alpha = s.factor * (t.alpha[0] * w + t.alpha[1] * u + t.alpha[2] * v);
         if let Some(tex) = &s.texture {
-            alpha *= tex.sample(t.uv[0] * w + t.uv[1] * u + t.uv[2] * v).w;
+            alpha *= tex.sample(t.uv[0] * w + t.uv[1] * u + t.uv[2] * v)[s.channel.min(3)];
         }
         alpha >= s.cutoff
     }
@@ -160,7 +163,7 @@ mod tests {
     #[test]
     fn masked_texels_are_holes_by_factor_vertex_alpha_and_texture() {
         let mut f = HitFilter::new(1);
-        let s = f.add_source(AlphaSource { factor: 1.0, cutoff: 0.5, texture: Some(half_transparent()) });
+        let s = f.add_source(AlphaSource { factor: 1.0, cutoff: 0.5, texture: Some(half_transparent()), channel: 3 });
         // u runs along the texture: vertex 0 at u = 0, vertex 1 at u = 1, vertex 2 at u = 0.
         f.mask(0, s, [Vec2::new(0.0, 0.5), Vec2::new(1.0, 0.5), Vec2::new(0.0, 0.5)], [1.0; 3]);
         assert!(f.has_masks() && !f.is_empty());
@@ -173,12 +176,12 @@ mod tests {
         // Factor, vertex alpha and texture multiply: at vertex 1 (texture u = 1, the repeat's seam,
         // texture alpha 0.5) 0.5 · 0.9 · 0.5 = 0.225 < 0.5.
         let mut g = HitFilter::new(1);
-        let s = g.add_source(AlphaSource { factor: 0.5, cutoff: 0.5, texture: Some(half_transparent()) });
+        let s = g.add_source(AlphaSource { factor: 0.5, cutoff: 0.5, texture: Some(half_transparent()), channel: 3 });
         g.mask(0, s, [Vec2::new(0.0, 0.5), Vec2::new(1.0, 0.5), Vec2::new(0.0, 0.5)], [1.0, 0.9, 1.0]);
         assert!(!g.accepts(0, 1.0, 0.0, false, || false));
         // Without a texture, the factor and vertex alpha alone.
         let mut h = HitFilter::new(1);
-        let s = h.add_source(AlphaSource { factor: 1.0, cutoff: 0.5, texture: None });
+        let s = h.add_source(AlphaSource { factor: 1.0, cutoff: 0.5, texture: None, channel: 3 });
         h.mask(0, s, [Vec2::ZERO; 3], [0.0, 1.0, 1.0]);
         assert!(!h.accepts(0, 0.2, 0.2, false, || false), "alpha 0.4");
         assert!(h.accepts(0, 0.4, 0.4, false, || false), "alpha 0.8");

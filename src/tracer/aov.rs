@@ -74,7 +74,7 @@ pub fn render_aov(scene: &PreparedScene, camera: &Camera, width: u32, height: u3
         .map(|y| {
             let mut row = Vec::with_capacity(width as usize * channels);
             for x in 0..width {
-                let ray = camera.generate_ray(x, y, 0.5, 0.5, width, height);
+                let ray = camera.generate_ray(x, y, 0.5, 0.5, width, height).culling_back_faces();
                 match aov {
                     Aov::Depth | Aov::Color => {
                         row.push(scene.closest_hit(&ray).map_or(f32::INFINITY, |h| h.t));
@@ -110,7 +110,7 @@ fn coverage(is: &Intersection<'_>, sample_alpha: f32) -> f32 {
 
 /// The ray that continues through the surface at `is`.
 fn through(is: &Intersection<'_>, ray: &Ray) -> Ray {
-    Ray::new(is.spawn_origin(ray.dir), ray.dir)
+    Ray { origin: is.spawn_origin(ray.dir), ..*ray }
 }
 
 /// The albedo seen along `ray`: the base colour of the first surface, composited over what lies

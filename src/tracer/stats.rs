@@ -23,14 +23,23 @@ pub struct RayCounts {
     pub cut_throughput: u64,
     /// Reflection/refraction rays not traced because the maximum depth was reached.
     pub cut_depth: u64,
-    /// Texture lookups (BRDF evaluations of textured materials).
+    /// Texture lookups (material inputs read from textures).
     pub texture_lookups: u64,
+    /// Camera and secondary rays continued through an alpha-blended surface.
+    pub blend_continued: u64,
+    /// Shadow rays continued through an alpha-blended surface.
+    pub shadow_blend_continued: u64,
 }
 
 impl RayCounts {
     /// All rays.
     pub fn total(&self) -> u64 {
-        self.camera + self.shadow + self.reflection + self.refraction
+        self.camera
+            + self.shadow
+            + self.reflection
+            + self.refraction
+            + self.blend_continued
+            + self.shadow_blend_continued
     }
 }
 
@@ -47,6 +56,8 @@ impl Add for RayCounts {
             cut_throughput: self.cut_throughput + o.cut_throughput,
             cut_depth: self.cut_depth + o.cut_depth,
             texture_lookups: self.texture_lookups + o.texture_lookups,
+            blend_continued: self.blend_continued + o.blend_continued,
+            shadow_blend_continued: self.shadow_blend_continued + o.shadow_blend_continued,
         }
     }
 }
@@ -108,6 +119,14 @@ impl std::fmt::Display for RenderStats {
             self.intersector,
             self.build_ms,
             self.threads
-        )
+        )?;
+        if self.rays.blend_continued + self.rays.shadow_blend_continued > 0 {
+            write!(
+                f,
+                "; through blended surfaces: {} camera/secondary, {} shadow",
+                self.rays.blend_continued, self.rays.shadow_blend_continued
+            )?;
+        }
+        Ok(())
     }
 }

@@ -10,11 +10,14 @@ use crate::accel::PACKET;
 use crate::camera::Camera;
 use crate::color::Color;
 use crate::intersection::Intersection;
-use crate::material::{fresnel_schlick, SurfaceSample};
+use crate::material::{fresnel_schlick, AlphaMode, SurfaceSample};
 use crate::ray::{Hit, Ray};
 use crate::rng::Rng;
 use crate::scene::PreparedScene;
 use rayon::prelude::*;
+
+/// The most alpha-blended surfaces a camera, secondary or shadow ray passes through.
+pub const MAX_BLEND_LAYERS: u32 = 64;
 
 /// The Whitted tracer over a prepared scene: `compute_image → trace_pixel → trace`.
 pub struct WhittedTracer<'s> {
@@ -98,7 +101,7 @@ impl<'s> WhittedTracer<'s> {
                 for x in x0..x1 {
                     let mut rng = Rng::for_pixel(s.seed, x, y);
                     sampler.for_each_sample(&mut rng, |sx, sy| {
-                        rays.push(self.camera.generate_ray(x, y, sx, sy, s.width, s.height));
+                        rays.push(self.camera.generate_ray(x, y, sx, sy, s.width, s.height).culling_back_faces());
                     });
                 }
             }
@@ -132,7 +135,7 @@ impl<'s> WhittedTracer<'s> {
     #[inline]
     pub fn trace_sample(&self, x: u32, y: u32, sx: f32, sy: f32, counts: &mut RayCounts) -> Color {
         let s = &self.settings;
-        let ray = self.camera.generate_ray(x, y, sx, sy, s.width, s.height);
+        let ray = self.camera.generate_ray(x, y, sx, sy, s.width, s.height).culling_back_faces();
         counts.camera += 1;
         self.trace(&ray, 0, 1.0, counts)
     }
@@ -148,18 +151,62 @@ impl<'s> WhittedTracer<'s> {
     }
 
     /// [`Self::trace`] for a ray whose closest hit is already known (`None`: a miss).
+    ///
+    /// An alpha-blended surface (glTF `BLEND`) covers the fraction α of the ray: its shading
+    /// counts α, and the ray goes on straight through it for the rest, `α·L_surface + (1 − α)·L_behind`
+    /// (front-to-back "over" compositing, Porter & Duff 1984), through at most
+    /// [`MAX_BLEND_LAYERS`] surfaces and while the path weight stays above `min_throughput`.
+    /// Passing through is no bounce: the depth does not grow. A surface of α = 0 is not shaded.
     pub fn shade(&self, ray: &Ray, hit: Option<&Hit>, depth: u32, throughput: f32, counts: &mut RayCounts) -> Color {
         let Some(mut is) = hit.map(|h| self.scene.intersection(ray, h)) else {
             return self.scene.scene.background;
         };
-        let m = is.material;
         // Every input of the material at this point, and the shading normal bent by its normal map.
         let s = is.evaluate();
-        counts.texture_lookups += m.lookups_per_hit() as u64;
+        counts.texture_lookups += is.material.lookups_per_hit() as u64;
+        if !self.scene.features.blend || is.material.alpha_mode != AlphaMode::Blend {
+            return self.shade_surface(&is, &s, depth, throughput, counts);
+        }
+        let (mut sum, mut weight) = (Color::BLACK, 1.0f32);
+        let (mut ray, mut is, mut s) = (*ray, is, s);
+        for _ in 0..MAX_BLEND_LAYERS {
+            let coverage = if is.material.alpha_mode == AlphaMode::Blend { s.alpha.clamp(0.0, 1.0) } else { 1.0 };
+            if coverage > 0.0 {
+                sum += self.shade_surface(&is, &s, depth, throughput * weight * coverage, counts) * (weight * coverage);
+            }
+            weight *= 1.0 - coverage;
+            if throughput * weight < self.settings.min_throughput {
+                counts.cut_throughput += (weight > 0.0) as u64;
+                return sum;
+            }
+            counts.blend_continued += 1;
+            ray = Ray { origin: is.spawn_origin(ray.dir), ..ray };
+            let Some(hit) = self.scene.closest_hit(&ray) else {
+                return sum + self.scene.scene.background * weight;
+            };
+            is = self.scene.intersection(&ray, &hit);
+            s = is.evaluate();
+            counts.texture_lookups += is.material.lookups_per_hit() as u64;
+        }
+        counts.cut_depth += 1;
+        sum
+    }
+
+    /// The radiance leaving the surface at `is` (evaluated as `s`) towards the viewer: emission,
+    /// direct light and the mirror and refraction paths.
+    fn shade_surface(
+        &self,
+        is: &Intersection<'_>,
+        s: &SurfaceSample,
+        depth: u32,
+        throughput: f32,
+        counts: &mut RayCounts,
+    ) -> Color {
+        let m = is.material;
         let mut radiance = s.emission;
         let w_direct = m.direct_weight(&s);
         if w_direct > 0.0 && self.scene.features.lights {
-            radiance += self.direct_light(&is, &s, counts) * w_direct;
+            radiance += self.direct_light(is, s, counts) * w_direct;
         }
         let features = &self.scene.features;
         let opaque = 1.0 - s.transmission;
@@ -199,7 +246,8 @@ impl<'s> WhittedTracer<'s> {
                 counts.cut_throughput += 1;
             } else {
                 counts.reflection += 1;
-                let r = is.reflected_ray();
+                // A mirror ray sees what the camera would: single-sided back faces are culled.
+                let r = is.reflected_ray().culling_back_faces();
                 radiance += self.trace(&r, depth + 1, throughput * w_reflect, counts) * w_reflect;
             }
         }
@@ -225,13 +273,48 @@ impl<'s> WhittedTracer<'s> {
                 continue;
             }
             counts.shadow += 1;
-            // Any-hit query: the accelerator stops at the first blocker it finds.
-            if self.scene.occluded(&is.shadow_ray_towards(&s)) {
+            let visibility = self.visibility(&is.shadow_ray_towards(&s), counts);
+            if visibility == 0.0 {
                 counts.shadow_occluded += 1;
                 continue;
             }
-            sum += s.irradiance * f * cos;
+            sum += s.irradiance * f * (cos * visibility);
         }
         sum
+    }
+
+    /// The fraction of light that passes along the shadow ray `ray`: 0 or 1 from the any-hit
+    /// query, or — in a scene with alpha-blended materials — the product of `1 − α` of the
+    /// blended surfaces in the way (0 at the first opaque one), found by closest hits one after
+    /// the other, through at most [`MAX_BLEND_LAYERS`] surfaces. Shadow rays never cull back
+    /// faces: a single-sided surface casts its shadow both ways, so that light does not leak
+    /// into a room modelled with walls that face inwards.
+    fn visibility(&self, ray: &Ray, counts: &mut RayCounts) -> f32 {
+        if !self.scene.features.blend {
+            // Any-hit query: the accelerator stops at the first blocker it finds.
+            return if self.scene.occluded(ray) { 0.0 } else { 1.0 };
+        }
+        let mut ray = *ray;
+        let mut transmittance = 1.0f32;
+        for _ in 0..MAX_BLEND_LAYERS {
+            let Some(hit) = self.scene.closest_hit(&ray) else { return transmittance };
+            let is = self.scene.intersection(&ray, &hit);
+            if is.material.alpha_mode != AlphaMode::Blend {
+                return 0.0;
+            }
+            transmittance *= 1.0 - is.material.alpha_at(&is.point()).clamp(0.0, 1.0);
+            if transmittance <= 0.0 {
+                return 0.0;
+            }
+            counts.shadow_blend_continued += 1;
+            // Go on behind the surface, keeping the end of the segment where it was.
+            let origin = is.spawn_origin(ray.dir);
+            let t_max = ray.t_max - (origin - ray.origin).dot(ray.dir);
+            if t_max <= 0.0 {
+                return transmittance;
+            }
+            ray = Ray { origin, t_max, ..ray };
+        }
+        0.0
     }
 }
