@@ -1,5 +1,5 @@
-//! Loading scene files: Wavefront OBJ (+MTL) and glTF 2.0 (`.gltf` with external or data-URI
-//! buffers, and binary `.glb`).
+//! Loading scene files: Wavefront OBJ (+MTL), glTF 2.0 (`.gltf` with external or data-URI
+//! buffers, and binary `.glb`) and PLY meshes (ASCII and binary).
 //!
 //! The format is chosen by the file's extension and then checked against its content, so a file
 //! that is not what its name says fails with a message that says what it looks like instead.
@@ -21,6 +21,7 @@ pub mod limits;
 mod material_map;
 mod obj;
 mod options;
+mod ply;
 mod report;
 pub mod resolve;
 mod texture;
@@ -35,13 +36,13 @@ use crate::error::{Error, Result};
 use crate::scene::Scene;
 use std::path::Path;
 
-/// Loads `path` as a scene, by extension (`.obj`, `.gltf`, `.glb`), discarding the warnings.
+/// Loads `path` as a scene, by extension (`.obj`, `.gltf`, `.glb`, `.ply`), discarding the warnings.
 /// Use [`load`] to get them.
 pub fn load_scene(path: &Path, options: &LoadOptions) -> Result<Scene> {
     load(path, options).map(|l| l.scene)
 }
 
-/// Loads `path` as a scene, by extension (`.obj`, `.gltf`, `.glb`), after checking that the
+/// Loads `path` as a scene, by extension (`.obj`, `.gltf`, `.glb`, `.ply`), after checking that the
 /// content is of that format.
 pub fn load(path: &Path, options: &LoadOptions) -> Result<Loaded> {
     let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
@@ -49,11 +50,12 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Loaded> {
         Some("obj") => Format::Obj,
         Some("gltf") => Format::Gltf,
         Some("glb") => Format::Glb,
+        Some("ply") => Format::Ply,
         _ => {
             return Err(Error::load(
                 path,
                 format!(
-                    "unsupported scene format {} (expected .obj, .gltf or .glb)",
+                    "unsupported scene format {} (expected .obj, .gltf, .glb or .ply)",
                     ext.map_or("(no extension)".to_string(), |e| format!("'.{e}'"))
                 ),
             ))
@@ -67,6 +69,7 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Loaded> {
     let mut loaded = match format {
         Format::Obj => obj::load_obj(path, &bytes, options)?,
         Format::Gltf | Format::Glb => gltf::load_gltf(path, &bytes, options)?,
+        Format::Ply => ply::load_ply(path, &bytes, options)?,
     };
     loaded.report.format = Some(format);
     let counts = loaded.scene.counts();
@@ -99,6 +102,8 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Loaded> {
 pub enum Content {
     /// Starts with the GLB magic `glTF`.
     Glb,
+    /// Starts with the PLY magic line `ply` (ASCII or binary body).
+    Ply,
     /// Starts (after whitespace and a byte-order mark) with `{`: JSON.
     Json,
     /// A known binary format that is not a scene (PNG, JPEG, ZIP, gzip, ...).
@@ -111,6 +116,10 @@ pub enum Content {
 
 /// Classifies a file's content by its first bytes (magic numbers, JSON's `{`, NUL bytes).
 pub fn sniff(bytes: &[u8]) -> Content {
+    // Before the NUL test: a binary PLY is a text header over binary records.
+    if bytes.starts_with(b"ply\n") || bytes.starts_with(b"ply\r\n") {
+        return Content::Ply;
+    }
     const MAGIC: &[(&[u8], &str)] = &[
         (b"\x89PNG", "a PNG image"),
         (b"\xff\xd8\xff", "a JPEG image"),
@@ -147,6 +156,7 @@ fn check_content(path: &Path, format: Format, bytes: &[u8]) -> Result<()> {
     let content = sniff(bytes);
     let looks_like = match content {
         Content::Glb => "a binary glTF (GLB) file",
+        Content::Ply => "a PLY mesh",
         Content::Json => "JSON (a .gltf file?)",
         Content::OtherBinary(what) => what,
         Content::UnknownBinary => "a binary file",
@@ -154,7 +164,10 @@ fn check_content(path: &Path, format: Format, bytes: &[u8]) -> Result<()> {
     };
     let ok = matches!(
         (format, content),
-        (Format::Obj, Content::Text) | (Format::Gltf, Content::Json) | (Format::Glb, Content::Glb)
+        (Format::Obj, Content::Text)
+            | (Format::Gltf, Content::Json)
+            | (Format::Glb, Content::Glb)
+            | (Format::Ply, Content::Ply)
     );
     if ok {
         return Ok(());
@@ -163,7 +176,10 @@ fn check_content(path: &Path, format: Format, bytes: &[u8]) -> Result<()> {
         (Format::Gltf, Content::Glb) => ": rename it to .glb",
         (Format::Glb, Content::Json) => ": rename it to .gltf",
         (Format::Obj, Content::Json) => ": rename it to .gltf if it is glTF",
-        (Format::Obj, Content::Glb) => ": rename it to .glb",
+        (Format::Obj, Content::Glb) | (Format::Ply, Content::Glb) => ": rename it to .glb",
+        (_, Content::Ply) => ": rename it to .ply",
+        (Format::Ply, Content::Text) => ": rename it to .obj if it is OBJ",
+        (Format::Ply, Content::Json) => ": rename it to .gltf if it is glTF",
         _ => "",
     };
     Err(Error::load(path, format!("the name says {format} but the content is {looks_like}{hint}")))
@@ -180,6 +196,9 @@ mod tests {
         assert_eq!(sniff(b"\x89PNG\r\n\x1a\n"), Content::OtherBinary("a PNG image"));
         assert_eq!(sniff(b"# comment\nv 0 0 0\n"), Content::Text);
         assert_eq!(sniff(b"v 0 0\0 0"), Content::UnknownBinary);
+        assert_eq!(sniff(b"ply\nformat binary_little_endian 1.0\n\0\0"), Content::Ply);
+        assert_eq!(sniff(b"ply\r\nformat ascii 1.0\r\n"), Content::Ply);
+        assert_eq!(sniff(b"plywood 1 2 3\n"), Content::Text);
     }
 
     #[test]
@@ -191,5 +210,10 @@ mod tests {
         assert!(e.contains("PNG image"), "{e}");
         assert!(check_content(Path::new("m.obj"), Format::Obj, b"").is_err());
         assert!(check_content(Path::new("m.obj"), Format::Obj, b"v 1 2 3\n").is_ok());
+        let e = check_content(Path::new("scan.obj"), Format::Obj, b"ply\n").unwrap_err().to_string();
+        assert!(e.contains("the name says Wavefront OBJ but the content is a PLY mesh: rename it to .ply"), "{e}");
+        let e = check_content(Path::new("m.ply"), Format::Ply, b"v 1 2 3\n").unwrap_err().to_string();
+        assert!(e.contains("the name says PLY but the content is text (an OBJ file?): rename it to .obj"), "{e}");
+        assert!(check_content(Path::new("m.ply"), Format::Ply, b"ply\r\n").is_ok());
     }
 }

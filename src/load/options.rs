@@ -25,6 +25,8 @@ pub enum Format {
     Gltf,
     /// glTF 2.0 binary container.
     Glb,
+    /// Stanford PLY mesh (ASCII or binary).
+    Ply,
 }
 
 impl fmt::Display for Format {
@@ -33,6 +35,7 @@ impl fmt::Display for Format {
             Format::Obj => "Wavefront OBJ",
             Format::Gltf => "glTF 2.0 (JSON)",
             Format::Glb => "glTF 2.0 binary (GLB)",
+            Format::Ply => "PLY",
         })
     }
 }
