@@ -68,7 +68,7 @@ pub use light::{DirectionalLight, Light, LightSample, PointLight, SpotLight};
 pub use material::{Brdf, Bxdf, Material, Texture};
 pub use ray::{Hit, Ray};
 pub use rng::Rng;
-pub use scene::{PreparedScene, Scene, SceneCounts, SceneFeatures};
+pub use scene::{Framing, PreparedScene, Scene, SceneCounts, SceneFeatures};
 pub use tracer::{
     render_aov, AdaptiveSettings, Aov, AovImage, Film, RayCounts, RenderSettings, RenderStats, WhittedTracer,
 };

@@ -31,6 +31,19 @@ pub struct Scene {
     pub cameras: Vec<Camera>,
     /// Radiance of rays that leave the scene.
     pub background: Color,
+    /// How [`Scene::framing_camera`] frames the scene when it has no camera.
+    pub framing: Framing,
+}
+
+/// Where the camera of a scene without one looks from ([`Scene::framing_camera`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Framing {
+    /// From above, right and in front (the Embree reference's `--auto-camera`): OBJ, PLY, the
+    /// built-in scene.
+    #[default]
+    ThreeQuarter,
+    /// From the front (+Z) along −Z, fitting the bounds tightly: glTF, whose assets face +Z.
+    Front,
 }
 
 /// What a prepared scene needs of the tracer: work that no surface needs is skipped.
@@ -180,18 +193,39 @@ impl Scene {
         f
     }
 
-    /// The camera used when the scene has none: it looks at the centre of the bounding box from
-    /// `centre + (0.6, 0.4, 1.0)·‖diagonal‖·1.2` (above, right and in front, +Z towards the
-    /// viewer), up +Y, vertical field of view 45° — the same rule as the Embree reference's
-    /// `--auto-camera`, so both frame a model identically. `None` for an empty scene.
-    pub fn framing_camera(&self) -> Option<Camera> {
+    /// The camera used when the scene has none, for an image of `aspect` = width/height, vertical
+    /// field of view 45°, up +Y (the scene's up), by [`Self::framing`]:
+    /// - [`Framing::ThreeQuarter`]: it looks at the centre of the bounding box from
+    ///   `centre + (0.6, 0.4, 1.0)·‖diagonal‖·1.2` (above, right and in front, +Z towards the
+    ///   viewer) — the same rule as the Embree reference's `--auto-camera`, so both frame a model
+    ///   identically;
+    /// - [`Framing::Front`]: it looks along −Z at the centre (glTF's front view: a glTF asset
+    ///   faces +Z), from the nearest distance at which all eight corners of the box are inside
+    ///   the view, with a 5 % margin.
+    ///
+    /// `None` for an empty scene.
+    pub fn framing_camera(&self, aspect: f32) -> Option<Camera> {
         let b = self.bounds();
         if b.is_empty() {
             return None;
         }
         let c = glam::Vec3::from(b.center());
-        let d = b.diagonal().max(1e-6);
-        Camera::look_at(c + glam::Vec3::new(0.6, 0.4, 1.0) * (d * 1.2), c, glam::Vec3::Y, 45.0)
+        match self.framing {
+            Framing::ThreeQuarter => {
+                let d = b.diagonal().max(1e-6);
+                Camera::look_at(c + glam::Vec3::new(0.6, 0.4, 1.0) * (d * 1.2), c, glam::Vec3::Y, 45.0)
+            }
+            Framing::Front => {
+                let half = (glam::Vec3::from(b.max) - glam::Vec3::from(b.min)) * 0.5;
+                let tan_y = (45.0f32.to_radians() * 0.5).tan();
+                let tan_x = tan_y * if aspect.is_finite() && aspect > 0.0 { aspect } else { 1.0 };
+                // A corner (±hx, ±hy, ±hz) seen from (0, 0, D) is inside the view when
+                // hx ≤ (D − hz)·tan_x and hy ≤ (D − hz)·tan_y: the nearest corners decide.
+                let distance = half.z + (half.x / tan_x).max(half.y / tan_y) * 1.05;
+                let distance = distance.max(half.z + 1e-6 * half.length().max(1e-6));
+                Camera::look_at(c + glam::Vec3::Z * distance, c, glam::Vec3::Y, 45.0)
+            }
+        }
     }
 
     /// The light added when the scene has none (and none is given on the command line): a white
@@ -475,4 +509,42 @@ fn hit_filter(meshes: &[Mesh], materials: &[Material], first_triangle: &[u32], t
         }
     }
     filter
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// glTF's front framing: a box of half-size 1 centred at (1, 2, 3), aspect 4:3, fov 45°. The
+    /// camera looks along −Z at the centre; the nearest face (z = 4) is at distance D − 1 and its
+    /// corners (±1, ±1) must fit: D − 1 = 1.05·max(1/(t·4/3), 1/t) with t = tan 22.5°, so
+    /// D = 1 + 1.05/0.41421356 = 3.5349. Every corner of the box projects inside the image.
+    #[test]
+    fn the_front_framing_fits_the_box_tightly() {
+        let mut s = Scene::new("box");
+        let mut m = Mesh::new("m", 0);
+        m.push_triangle(glam::Vec3::new(0.0, 1.0, 2.0), glam::Vec3::new(2.0, 3.0, 2.0), glam::Vec3::new(0.0, 3.0, 4.0));
+        s.meshes.push(m);
+        s.add_material(Material::default());
+        s.framing = Framing::Front;
+        let cam = s.framing_camera(4.0 / 3.0).unwrap();
+        let d = 1.0 + 1.05 / 0.414_213_56;
+        assert!((glam::Vec3::from(cam.eye) - glam::Vec3::new(1.0, 2.0, 3.0 + d)).length() < 1e-4, "{}", cam.eye);
+        assert!((cam.forward - Vec3A::NEG_Z).length() < 1e-6 && (cam.up - Vec3A::Y).length() < 1e-6);
+        let t = 0.414_213_56f32;
+        let mut widest = 0.0f32;
+        for k in 0..8 {
+            let c = Vec3A::new([0.0, 2.0][k & 1], [1.0, 3.0][(k >> 1) & 1], [2.0, 4.0][k >> 2]);
+            let p = c - cam.eye;
+            let z = p.dot(cam.forward);
+            let (x, y) = (p.dot(cam.right) / (z * t * 4.0 / 3.0), p.dot(cam.up) / (z * t));
+            assert!(x.abs() <= 1.0 && y.abs() <= 1.0, "corner {c} at ({x}, {y})");
+            widest = widest.max(y.abs());
+        }
+        // Tight: the nearest corners fill 1/1.05 of the height.
+        assert!((widest - 1.0 / 1.05).abs() < 1e-4, "{widest}");
+        // OBJ-style scenes keep the Embree reference's three-quarter view.
+        s.framing = Framing::ThreeQuarter;
+        assert!(s.framing_camera(4.0 / 3.0).unwrap().forward.z < -0.5);
+    }
 }

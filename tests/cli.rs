@@ -440,3 +440,26 @@ fn writing_leaves_only_the_outputs_behind() {
     left.sort();
     assert_eq!(left, ["img.png", "map.png", "s.json"], "no temporary or probe file is left");
 }
+
+/// `--eye/--target` without `--up` means the scene's up (+Y) for a scene without a camera — not
+/// the framing camera's tilted image axis, which rolled the view: the image equals the one with
+/// `--up 0,1,0` given. Looking straight down, where +Y cannot be the up, it still renders.
+#[test]
+fn a_missing_up_is_the_scenes_up() {
+    let d = scratch("missing-up");
+    let view = ["--eye", "3,2,4", "--target", "0,0.5,0", "--size", "32x24", "-q"];
+    let with = |extra: &[&str], name: &str| {
+        let out = d.join(name);
+        let mut args: Vec<&str> = vec!["render"];
+        args.extend(view);
+        args.extend(extra);
+        args.extend(["-o", out.to_str().unwrap()]);
+        let o = prtracer(&args, &d);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        std::fs::read(&out).unwrap()
+    };
+    assert!(with(&[], "a.pfm") == with(&["--up", "0,1,0"], "b.pfm"), "a missing --up must mean +Y");
+    assert!(with(&[], "a.pfm") != with(&["--up", "1,1,0"], "c.pfm"), "the check can see a roll");
+    let o = prtracer(&["render", "--eye", "0,5,0", "--target", "0,0,0", "--size", "8x6", "-q", "-o", "t.pfm"], &d);
+    assert!(o.status.success(), "looking straight down: {}", stderr(&o));
+}

@@ -92,7 +92,7 @@ type RaySet = (&'static str, Vec<Ray>, bool);
 /// (the shadow rays go towards the first `--light`, else the scene's default light).
 fn prepare_ray_sets(args: &BenchArgs, config: &AccelConfig) -> Result<(String, PreparedScene, Vec<RaySet>)> {
     let scene = super::render::load(&args.scene, args.json)?;
-    let camera = super::render::camera(&scene, &args.view)?;
+    let camera = super::render::camera(&scene, &args.view, args.size.0 as f32 / args.size.1.max(1) as f32)?;
     let light = match args.view.lights.first() {
         Some(&(p, _)) => Vec3A::from(p),
         None => match scene.default_light() {

@@ -54,7 +54,7 @@ pub fn run(args: &ConvergeArgs) -> Result<()> {
 
 fn converge_in_pool(args: &ConvergeArgs, sweep: &[Sampling]) -> Result<()> {
     let mut scene = super::render::load(&args.scene, false)?;
-    let camera = super::render::camera_and_lights(&mut scene, &args.view)?;
+    let camera = super::render::camera_and_lights(&mut scene, &args.view, args.size)?;
     let prepared =
         scene.prepare(&AccelConfig { kind: args.accel, intersector: args.intersector, ..Default::default() })?;
     let (width, height) = args.size;

@@ -105,7 +105,7 @@ pub fn run(args: &InfoArgs) -> Result<()> {
         }
     }
     if scene.cameras.is_empty() {
-        if let Some(cam) = scene.framing_camera() {
+        if let Some(cam) = scene.framing_camera(4.0 / 3.0) {
             out!("  (none: render frames the bounds with a {cam})");
         }
     }

@@ -3,6 +3,7 @@
 use super::args::{RenderArgs, SceneArgs, ViewArgs};
 use super::output_check::{self, Format};
 use anyhow::{bail, Context, Result};
+use glam::Vec3;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use prtracer::load::{LoadOptions, LoadReport};
 use prtracer::output::{write_aov, write_film, write_json};
@@ -64,16 +65,21 @@ pub fn apply_lights(scene: &mut Scene, view: &ViewArgs, camera: &Camera, framed:
 
 /// The render camera ([`camera`]) and the lights ([`apply_lights`]) for `scene`, as every command
 /// that renders a view sets them up.
-pub fn camera_and_lights(scene: &mut Scene, view: &ViewArgs) -> Result<Camera> {
-    let camera = camera(scene, view)?;
+pub fn camera_and_lights(scene: &mut Scene, view: &ViewArgs, (width, height): (u32, u32)) -> Result<Camera> {
+    let camera = camera(scene, view, width as f32 / height.max(1) as f32)?;
     let framed = scene.cameras.is_empty() && view.eye.is_none() && view.target.is_none();
     apply_lights(scene, view, &camera, framed);
     Ok(camera)
 }
 
-/// The camera: the scene's (or `--camera-index`'s), else one framed from the bounds, with the
-/// command line's `--eye/--target/--up/--fov` overriding its parts.
-pub fn camera(scene: &Scene, view: &ViewArgs) -> Result<Camera> {
+/// The camera: the scene's (or `--camera-index`'s), else one framed from the bounds for an image
+/// of `aspect` = width/height, with the command line's `--eye/--target/--up/--fov` overriding its
+/// parts. Without `--up`, the up direction is the scene's (+Y) — not the base camera's tilted
+/// image axis, which would roll the view — unless the file's camera is itself rolled against +Y
+/// (then its up); for a view straight along ±Y, −Z or +Z (the top of the image towards −Z
+/// looking down).
+pub fn camera(scene: &Scene, view: &ViewArgs, aspect: f32) -> Result<Camera> {
+    let from_file = view.camera_index.is_some() || !scene.cameras.is_empty();
     let base = match view.camera_index {
         Some(i) => *scene
             .cameras
@@ -81,7 +87,7 @@ pub fn camera(scene: &Scene, view: &ViewArgs) -> Result<Camera> {
             .with_context(|| format!("--camera-index {i}: the scene has {} camera(s)", scene.cameras.len()))?,
         None => match scene.cameras.first() {
             Some(c) => *c,
-            None => scene.framing_camera().context("the scene is empty: nothing to frame")?,
+            None => scene.framing_camera(aspect).context("the scene is empty: nothing to frame")?,
         },
     };
     if view.eye.is_none() && view.target.is_none() && view.up.is_none() && view.fov.is_none() {
@@ -89,7 +95,23 @@ pub fn camera(scene: &Scene, view: &ViewArgs) -> Result<Camera> {
     }
     let eye = view.eye.unwrap_or(base.eye.into());
     let target = view.target.unwrap_or((base.eye + base.forward).into());
-    let up = view.up.unwrap_or(base.up.into());
+    let up = match view.up {
+        Some(up) => up,
+        None => {
+            // A file camera that is rolled against +Y (its right axis not horizontal) gives its
+            // own up; a level one, like the framing camera, means the scene's +Y.
+            let rolled = from_file && base.right.y.abs() > 1e-3;
+            let hint = if rolled { Vec3::from(base.up) } else { Vec3::Y };
+            let forward = (target - eye).normalize_or_zero();
+            if forward.cross(hint).length_squared() > 1e-8 {
+                hint
+            } else if forward.y < 0.0 {
+                Vec3::NEG_Z
+            } else {
+                Vec3::Z
+            }
+        }
+    };
     let fov = match (view.fov, base.projection) {
         (Some(f), _) => f,
         (None, prtracer::Projection::Perspective { vertical_fov_deg }) => vertical_fov_deg,
@@ -132,7 +154,7 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
             m.brdf = (**brdf).clone();
         }
     }
-    let camera = camera_and_lights(&mut scene, &args.view)?;
+    let camera = camera_and_lights(&mut scene, &args.view, args.size)?;
     let config =
         AccelConfig { kind: args.accel, intersector: args.intersector, bvh: args.bvh.options_for(args.accel)? };
     let prepared = scene.prepare(&config)?;

@@ -72,6 +72,9 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Loaded> {
         Format::Ply => ply::load_ply(path, &bytes, options)?,
     };
     loaded.report.format = Some(format);
+    if matches!(format, Format::Gltf | Format::Glb) {
+        loaded.scene.framing = crate::scene::Framing::Front;
+    }
     let counts = loaded.scene.counts();
     options.limits.check_triangles(counts.triangles as u64).map_err(|e| Error::load(path, e))?;
     if counts.triangles == 0 && counts.spheres == 0 {
