@@ -985,7 +985,7 @@ mod tests {
 
     #[test]
     fn binary_values_follow_the_byte_order() {
-        let mut le = Binary::new(&[1, 0, 0, 0x80, 0xbf], 0, false);
+        let mut le = Binary::new(&[1, 0, 0x80, 0xbf], 0, false);
         assert_eq!(le.value(Scalar::U16).unwrap(), 1.0);
         assert_eq!(le.value(Scalar::I16).unwrap(), -16512.0);
         assert!(le.value(Scalar::U8).unwrap_err().contains("truncated"));
