@@ -96,6 +96,9 @@ impl fmt::Display for Hit {
     }
 }
 
+// The culling flag lives in the padding: a ray stays three 16-byte lanes.
+const _: () = assert!(std::mem::size_of::<Ray>() == 48);
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -119,4 +122,3 @@ mod tests {
     }
 }
 
-const _: () = assert!(std::mem::size_of::<Ray>() == 48);

@@ -6,8 +6,11 @@ use glam::{Vec2, Vec3, Vec4};
 use prtracer::load::{load, LoadOptions};
 use std::path::PathBuf;
 
-/// The quad's vertices: position, normal, uv, colour (uchar).
-const VERTICES: [([f32; 3], [f32; 3], [f32; 2], [u8; 4]); 4] = [
+/// A vertex: position, normal, uv, colour (uchar).
+type Vertex = ([f32; 3], [f32; 3], [f32; 2], [u8; 4]);
+
+/// The quad's vertices.
+const VERTICES: [Vertex; 4] = [
     ([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0], [255, 0, 0, 255]),
     ([1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0], [0, 255, 0, 128]),
     ([1.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 1.0], [0, 0, 255, 255]),

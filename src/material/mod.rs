@@ -151,7 +151,7 @@ impl Material {
         let mut c = self.base_color;
         if let Some(t) = &self.base_color_texture {
             let s = t.sample(p);
-            c = c * Color::new(s.x, s.y, s.z);
+            c *= Color::new(s.x, s.y, s.z);
         }
         c * Color::new(p.color.x, p.color.y, p.color.z)
     }

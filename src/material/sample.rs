@@ -43,7 +43,7 @@ impl Material {
         let mut alpha = self.alpha;
         if let Some(t) = &self.base_color_texture {
             let s = t.sample(p);
-            base_color = base_color * Color::new(s.x, s.y, s.z);
+            base_color *= Color::new(s.x, s.y, s.z);
             if m.alpha.is_none() {
                 alpha *= s.w;
             }
@@ -51,7 +51,7 @@ impl Material {
         if let Some(a) = &m.alpha {
             alpha *= a.sample(p);
         }
-        base_color = base_color * Color::new(p.color.x, p.color.y, p.color.z);
+        base_color *= Color::new(p.color.x, p.color.y, p.color.z);
         alpha *= p.color.w;
 
         let (mut metallic, mut roughness) = self.brdf.metallic_roughness();
@@ -78,7 +78,7 @@ impl Material {
         let (mut specular, mut shininess) = self.brdf.phong();
         if let Some(t) = &m.specular {
             let s = t.sample(p);
-            specular = specular * Color::new(s.x, s.y, s.z);
+            specular *= Color::new(s.x, s.y, s.z);
         }
         if let Some(t) = &m.shininess {
             shininess *= t.sample(p);
@@ -87,7 +87,7 @@ impl Material {
         let mut emission = self.emission;
         if let Some(t) = &m.emission {
             let s = t.sample(p);
-            emission = emission * Color::new(s.x, s.y, s.z);
+            emission *= Color::new(s.x, s.y, s.z);
         }
         if self.unlit {
             emission += base_color;

@@ -204,7 +204,7 @@ impl<'s> WhittedTracer<'s> {
     ) -> Color {
         let m = is.material;
         let mut radiance = s.emission;
-        let w_direct = m.direct_weight(&s);
+        let w_direct = m.direct_weight(s);
         if w_direct > 0.0 && self.scene.features.lights {
             radiance += self.direct_light(is, s, counts) * w_direct;
         }
