@@ -121,4 +121,3 @@ mod tests {
         assert!(!Ray::new(Vec3A::NAN, Vec3A::X).is_valid());
     }
 }
-
