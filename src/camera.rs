@@ -2,7 +2,7 @@
 //! pixel → ray convention.
 
 use crate::numerics::{cross_exact, normalize_exact};
-use crate::ray::Ray;
+use crate::ray::{Ray, RayCone};
 use glam::{Vec3, Vec3A};
 use std::fmt;
 
@@ -103,6 +103,23 @@ impl Camera {
         self.tan_half
     }
 
+    /// The ray cone of a camera ray of a `height`-pixel-high image sampled with
+    /// `samples_per_axis × samples_per_axis` samples per pixel (Akenine-Möller et al. 2019, Ray
+    /// Tracing Gems ch. 20, §20.3.4): a pinhole's cone starts at width 0 with the spread angle of
+    /// one pixel, `γ = atan(2·tan(ψ/2) / H)` for the vertical field of view `ψ`; an orthographic
+    /// camera's is a cylinder as wide as a pixel, `2·ymag / H`, spread 0. With N × N samples each
+    /// sample stands for a pixel N times smaller on each axis, so `H` becomes `N·H` (the
+    /// footprint shrinks by N). The chapter uses one cone for every pixel, the centre pixel's:
+    /// towards the image's corners a pixel subtends a slightly smaller angle, so the footprint
+    /// errs a little on the blurry side there.
+    pub fn ray_cone(&self, height: u32, samples_per_axis: u32) -> RayCone {
+        let rows = height.max(1) as f32 * samples_per_axis.max(1) as f32;
+        match self.projection {
+            Projection::Perspective { .. } => RayCone { width: 0.0, spread: (2.0 * self.tan_half / rows).atan() },
+            Projection::Orthographic { ymag, .. } => RayCone { width: 2.0 * ymag / rows, spread: 0.0 },
+        }
+    }
+
     /// The ray through pixel `(px, py)` of a `width × height` image at sample offset `(sx, sy)`
     /// within the pixel (`(0.5, 0.5)` is the centre). The direction is unit length.
     #[inline]
@@ -181,6 +198,26 @@ mod tests {
         assert!(Camera::look_at(Vec3::ZERO, Vec3::Y, Vec3::Y, 45.0).is_none());
         assert!(Camera::look_at(Vec3::ZERO, Vec3::Z, Vec3::Y, 0.0).is_none());
         assert!(Camera::look_at(Vec3::ZERO, Vec3::Z, Vec3::Y, f32::NAN).is_none());
+    }
+
+    #[test]
+    fn ray_cone_spans_one_pixel() {
+        // vfov 90° over 100 rows: the image plane at distance 1 is 2 high, a pixel 0.02, so the
+        // spread is atan(0.02) and the width at distance 10 is ≈ 0.2 (a pixel's footprint there).
+        let cam = Camera::look_at(Vec3::ZERO, Vec3::new(0.0, 0.0, -1.0), Vec3::Y, 90.0).unwrap();
+        let c = cam.ray_cone(100, 1);
+        assert_eq!(c.width, 0.0);
+        assert!((c.spread - 0.02f32.atan()).abs() < 1e-7, "{c:?}");
+        assert!((c.width_at(10.0) - 0.2).abs() < 1e-4);
+        // 4 × 4 samples: a quarter of that.
+        assert!((cam.ray_cone(100, 4).spread - 0.005f32.atan()).abs() < 1e-7);
+        // Orthographic, window 2·ymag = 4 high over 100 rows: 0.04 wide wherever it goes.
+        let o = Camera::orthographic(Vec3::Z, Vec3::ZERO, Vec3::Y, 3.0, 2.0).unwrap();
+        assert_eq!(o.ray_cone(100, 1), RayCone { width: 0.04, spread: 0.0 });
+        assert_eq!(o.ray_cone(100, 1).width_at(7.0), 0.04);
+        // Continued by a mirror at distance 10 (β = 0): the width there, the same spread.
+        let m = c.continued(10.0, 0.0);
+        assert_eq!((m.width, m.spread), (c.width_at(10.0), c.spread));
     }
 
     #[test]

@@ -5,6 +5,7 @@ use crate::light::LightSample;
 use crate::material::{refract, Material, ShadingFrame, SurfacePoint, SurfaceSample};
 use crate::numerics::{offset_ray_origin, orthonormal_basis};
 use crate::ray::Ray;
+use crate::texture::ray_cone_lod;
 use glam::{Vec2, Vec3A, Vec4};
 
 /// A shadow ray stops this fraction short of the light, so that geometry exactly at the light's
@@ -44,6 +45,13 @@ pub struct Intersection<'a> {
     pub tangent: Option<Vec3A>,
     /// Distance along the incoming ray.
     pub t: f32,
+    /// The width of the incoming ray's cone here (world units; [`crate::ray::RayCone`]), set by
+    /// the tracer; 0 (no cone) reads textures at level 0.
+    pub cone_width: f32,
+    /// Each uv set's area over the world area of the hit triangle (the sphere's local ratio for
+    /// spheres), for the texture footprint ([`ray_cone_lod`]); filled only in scenes with
+    /// textures, 0 otherwise and for sets the mesh does not have.
+    pub uv_per_world_area: [f32; 2],
     /// Scene-wide primitive index.
     pub prim: u32,
     /// The surface's material.
@@ -53,10 +61,17 @@ pub struct Intersection<'a> {
 }
 
 impl<'a> Intersection<'a> {
-    /// What the material needs of this point: both uv sets and the vertex colour.
+    /// What the material needs of this point: both uv sets, the vertex colour and, where the
+    /// ray has a cone, each set's footprint ([`ray_cone_lod`], incidence from the geometric
+    /// normal: the footprint lies in the triangle's plane).
     #[inline]
     pub fn point(&self) -> SurfacePoint {
-        SurfacePoint { uv: self.uv, color: self.color }
+        let mut lod = [f32::NEG_INFINITY; 2];
+        if self.cone_width > 0.0 {
+            let cos = self.geometric_normal.dot(self.view);
+            lod = self.uv_per_world_area.map(|r| ray_cone_lod(self.cone_width, r, cos));
+        }
+        SurfacePoint { uv: self.uv, color: self.color, lod }
     }
 
     /// Evaluates the material here ([`Material::evaluate`]) and, where it has a normal map, bends
@@ -190,6 +205,8 @@ mod tests {
             normal_frame: None,
             tangent: None,
             t: 1.0,
+            cone_width: 0.0,
+            uv_per_world_area: [0.0; 2],
             prim: 0,
             material: m,
             front_face: front,

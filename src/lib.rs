@@ -66,9 +66,11 @@ pub use intersect::{IntersectorKind, MollerTrumbore, PlaneBarycentric, TriangleI
 pub use intersection::Intersection;
 pub use light::{DirectionalLight, Light, LightSample, PointLight, SpotLight};
 pub use material::{Brdf, Bxdf, Material, Texture};
-pub use ray::{Hit, Ray};
+pub use ray::{Hit, Ray, RayCone};
 pub use rng::Rng;
 pub use scene::{Framing, PreparedScene, Scene, SceneCounts, SceneFeatures};
+pub use texture::TextureFilter;
 pub use tracer::{
-    render_aov, AdaptiveSettings, Aov, AovImage, Film, RayCounts, RenderSettings, RenderStats, WhittedTracer,
+    render_aov, render_aov_filtered, AdaptiveSettings, Aov, AovImage, Film, RayCounts, RenderSettings, RenderStats,
+    WhittedTracer,
 };

@@ -49,6 +49,40 @@ impl Ray {
     }
 }
 
+/// A ray cone (Akenine-Möller et al. 2019, "Texture Level of Detail Strategies for Real-Time
+/// Ray Tracing", Ray Tracing Gems ch. 20, §20.3.4): the footprint a ray stands for, as a width
+/// at its origin and a spread angle, so that its width at distance `t` is `width + spread·t`
+/// (the chapter's small-angle form of `2·t·tan(γ/2)`). Camera rays start with the pixel's
+/// ([`crate::Camera::ray_cone`]); [`RayCone::NONE`] (width and spread 0) asks for no texture
+/// filtering beyond level 0.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct RayCone {
+    /// Width (diameter) at the ray's origin, world units.
+    pub width: f32,
+    /// Spread angle in radians: the width grows by this per unit of distance.
+    pub spread: f32,
+}
+
+impl RayCone {
+    /// No footprint: textures are read at level 0.
+    pub const NONE: RayCone = RayCone { width: 0.0, spread: 0.0 };
+
+    /// The width at distance `t` along the (unit-direction) ray.
+    #[inline]
+    pub fn width_at(self, t: f32) -> f32 {
+        self.width + self.spread * t
+    }
+
+    /// The cone of a ray leaving the hit at distance `t` by perfect mirror reflection or
+    /// refraction: its width is the width at the hit and its spread grows by the surface's
+    /// spread angle `β` (the chapter's `γ' = γ + β`). The tracer passes `β = 0`, the
+    /// chapter's value for planar surfaces; see `WhittedTracer::shade`.
+    #[inline]
+    pub fn continued(self, t: f32, surface_spread: f32) -> RayCone {
+        RayCone { width: self.width_at(t), spread: self.spread + surface_spread }
+    }
+}
+
 impl fmt::Debug for Ray {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "Ray {{ o: {}, d: {}, t: [{}, {}]", self.origin, self.dir, self.t_min, self.t_max)?;

@@ -371,6 +371,13 @@ impl PreparedScene {
             );
             let tangent = Some(Vec3A::new(-outward.z, 0.0, outward.x)).filter(|t| t.length_squared() > 1e-12);
             let material = &self.scene.materials[s.material as usize];
+            // uv = (θ/2π, φ/π) + ½ over dA = r²·cos φ dθ dφ: du·dv/dA = 1 / (2π²·r²·cos φ).
+            let mut uv_per_world_area = [0.0; 2];
+            if self.features.textures {
+                let cos_lat = (1.0 - outward.y * outward.y).max(0.0).sqrt();
+                let r = 1.0 / (2.0 * std::f32::consts::PI * std::f32::consts::PI * s.radius * s.radius * cos_lat);
+                uv_per_world_area = [r; 2];
+            }
             // The longitude tangent with w = 1: the bitangent n × t points towards the north pole.
             let normal_frame = match (&material.maps.normal, tangent) {
                 (Some(_), Some(t)) => frame(Vec3::from(outward), Vec4::from((Vec3::from(t), 1.0))),
@@ -386,6 +393,8 @@ impl PreparedScene {
                 normal_frame,
                 tangent,
                 t: hit.t,
+                cone_width: 0.0,
+                uv_per_world_area,
                 prim: hit.prim,
                 material,
                 front_face,
@@ -399,7 +408,8 @@ impl PreparedScene {
         let (u, v) = (hit.u, hit.v);
         let w = 1.0 - u - v;
         let position = p0 * w + p1 * u + p2 * v;
-        let ng_out = (p1 - p0).cross(p2 - p0).normalize();
+        let cross = (p1 - p0).cross(p2 - p0);
+        let ng_out = cross.normalize();
         let front_face = ng_out.dot(ray.dir) < 0.0;
         let ng = if front_face { ng_out } else { -ng_out };
         let mut ns = ng;
@@ -415,12 +425,17 @@ impl PreparedScene {
         }
         let mut uv = [Vec2::ZERO; 2];
         let mut tangent = None;
+        // Twice the uv area over twice the world area, per set, for the texture footprint; the
+        // world area only in scenes with textures.
+        let mut uv_per_world_area = [0.0; 2];
+        let inv_world_area = if self.features.textures { 1.0 / cross.length() } else { 0.0 };
         if !mesh.uvs.is_empty() {
             let [ta, tb, tc] = idx.map(|k| mesh.uvs[k as usize]);
             uv[0] = ta * w + tb * u + tc * v;
             // dp/du from the uv parametrisation (pbrt-v4 `Triangle::InteractionFromIntersection`).
             let (duv02, duv12) = (ta - tc, tb - tc);
             let det = duv02.x * duv12.y - duv02.y * duv12.x;
+            uv_per_world_area[0] = det.abs() * inv_world_area;
             if det.abs() > 1e-12 {
                 let (dp02, dp12) = (p0 - p2, p1 - p2);
                 let dpdu = (dp02 * duv12.y - dp12 * duv02.y) / det;
@@ -430,6 +445,10 @@ impl PreparedScene {
         if !mesh.uvs1.is_empty() {
             let [ta, tb, tc] = idx.map(|k| mesh.uvs1[k as usize]);
             uv[1] = ta * w + tb * u + tc * v;
+            if self.features.textures {
+                let (d0, d1) = (ta - tc, tb - tc);
+                uv_per_world_area[1] = (d0.x * d1.y - d0.y * d1.x).abs() * inv_world_area;
+            }
         }
         let mut color = Vec4::ONE;
         if !mesh.colors.is_empty() {
@@ -457,6 +476,8 @@ impl PreparedScene {
             normal_frame,
             tangent,
             t: hit.t,
+            cone_width: 0.0,
+            uv_per_world_area,
             prim: hit.prim,
             material,
             front_face,

@@ -370,6 +370,11 @@ impl Texture {
         self.level(level.min(self.mips.len())).bilinear(self.wrap_u, self.wrap_v, uv)
     }
 
+    /// Bytes held by the texels of level 0 alone.
+    pub fn level0_bytes(&self) -> usize {
+        self.texels.bytes()
+    }
+
     /// Bytes held by the texels of every level.
     pub fn memory_bytes(&self) -> usize {
         self.texels.bytes() + self.mips.iter().map(|l| l.texels.bytes()).sum::<usize>()
@@ -393,7 +398,7 @@ impl Texture {
 
 /// The texture-independent part of a ray cone's texture level of detail at a triangle hit
 /// (Akenine-Möller, Nilsson, Andersson, Barré-Brisebois, Toth, Karras 2019, "Texture Level of
-/// Detail Strategies for Real-Time Ray Tracing", Ray Tracing Gems ch. 20, §20.3.4, eq. 20.34
+/// Detail Strategies for Real-Time Ray Tracing", Ray Tracing Gems ch. 20, §20.3.4
 /// with the texture's term split off):
 ///
 /// ```text

@@ -3,7 +3,7 @@
 use clap::{Args, Parser, Subcommand};
 use glam::Vec3;
 use prtracer::accel::{BvhLayout, BvhOptions, BvhQuality, LeafCluster};
-use prtracer::{AccelKind, Aov, Brdf, Color, IntersectorKind};
+use prtracer::{AccelKind, Aov, Brdf, Color, IntersectorKind, TextureFilter};
 
 use super::parse;
 use std::path::PathBuf;
@@ -114,6 +114,10 @@ pub struct RenderArgs {
     /// Seed of the per-pixel sample streams.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Texture filtering: trilinear between mip levels at each ray's footprint (ray cones through
+    /// the pixel, mirrors and refraction), or bilinear on the full-resolution level.
+    #[arg(long, default_value = "trilinear", value_parser = |s: &str| s.parse::<TextureFilter>(), value_name = "FILTER")]
+    pub texture_filter: TextureFilter,
     /// Worker threads (default: all cores).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024), value_name = "N")]
     pub threads: Option<u32>,

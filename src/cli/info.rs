@@ -61,14 +61,35 @@ pub fn run(args: &InfoArgs) -> Result<()> {
     }
     out!("textures: {}", c.textures);
     let mut seen = Vec::new();
+    let (mut level0, mut all) = (0usize, 0usize);
     for m in &scene.materials {
         for (_, slot, _) in m.texture_slots() {
             let t = &slot.texture;
             if !seen.contains(&std::sync::Arc::as_ptr(t)) {
                 seen.push(std::sync::Arc::as_ptr(t));
-                out!("  {:<28} {}×{}, wrap {:?}/{:?}", t.name, t.width, t.height, t.wrap_u, t.wrap_v);
+                let (b0, b) = (t.level0_bytes(), t.memory_bytes());
+                (level0, all) = (level0 + b0, all + b);
+                out!(
+                    "  {:<28} {}×{}, wrap {:?}/{:?}, {} mip levels, {} (+{:.1} % for the mip maps)",
+                    t.name,
+                    t.width,
+                    t.height,
+                    t.wrap_u,
+                    t.wrap_v,
+                    t.mip_levels(),
+                    mib(b),
+                    100.0 * (b - b0) as f64 / b0 as f64
+                );
             }
         }
+    }
+    if !seen.is_empty() {
+        out!(
+            "  texels in all: {} ({} at full resolution, {} for the mip maps)",
+            mib(all),
+            mib(level0),
+            mib(all - level0)
+        );
     }
     out!("lights: {}", c.lights);
     for (i, l) in scene.lights.iter().enumerate() {
@@ -116,4 +137,9 @@ pub fn run(args: &InfoArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Bytes in MiB, for the texture lines.
+fn mib(bytes: usize) -> String {
+    format!("{:.2} MiB", bytes as f64 / (1024.0 * 1024.0))
 }

@@ -165,7 +165,7 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
     let (width, height) = args.size;
     let start = Instant::now();
     let (samples, rays) = if args.aov != Aov::Color {
-        let img = prtracer::render_aov(&prepared, &camera, width, height, args.aov);
+        let img = prtracer::render_aov_filtered(&prepared, &camera, width, height, args.aov, args.texture_filter);
         write_aov(&img, &args.output)?;
         let n = (width * height) as u64;
         (1, prtracer::RayCounts { camera: n, ..Default::default() })
@@ -178,6 +178,7 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
             max_depth: args.max_depth,
             seed: args.seed,
             adaptive: adaptive(args),
+            texture_filter: args.texture_filter,
             ..Default::default()
         };
         let bar = progress_bar(height as u64, args.quiet);
@@ -214,6 +215,7 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
         build_ms: prepared.build_time.as_secs_f64() * 1e3,
         triangles: c.triangles,
         threads,
+        texture_filter: args.texture_filter.name().to_string(),
     };
     if !args.quiet {
         out!("{}: {stats}", args.output.display());

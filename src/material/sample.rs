@@ -198,7 +198,11 @@ mod tests {
             base_color_texture: Some(TextureSlot::new(t)),
             ..Material::default()
         };
-        let p = SurfacePoint { uv: [centre(1, 1), Vec2::ZERO], color: Vec4::new(0.5, 0.5, 1.0, 0.5) };
+        let p = SurfacePoint {
+            uv: [centre(1, 1), Vec2::ZERO],
+            color: Vec4::new(0.5, 0.5, 1.0, 0.5),
+            ..SurfacePoint::default()
+        };
         let s = m.evaluate(&p);
         let want = Color::new(0.5 * 0.8 * 0.5, 1.0 * 0.4 * 0.5, 0.25 * 1.0 * 1.0);
         assert!((s.base_color.r - want.r).abs() < 1e-6, "{} vs {want}", s.base_color);
@@ -224,7 +228,7 @@ mod tests {
             maps: MaterialMaps { emission: Some(slot), ..Default::default() },
             ..Material::default()
         };
-        let p = SurfacePoint { uv: [centre(1, 1), centre(1, 0)], color: Vec4::ONE };
+        let p = SurfacePoint { uv: [centre(1, 1), centre(1, 0)], color: Vec4::ONE, ..SurfacePoint::default() };
         let s = m.evaluate(&p);
         assert!(
             (s.emission.r - 3.0).abs() < 1e-5 && s.emission.g.abs() < 1e-5 && s.emission.b.abs() < 1e-5,

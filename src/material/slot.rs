@@ -31,6 +31,9 @@ pub struct UvTransform {
     origin: UvOrigin,
     /// The whole map in the renderer's coordinates.
     matrix: Affine2,
+    /// `½·log2 |det|` of the map's linear part: how many octaves the map enlarges a footprint
+    /// (the geometric mean of its two axes' scales; rotation and the flips do not count).
+    lod_offset: f32,
 }
 
 impl UvTransform {
@@ -41,20 +44,36 @@ impl UvTransform {
         let trs = Affine2::from_mat2_translation(Mat2::from_cols(Vec2::new(c, -s), Vec2::new(s, c)), offset)
             * Affine2::from_scale(scale);
         let flip = Affine2::from_mat2_translation(Mat2::from_diagonal(Vec2::new(1.0, -1.0)), Vec2::new(0.0, 1.0));
-        UvTransform { offset, rotation, scale, origin: UvOrigin::TopLeft, matrix: flip * trs * flip }
+        let matrix = flip * trs * flip;
+        UvTransform { offset, rotation, scale, origin: UvOrigin::TopLeft, matrix, lod_offset: lod_offset(&matrix) }
     }
 
     /// MTL's `-o` (origin offset) and `-s` (scale) texture options: `uv' = uv·scale + offset`, in
     /// the renderer's coordinates (MTL spec, "Options for texture map statements").
     pub fn mtl(offset: Vec2, scale: Vec2) -> Self {
         let matrix = Affine2::from_scale_angle_translation(scale, 0.0, offset);
-        UvTransform { offset, rotation: 0.0, scale, origin: UvOrigin::BottomLeft, matrix }
+        UvTransform {
+            offset,
+            rotation: 0.0,
+            scale,
+            origin: UvOrigin::BottomLeft,
+            matrix,
+            lod_offset: lod_offset(&matrix),
+        }
     }
 
     /// Maps texture coordinates of the renderer's convention (origin at the bottom left).
     #[inline]
     pub fn apply(&self, uv: Vec2) -> Vec2 {
         self.matrix.transform_point2(uv)
+    }
+
+    /// The octaves by which the map enlarges a texture footprint, `½·log2 |sx·sy|` (a map that
+    /// scales uvs by `s` on both axes reads `s` times as many texels under the same footprint:
+    /// `log2 s` levels coarser).
+    #[inline]
+    pub fn lod_offset(&self) -> f32 {
+        self.lod_offset
     }
 
     /// The offset as the file gave it.
@@ -76,6 +95,11 @@ impl UvTransform {
     pub fn origin(&self) -> UvOrigin {
         self.origin
     }
+}
+
+/// `½·log2 |det|` of `m`'s linear part.
+fn lod_offset(m: &Affine2) -> f32 {
+    0.5 * m.matrix2.determinant().abs().log2()
 }
 
 impl fmt::Display for UvTransform {
@@ -120,10 +144,18 @@ impl TextureSlot {
         }
     }
 
-    /// The texture's linear RGBA at `p`.
+    /// The texture's linear RGBA at `p`: bilinear on level 0 where `p` has no footprint,
+    /// else trilinear at the footprint's level of detail for this slot's uv set, texture size and
+    /// transform (`p.lod[set] + texture.lod_bias() + transform.lod_offset()`, see
+    /// [`crate::texture::ray_cone_lod`]).
     #[inline]
     pub fn sample(&self, p: &SurfacePoint) -> Vec4 {
-        self.texture.sample(self.uv(p))
+        let lod = p.lod[(self.tex_coord & 1) as usize];
+        if lod == f32::NEG_INFINITY {
+            return self.texture.sample(self.uv(p));
+        }
+        let scale = self.transform.as_ref().map_or(0.0, UvTransform::lod_offset);
+        self.texture.sample_lod(self.uv(p), lod + self.texture.lod_bias() + scale)
     }
 
     /// True when `other` reads the same texels (same texture, set and transform), so that one
@@ -246,7 +278,7 @@ mod tests {
     use crate::color::Color;
 
     fn at(uv0: Vec2, uv1: Vec2) -> SurfacePoint {
-        SurfacePoint { uv: [uv0, uv1], color: Vec4::ONE }
+        SurfacePoint { uv: [uv0, uv1], color: Vec4::ONE, ..SurfacePoint::default() }
     }
 
     #[test]
@@ -278,5 +310,27 @@ mod tests {
         let shifted = TextureSlot { transform: Some(UvTransform::gltf(Vec2::new(0.5, 0.0), 0.0, Vec2::ONE)), ..slot0 };
         assert!((shifted.sample(&p) - Vec4::new(0.0, 1.0, 0.0, 1.0)).length() < 1e-6);
         assert!(!shifted.same_lookup(&slot1) && slot1.same_lookup(&slot1.clone()));
+    }
+
+    #[test]
+    fn a_slot_reads_the_level_of_its_sets_footprint_and_its_transforms_scale() {
+        // 4 × 4 ramp (lod_bias 2). Set 0's footprint lod −1 → level 1; set 1 without a footprint
+        // → level 0; a transform scaling uvs by 2 (½·log2 4 = 1 octave) on set 0's lod −2 →
+        // level 1 again, read at the transformed uv.
+        let texels = (0..16).map(|i| Vec4::splat(i as f32 / 16.0)).collect();
+        let tex = Arc::new(Texture::from_texels("t", 4, 4, crate::texture::Texels::Float(texels)).unwrap());
+        let (uv0, uv1) = (Vec2::new(0.3, 0.6), Vec2::new(0.7, 0.2));
+        let mut p = at(uv0, uv1);
+        p.lod = [-1.0, f32::NEG_INFINITY];
+        let slot0 = TextureSlot::new(tex.clone());
+        let slot1 = TextureSlot { tex_coord: 1, ..slot0.clone() };
+        assert_eq!(slot0.sample(&p), tex.sample_level(uv0, 1));
+        assert_eq!(slot1.sample(&p), tex.sample(uv1));
+        let scaled = UvTransform::mtl(Vec2::ZERO, Vec2::splat(2.0));
+        assert_eq!(scaled.lod_offset(), 1.0);
+        assert_eq!(UvTransform::gltf(Vec2::ONE, 0.7, Vec2::new(8.0, 0.5)).lod_offset(), 1.0, "√(8·0.5) = 2");
+        p.lod[0] = -2.0;
+        let s = TextureSlot { transform: Some(scaled), ..slot0 };
+        assert_eq!(s.sample(&p), tex.sample_level(uv0 * 2.0, 1));
     }
 }

@@ -6,8 +6,9 @@ use crate::camera::Camera;
 use crate::color::Color;
 use crate::intersection::Intersection;
 use crate::material::AlphaMode;
-use crate::ray::Ray;
+use crate::ray::{Ray, RayCone};
 use crate::scene::PreparedScene;
+use crate::texture::TextureFilter;
 use rayon::prelude::*;
 
 /// The most surfaces an AOV ray passes through (alpha-blended or cut-out texels) before it
@@ -66,8 +67,28 @@ pub struct AovImage {
     pub data: Vec<f32>,
 }
 
-/// Traces one ray through each pixel centre and records `aov` (not `Aov::Color`).
+/// Traces one ray through each pixel centre and records `aov` (not `Aov::Color`), textures
+/// filtered trilinearly ([`render_aov_filtered`]).
 pub fn render_aov(scene: &PreparedScene, camera: &Camera, width: u32, height: u32, aov: Aov) -> AovImage {
+    render_aov_filtered(scene, camera, width, height, aov, TextureFilter::default())
+}
+
+/// [`render_aov`] with textures read through `filter`: trilinear at the footprint of the pixel's
+/// ray cone ([`Camera::ray_cone`], one sample per pixel), carried on through the surfaces the
+/// albedo and shading-normal rays pass through as the colour render carries it.
+pub fn render_aov_filtered(
+    scene: &PreparedScene,
+    camera: &Camera,
+    width: u32,
+    height: u32,
+    aov: Aov,
+    filter: TextureFilter,
+) -> AovImage {
+    let cone = if filter == TextureFilter::Trilinear && scene.features.textures {
+        camera.ray_cone(height, 1)
+    } else {
+        RayCone::NONE
+    };
     let channels = if matches!(aov, Aov::Normal | Aov::Albedo | Aov::ShadingNormal) { 3 } else { 1 };
     let rows: Vec<Vec<f32>> = (0..height)
         .into_par_iter()
@@ -87,8 +108,8 @@ pub fn render_aov(scene: &PreparedScene, camera: &Camera, width: u32, height: u3
                         }
                         None => row.extend([0.0; 3]),
                     },
-                    Aov::Albedo => row.extend(albedo(scene, ray).to_array()),
-                    Aov::ShadingNormal => row.extend(shading_normal(scene, ray)),
+                    Aov::Albedo => row.extend(albedo(scene, ray, cone).to_array()),
+                    Aov::ShadingNormal => row.extend(shading_normal(scene, ray, cone)),
                 }
             }
             row
@@ -115,11 +136,13 @@ fn through(is: &Intersection<'_>, ray: &Ray) -> Ray {
 
 /// The albedo seen along `ray`: the base colour of the first surface, composited over what lies
 /// behind it by its coverage (`α·albedo + (1 − α)·behind`, front to back), up to [`MAX_LAYERS`]
-/// surfaces.
-fn albedo(scene: &PreparedScene, mut ray: Ray) -> Color {
+/// surfaces, each read at the footprint of `cone` there.
+fn albedo(scene: &PreparedScene, mut ray: Ray, mut cone: RayCone) -> Color {
     let (mut sum, mut weight) = (Color::BLACK, 1.0f32);
     for _ in 0..MAX_LAYERS {
         let Some(mut is) = scene.intersect(&ray) else { break };
+        is.cone_width = cone.width_at(is.t);
+        cone = cone.continued(is.t, 0.0);
         let s = is.evaluate();
         let a = coverage(&is, s.alpha);
         sum += s.base_color * (weight * a);
@@ -133,10 +156,12 @@ fn albedo(scene: &PreparedScene, mut ray: Ray) -> Color {
 }
 
 /// The shading normal of the first surface along `ray` that is not cut out (coverage > 0), on
-/// the side the surface's own normal points to.
-fn shading_normal(scene: &PreparedScene, mut ray: Ray) -> [f32; 3] {
+/// the side the surface's own normal points to (normal maps read at the footprint of `cone`).
+fn shading_normal(scene: &PreparedScene, mut ray: Ray, mut cone: RayCone) -> [f32; 3] {
     for _ in 0..MAX_LAYERS {
         let Some(mut is) = scene.intersect(&ray) else { break };
+        is.cone_width = cone.width_at(is.t);
+        cone = cone.continued(is.t, 0.0);
         let s = is.evaluate();
         if coverage(&is, s.alpha) > 0.0 {
             let n = if is.front_face { is.shading_normal } else { -is.shading_normal };

@@ -9,7 +9,7 @@ mod stats;
 mod whitted;
 
 pub use adaptive::PixelPattern;
-pub use aov::{render_aov, Aov, AovImage};
+pub use aov::{render_aov, render_aov_filtered, Aov, AovImage};
 pub use film::Film;
 pub use sampler::StratifiedSampler;
 pub use settings::{AdaptiveSettings, RenderSettings, MAX_N};

@@ -1,4 +1,7 @@
-//! What a render asks for: image size, sampling (uniform or adaptive), recursion, seed.
+//! What a render asks for: image size, sampling (uniform or adaptive), recursion, seed, texture
+//! filtering.
+
+use crate::texture::TextureFilter;
 
 /// What to render and how finely.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -21,6 +24,9 @@ pub struct RenderSettings {
     /// Adaptive supersampling instead of uniform `samples × samples` (see
     /// [`AdaptiveSettings`]); `samples` is then ignored.
     pub adaptive: Option<AdaptiveSettings>,
+    /// Bilinear on level 0, or trilinear at the level of each ray's cone (see
+    /// [`crate::RayCone`]; `WhittedTracer::new`).
+    pub texture_filter: TextureFilter,
 }
 
 impl Default for RenderSettings {
@@ -34,6 +40,7 @@ impl Default for RenderSettings {
             seed: 0,
             min_throughput: 1e-3,
             adaptive: None,
+            texture_filter: TextureFilter::Trilinear,
         }
     }
 }

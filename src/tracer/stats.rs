@@ -92,6 +92,8 @@ pub struct RenderStats {
     pub triangles: usize,
     /// Threads used.
     pub threads: usize,
+    /// Texture filter (`--texture-filter`): "bilinear" or "trilinear".
+    pub texture_filter: String,
 }
 
 impl std::fmt::Display for RenderStats {
@@ -100,7 +102,7 @@ impl std::fmt::Display for RenderStats {
             f,
             "{}x{}, {} spp: {:.3} s, {:.2} Mrays/s (camera {}, shadow {}, reflection {}, refraction {}); \
              skipped: {} shadow (n·l ≤ 0 or black BRDF), {} secondary (throughput), {} secondary (depth); \
-             {} shadow rays occluded, {} texture lookups; {} + {} built in {:.1} ms, {} threads",
+             {} shadow rays occluded, {} texture lookups ({}); {} + {} built in {:.1} ms, {} threads",
             self.width,
             self.height,
             self.samples,
@@ -115,6 +117,7 @@ impl std::fmt::Display for RenderStats {
             self.rays.cut_depth,
             self.rays.shadow_occluded,
             self.rays.texture_lookups,
+            self.texture_filter,
             self.accel,
             self.intersector,
             self.build_ms,

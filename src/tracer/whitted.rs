@@ -11,9 +11,10 @@ use crate::camera::Camera;
 use crate::color::Color;
 use crate::intersection::Intersection;
 use crate::material::{fresnel_schlick, AlphaMode, SurfaceSample};
-use crate::ray::{Hit, Ray};
+use crate::ray::{Hit, Ray, RayCone};
 use crate::rng::Rng;
 use crate::scene::PreparedScene;
+use crate::texture::TextureFilter;
 use rayon::prelude::*;
 
 /// The most alpha-blended surfaces a camera, secondary or shadow ray passes through.
@@ -24,12 +25,32 @@ pub struct WhittedTracer<'s> {
     scene: &'s PreparedScene,
     camera: Camera,
     settings: RenderSettings,
+    /// The cone of every camera ray ([`RayCone::NONE`] for bilinear filtering or a scene
+    /// without textures).
+    camera_cone: RayCone,
 }
 
 impl<'s> WhittedTracer<'s> {
     /// A tracer for `scene` seen through `camera`.
+    ///
+    /// Texture filtering ([`TextureFilter::Trilinear`], in a scene with textures): every camera
+    /// ray carries the cone of one sample's share of its pixel ([`Camera::ray_cone`]: with N × N
+    /// samples per pixel the footprint is N times narrower; adaptive sampling uses its base
+    /// grid's, so refined samples filter as wide as the coarse ones), and the cone goes on
+    /// through mirror reflections and refractions ([`Self::shade`]).
     pub fn new(scene: &'s PreparedScene, camera: Camera, settings: RenderSettings) -> Self {
-        WhittedTracer { scene, camera, settings }
+        let n = settings.adaptive.map_or(settings.samples, |a| a.base);
+        let camera_cone = if settings.texture_filter == TextureFilter::Trilinear && scene.features.textures {
+            camera.ray_cone(settings.height, n)
+        } else {
+            RayCone::NONE
+        };
+        WhittedTracer { scene, camera, settings, camera_cone }
+    }
+
+    /// The cone camera rays start with.
+    pub fn camera_cone(&self) -> RayCone {
+        self.camera_cone
     }
 
     /// The settings in use.
@@ -113,7 +134,7 @@ impl<'s> WhittedTracer<'s> {
             for ((x, y), (ray_px, hit_px)) in pixels.zip(rays.chunks(per_pixel).zip(hits.chunks(per_pixel))) {
                 let mut sum = Color::BLACK;
                 for (r, hit) in ray_px.iter().zip(hit_px) {
-                    sum += self.shade(r, hit.as_ref(), 0, 1.0, counts);
+                    sum += self.shade(r, hit.as_ref(), 0, 1.0, self.camera_cone, counts);
                 }
                 band[(y - y0) as usize * w + x as usize] = sum / per_pixel as f32;
             }
@@ -137,17 +158,18 @@ impl<'s> WhittedTracer<'s> {
         let s = &self.settings;
         let ray = self.camera.generate_ray(x, y, sx, sy, s.width, s.height).culling_back_faces();
         counts.camera += 1;
-        self.trace(&ray, 0, 1.0, counts)
+        self.trace(&ray, 0, 1.0, self.camera_cone, counts)
     }
 
-    /// Radiance arriving along `ray` at recursion `depth`, for a path of weight `throughput`.
+    /// Radiance arriving along `ray` at recursion `depth`, for a path of weight `throughput`
+    /// and footprint `cone` (at the ray's origin).
     ///
     /// Work the surface does not need is skipped and counted (see [`RayCounts`]): the Fresnel
     /// term and refraction only for transmissive materials of a scene that has any, reflection only
     /// for a non-zero mirror or Fresnel weight, secondary rays only while the path weight stays
     /// above `min_throughput` and the depth below `max_depth`.
-    pub fn trace(&self, ray: &Ray, depth: u32, throughput: f32, counts: &mut RayCounts) -> Color {
-        self.shade(ray, self.scene.closest_hit(ray).as_ref(), depth, throughput, counts)
+    pub fn trace(&self, ray: &Ray, depth: u32, throughput: f32, cone: RayCone, counts: &mut RayCounts) -> Color {
+        self.shade(ray, self.scene.closest_hit(ray).as_ref(), depth, throughput, cone, counts)
     }
 
     /// [`Self::trace`] for a ray whose closest hit is already known (`None`: a miss).
@@ -157,22 +179,42 @@ impl<'s> WhittedTracer<'s> {
     /// (front-to-back "over" compositing, Porter & Duff 1984), through at most
     /// [`MAX_BLEND_LAYERS`] surfaces and while the path weight stays above `min_throughput`.
     /// Passing through is no bounce: the depth does not grow. A surface of α = 0 is not shaded.
-    pub fn shade(&self, ray: &Ray, hit: Option<&Hit>, depth: u32, throughput: f32, counts: &mut RayCounts) -> Color {
+    ///
+    /// The ray cone (Akenine-Möller et al. 2019, Ray Tracing Gems ch. 20, §20.3.4) sets the
+    /// texture footprint at each hit, `cone.width_at(t)`, and goes on from that width with the
+    /// rays leaving it: through blended surfaces, by mirror reflection and by refraction. Mirror
+    /// reflection adds the surface spread angle `β = 0`: the chapter's value for a planar
+    /// surface, here taken for every surface (curvature-free; a curved mirror's reflection is
+    /// filtered as if the mirror were flat, so too sharply behind a convex one). Refraction and
+    /// passing through keep the width and the spread angle likewise.
+    pub fn shade(
+        &self,
+        ray: &Ray,
+        hit: Option<&Hit>,
+        depth: u32,
+        throughput: f32,
+        cone: RayCone,
+        counts: &mut RayCounts,
+    ) -> Color {
         let Some(mut is) = hit.map(|h| self.scene.intersection(ray, h)) else {
             return self.scene.scene.background;
         };
+        is.cone_width = cone.width_at(is.t);
+        // The cone of the rays leaving this hit.
+        let mut cone = cone.continued(is.t, 0.0);
         // Every input of the material at this point, and the shading normal bent by its normal map.
         let s = is.evaluate();
         counts.texture_lookups += is.material.lookups_per_hit() as u64;
         if !self.scene.features.blend || is.material.alpha_mode != AlphaMode::Blend {
-            return self.shade_surface(&is, &s, depth, throughput, counts);
+            return self.shade_surface(&is, &s, depth, throughput, cone, counts);
         }
         let (mut sum, mut weight) = (Color::BLACK, 1.0f32);
         let (mut ray, mut is, mut s) = (*ray, is, s);
         for _ in 0..MAX_BLEND_LAYERS {
             let coverage = if is.material.alpha_mode == AlphaMode::Blend { s.alpha.clamp(0.0, 1.0) } else { 1.0 };
             if coverage > 0.0 {
-                sum += self.shade_surface(&is, &s, depth, throughput * weight * coverage, counts) * (weight * coverage);
+                sum += self.shade_surface(&is, &s, depth, throughput * weight * coverage, cone, counts)
+                    * (weight * coverage);
             }
             weight *= 1.0 - coverage;
             if throughput * weight < self.settings.min_throughput {
@@ -185,6 +227,8 @@ impl<'s> WhittedTracer<'s> {
                 return sum + self.scene.scene.background * weight;
             };
             is = self.scene.intersection(&ray, &hit);
+            is.cone_width = cone.width_at(is.t);
+            cone = cone.continued(is.t, 0.0);
             s = is.evaluate();
             counts.texture_lookups += is.material.lookups_per_hit() as u64;
         }
@@ -193,13 +237,14 @@ impl<'s> WhittedTracer<'s> {
     }
 
     /// The radiance leaving the surface at `is` (evaluated as `s`) towards the viewer: emission,
-    /// direct light and the mirror and refraction paths.
+    /// direct light and the mirror and refraction paths, whose rays start with `next_cone`.
     fn shade_surface(
         &self,
         is: &Intersection<'_>,
         s: &SurfaceSample,
         depth: u32,
         throughput: f32,
+        next_cone: RayCone,
         counts: &mut RayCounts,
     ) -> Color {
         let m = is.material;
@@ -233,7 +278,7 @@ impl<'s> WhittedTracer<'s> {
                     Some(dir) => {
                         counts.refraction += 1;
                         let r = Ray::new(is.spawn_origin(dir), dir);
-                        radiance += self.trace(&r, depth + 1, throughput * w_refract, counts) * w_refract;
+                        radiance += self.trace(&r, depth + 1, throughput * w_refract, next_cone, counts) * w_refract;
                     }
                     // Schlick's F and Snell's law agree on the critical angle; should rounding ever
                     // differ, total internal reflection sends the weight to the reflected ray.
@@ -248,7 +293,7 @@ impl<'s> WhittedTracer<'s> {
                 counts.reflection += 1;
                 // A mirror ray sees what the camera would: single-sided back faces are culled.
                 let r = is.reflected_ray().culling_back_faces();
-                radiance += self.trace(&r, depth + 1, throughput * w_reflect, counts) * w_reflect;
+                radiance += self.trace(&r, depth + 1, throughput * w_reflect, next_cone, counts) * w_reflect;
             }
         }
         radiance
