@@ -688,18 +688,19 @@ mod tests {
             assert_eq!(t.level_texel(1, x, y).x, want, "level 1 ({x}, {y})");
         }
         assert_eq!(t.level_texel(2, 0, 0).x, 7.5, "level 2: the mean of 0..15");
-        // An 8-bit sRGB black/white checker: each 2 × 2 block is half white in linear light, so
-        // the level-1 texels decode to 0.5 up to 8-bit rounding (sRGB code 188 decodes to
-        // 0.5029), not to the 0.21 that averaging the codes (127.5) would give.
+        // An 8-bit sRGB checker of codes 0 and 200 (linear 0 and 0.57758): each 2 × 2 block's
+        // linear mean is 0.28879, whose nearest sRGB code is 146 (146.31), decoding to 0.28744 —
+        // not the 0.127 of averaging the codes (100), nor the 0.392 of averaging the codes as if
+        // they were linear.
         let checker: Vec<[u8; 4]> =
-            (0..16).map(|i| if (i % 4 + i / 4) % 2 == 0 { [0, 0, 0, 255] } else { [255, 255, 255, 255] }).collect();
+            (0..16).map(|i| if (i % 4 + i / 4) % 2 == 0 { [0, 0, 0, 255] } else { [200, 200, 200, 255] }).collect();
         let c = Texture::from_texels("checker", 4, 4, Texels::Srgb8(checker)).unwrap();
         for (x, y) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
             let v = c.level_texel(1, x, y);
-            assert!((v.x - 0.5).abs() < 0.004 && v.w == 1.0, "({x}, {y}): {v}");
+            assert!((v.x - 0.28879).abs() < 0.002 && v.w == 1.0, "({x}, {y}): {v}");
         }
         match &c.mips[0].texels {
-            Texels::Srgb8(t) => assert_eq!(t[0], [188, 188, 188, 255], "re-encoded as sRGB"),
+            Texels::Srgb8(t) => assert_eq!(t[0], [146, 146, 146, 255], "re-encoded as sRGB"),
             _ => panic!("the levels of an sRGB texture are stored as sRGB"),
         }
     }
