@@ -16,6 +16,14 @@ fn checker(n: usize) -> Arc<Texture> {
     Arc::new(Texture::new("checker", n, n, t).unwrap())
 }
 
+/// An `n × n` texture of white noise, uniform in [0, 1] per channel: every level of its pyramid
+/// differs from the next (a checker's levels below 0 are all ½).
+fn noise(n: usize) -> Arc<Texture> {
+    let mut rng = prtracer::Rng::new(3);
+    let t = (0..n * n).map(|_| Color::new(rng.f32(), rng.f32(), rng.f32())).collect();
+    Arc::new(Texture::new("noise", n, n, t).unwrap())
+}
+
 /// A quad with corners `c` (triangles (0, 1, 2), (0, 2, 3)) carrying uvs `uv`.
 fn quad(c: [Vec3; 4], uv: [Vec2; 4], material: u32) -> Mesh {
     let mut m = Mesh::new("quad", material);
@@ -120,13 +128,13 @@ fn magnified_textures_render_as_bilinear_bit_for_bit() {
 
 #[test]
 fn the_cone_goes_on_through_a_flat_mirror() {
-    // A 256 × 256 checker on a 4 × 4 quad at distance 8 (≈ 8.6 texels per pixel of a 32-pixel
-    // image at vfov 30°), seen head-on, and the same quad seen in a 45° mirror 4 units away,
-    // placed where the mirror maps it onto the first (a point (x, y, −8) reflects about the plane
-    // x + z = −4 to (4, y, −4 − x)). The paths have the same lengths and angles, so with the cone
-    // carried through the mirror (β = 0 is exact for a flat mirror) the images agree; a cone
-    // restarted at the mirror would read finer levels and alias.
-    let tex = checker(256);
+    // A 256 × 256 noise texture on a 4 × 4 quad at distance 8 (≈ 8.6 texels per pixel of a
+    // 32-pixel image at vfov 30°: lod ≈ 3.1), seen head-on, and the same quad seen in a 45°
+    // mirror 4 units away, placed where the mirror maps it onto the first (a point (x, y, −8)
+    // reflects about the plane x + z = −4 to (4, y, −4 − x)). The paths have the same lengths and
+    // angles, so with the cone carried through the mirror (β = 0 is exact for a flat mirror) the
+    // images agree up to rounding; a cone restarted at the mirror would read a level finer.
+    let tex = noise(256);
     let direct = [
         Vec3::new(-2.0, -2.0, -8.0),
         Vec3::new(2.0, -2.0, -8.0),
@@ -151,8 +159,9 @@ fn the_cone_goes_on_through_a_flat_mirror() {
     let b = render(&mirrored, cam, (32, 32), 1, TextureFilter::Trilinear);
     let bilinear = render(&seen, cam, (32, 32), 1, TextureFilter::Bilinear);
     let (same, aliased) = (mean_squared_error(&a, &b), mean_squared_error(&a, &bilinear));
+    eprintln!("MSE direct vs mirrored {same:.2e}, trilinear vs bilinear {aliased:.2e}");
     assert!(aliased > 0.01, "the bilinear image aliases: {aliased}");
-    assert!(same < 1e-4, "direct and mirrored differ by {same} (bilinear vs trilinear: {aliased})");
+    assert!(same < 1e-6, "direct and mirrored differ by {same} (bilinear vs trilinear: {aliased})");
 }
 
 #[test]
