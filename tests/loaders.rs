@@ -576,7 +576,11 @@ fn shared_models_load_with_their_documented_counts_and_bounds() {
                 assert_eq!((s.counts().textures, s.cameras.len()), (1, 1));
                 assert!(!s.meshes[0].uvs.is_empty() && !s.meshes[0].normals.is_empty());
             }
-            "Avocado/Avocado.gltf" => assert_eq!(s.counts().textures, 1),
+            // Base colour, metallicRoughness and normal textures; TANGENT supplied.
+            "Avocado/Avocado.gltf" => {
+                assert_eq!(s.counts().textures, 3);
+                assert!(!s.meshes[0].tangents.is_empty() && !s.meshes[0].tangents_generated);
+            }
             "Cameras/Cameras.gltf" => {
                 assert_eq!(s.cameras.len(), 2);
                 assert!(matches!(s.cameras[1].projection, prtracer::Projection::Orthographic { xmag: 1.0, ymag: 1.0 }));
@@ -638,9 +642,26 @@ fn obj_material_on_faces_with_and_without_vt_gets_a_texture_less_variant() {
     assert!(src[plain as usize].ends_with("; variant for meshes without texture coordinates (vt): map_Kd dropped"));
 }
 
+/// A 2×1 RGB PNG of a tangent-space normal map (both texels (128, 128, 255): straight up).
+fn flat_normal_png() -> Vec<u8> {
+    png_rgb(2, 1, |_, _| [128, 128, 255])
+}
+
+/// A `w`×`h` RGB PNG with texel (x, y) = `f(x, y)` (y = 0 the top row).
+fn png_rgb(w: u32, h: u32, f: impl Fn(u32, u32) -> [u8; 3]) -> Vec<u8> {
+    let img = image::RgbImage::from_fn(w, h, |x, y| image::Rgb(f(x, y)));
+    let mut bytes = Vec::new();
+    image::DynamicImage::ImageRgb8(img)
+        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .unwrap();
+    bytes
+}
+
 #[test]
-fn obj_bump_maps_on_meshes_that_cannot_carry_them_are_reported_once() {
+fn obj_bump_maps_get_tangents_or_are_dropped_once_per_material() {
     let dir = scratch("obj-bump");
+    std::fs::write(dir.join("bricks.png"), flat_normal_png()).unwrap();
+    std::fs::write(dir.join("n.png"), flat_normal_png()).unwrap();
     std::fs::write(dir.join("m.mtl"), "newmtl bumpy\nKd 0.5\nbump -bm 0.5 bricks.png\nnewmtl normy\nnorm n.png\n")
         .unwrap();
     let obj = "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nvn 0 0 1\nusemtl bumpy\n\
@@ -649,17 +670,23 @@ fn obj_bump_maps_on_meshes_that_cannot_carry_them_are_reported_once() {
     std::fs::write(dir.join("bump.obj"), obj).unwrap();
     let l = load_ok(&dir.join("bump.obj"));
     let w = &l.report.warnings;
-    assert_eq!(warnings_about(&l, "normal maps ignored").len(), 1, "{w:?}");
-    assert!(w.contains(&"2 × normal maps ignored (first: material 'bumpy')".to_string()), "{w:?}");
-    let bumpy = warnings_about(&l, "could not apply to mesh");
-    assert_eq!(bumpy.len(), 2, "{w:?}");
-    assert!(bumpy[0].starts_with("material 'bumpy': bump map 'bricks.png'") && bumpy[0].contains("'no_vn'"));
-    assert!(bumpy[0].ends_with("it has no normals (vn) to generate tangents from"), "{}", bumpy[0]);
-    assert!(bumpy[1].starts_with("material 'normy': bump map 'n.png'") && bumpy[1].contains("'bare'"));
+    // `full` has vn and vt: MikkTSpace tangents (u along +x: t = +x, w = +1) and the map, -bm 0.5.
+    let full = mesh(&l.scene, "full");
+    assert!(full.tangents_generated, "{w:?}");
+    assert!((full.tangents[0] - glam::Vec4::new(1.0, 0.0, 0.0, 1.0)).length() < 1e-6, "{}", full.tangents[0]);
+    let normal = l.scene.materials[full.material as usize].maps.normal.as_ref().expect("the normal map");
+    assert_eq!((normal.slot.texture.name.as_str(), normal.scale), ("bricks.png", 0.5));
+    let dropped = warnings_about(&l, "dropped on mesh");
+    assert_eq!(dropped.len(), 2, "{w:?}");
+    assert!(dropped[0].starts_with("material 'bumpy': bump map 'bricks.png'") && dropped[0].contains("'no_vn'"));
+    assert!(dropped[0].ends_with("it has no normals (vn) to generate MikkTSpace tangents from"), "{}", dropped[0]);
+    assert!(dropped[1].starts_with("material 'normy': bump map 'n.png'") && dropped[1].contains("'bare'"));
+    assert!(dropped[1].contains("no texture coordinates (vt)"), "{}", dropped[1]);
     // The variants: bumpy as written and for meshes without vn, normy only as the variant.
     assert_eq!(l.scene.materials.len(), 3, "{:?}", l.report.material_sources);
     assert_eq!(mesh(&l.scene, "no_vn").material, mesh(&l.scene, "no_vn_either").material);
     assert_ne!(mesh(&l.scene, "no_vn").material, mesh(&l.scene, "full").material);
+    assert!(l.scene.materials[mesh(&l.scene, "no_vn").material as usize].maps.normal.is_none());
 }
 
 #[test]
@@ -713,23 +740,31 @@ fn gltf_material_on_primitives_with_and_without_its_texcoord_gets_a_texture_less
     );
     let w = warnings_about(&l, "material 0 'tex'");
     assert_eq!(w.len(), 1, "{:?}", l.report.warnings);
-    assert!(w[0].contains("mesh 'quad/1'") && w[0].contains("no TEXCOORD_0"), "{}", w[0]);
+    assert!(w[0].contains("baseColorTexture 'image 0' dropped on mesh 'quad/1'") && w[0].contains("no TEXCOORD_0"));
     // tex1 reads TEXCOORD_1, which quad/3 lacks though it has TEXCOORD_0.
     assert!(s.materials[m("quad/3") as usize].base_color_texture.is_none());
     let w = warnings_about(&l, "material 1 'tex1'");
     assert!(w.len() == 1 && w[0].contains("mesh 'quad/3'") && w[0].contains("no TEXCOORD_1"), "{w:?}");
-    // bumpy: no primitive has NORMAL or TANGENT; the one without TEXCOORD_0 shares the variant.
-    assert_eq!(m("quad/4"), m("quad/5"));
-    assert!(l.report.warnings.contains(&"normal maps ignored: material 2 'bumpy'".to_string()));
+    // bumpy: no primitive has NORMAL or TANGENT (so no tangents can be generated); quad/4 lacks
+    // the frame, quad/5 also the uv set: two variants without the normal map, one warning each.
+    assert_ne!(m("quad/4"), m("quad/5"));
+    assert!(s.materials[m("quad/4") as usize].maps.normal.is_none());
+    assert!(s.materials[m("quad/5") as usize].maps.normal.is_none());
     let w = warnings_about(&l, "material 2 'bumpy':");
-    assert!(w.len() == 1 && w[0].contains("normalTexture could not apply to mesh 'quad/4'"), "{w:?}");
+    assert_eq!(w.len(), 2, "{w:?}");
+    assert!(w[0].contains("normalTexture 'image 0' dropped on mesh 'quad/4'"), "{}", w[0]);
     assert!(w[0].contains("no TANGENT, and no NORMAL to generate"), "{}", w[0]);
-    // One info line per scene material: tex, its variant, tex1's variant, bumpy's variant.
-    assert_eq!(s.materials.len(), 4);
+    assert!(w[1].contains("mesh 'quad/5'") && w[1].contains("no TEXCOORD_0"), "{}", w[1]);
+    // One info line per scene material: tex, its variant, tex1's variant, bumpy's two variants.
+    assert_eq!(s.materials.len(), 5);
     let src = &l.report.material_sources;
-    assert_eq!(src.len(), 4);
-    assert!(src[m("quad/1") as usize].ends_with("; variant for meshes without TEXCOORD_0: base colour texture dropped"));
-    assert!(src[m("quad/4") as usize].contains("normalTexture could not apply"), "{}", src[m("quad/4") as usize]);
+    assert_eq!(src.len(), 5);
+    assert!(src[m("quad/1") as usize].ends_with("; variant for meshes without TEXCOORD_0: baseColorTexture dropped"));
+    assert!(
+        src[m("quad/4") as usize].ends_with("without TANGENT or NORMAL: normalTexture dropped"),
+        "{}",
+        src[m("quad/4") as usize]
+    );
 }
 
 #[test]

@@ -26,14 +26,21 @@ pub fn run(args: &InfoArgs) -> Result<()> {
     out!("meshes: {}", c.meshes);
     for m in &scene.meshes {
         let mat = scene.materials.get(m.material as usize).map_or("?", |m| m.name.as_str());
+        let tangents = match (m.tangents.is_empty(), m.tangents_generated) {
+            (true, _) => "no",
+            (false, true) => "generated (MikkTSpace)",
+            (false, false) => "supplied",
+        };
         out!(
-            "  {:<28} {:>9} triangles {:>9} vertices, normals: {}, uvs: {}, tangents: {}, material: {mat}",
+            "  {:<28} {:>9} triangles {:>9} vertices, normals: {}, uv0: {}, uv1: {}, colours: {}, tangents: {tangents}, \
+             material: {mat}",
             m.name,
             m.triangle_count(),
             m.positions.len(),
             if m.normals.is_empty() { "no (flat)" } else { "yes" },
             if m.uvs.is_empty() { "no" } else { "yes" },
-            if m.tangents.is_empty() { "no" } else { "yes" },
+            if m.uvs1.is_empty() { "no" } else { "yes" },
+            if m.colors.is_empty() { "no" } else { "yes" },
         );
     }
     out!("materials: {}", c.materials);
@@ -42,15 +49,22 @@ pub fn run(args: &InfoArgs) -> Result<()> {
             prtracer::Brdf::BlinnPhong(b) => format!("blinn-phong (specular {}, exponent {})", b.specular, b.shininess),
             other => other.name().to_string(),
         };
+        let alpha = match m.alpha_mode {
+            prtracer::material::AlphaMode::Opaque => "opaque".to_string(),
+            prtracer::material::AlphaMode::Mask { cutoff } => format!("alpha {} MASK (cutoff {cutoff})", m.alpha),
+            prtracer::material::AlphaMode::Blend => format!("alpha {} BLEND", m.alpha),
+        };
         out!(
-            "  {:<28} {brdf}, base {}{}, reflect {}, transmit {} (ior {}), emission {}",
+            "  {:<28} {brdf}{}, base {}{}, reflect {}, transmit {} (ior {}), emission {}, {alpha}, {}",
             m.name,
+            if m.unlit { " (unlit: emits its base colour)" } else { "" },
             m.base_color,
             m.base_color_texture.as_ref().map(|t| format!(" × texture {}", t.texture.name)).unwrap_or_default(),
             m.reflectivity,
             m.transparency,
             m.ior,
-            m.emission
+            m.emission,
+            if m.double_sided { "double-sided" } else { "single-sided" },
         );
         for (slot, texture, what) in m.texture_slots() {
             out!("  {:<28} {slot}: {texture} ({what})", "");

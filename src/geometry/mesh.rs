@@ -26,6 +26,8 @@ pub struct Mesh {
     /// Tangents `xyz` with handedness `w` (glTF's convention: bitangent = `w·(normal × tangent)`),
     /// or empty.
     pub tangents: Vec<Vec4>,
+    /// True when the tangents were generated on load (MikkTSpace) rather than read from the file.
+    pub tangents_generated: bool,
     /// Triangles as vertex indices.
     pub indices: Vec<[u32; 3]>,
     /// Index into [`Scene::materials`](crate::Scene::materials).
@@ -54,6 +56,7 @@ impl Mesh {
             uvs1: Vec::new(),
             colors: Vec::new(),
             tangents: Vec::new(),
+            tangents_generated: false,
             indices: Vec::new(),
             material,
             transform: Affine3A::IDENTITY,

@@ -210,3 +210,26 @@ pub(super) fn read_indices(acc: &Accessor<'_>, buffers: &[Vec<u8>], vertex_count
     }
     Ok(indices)
 }
+
+/// Reads a `COLOR_n` accessor as linear RGBA: VEC3 (alpha 1) or VEC4 of float or normalized
+/// u8/u16 (glTF 2.0 §3.7.2.1). Non-finite components become 1.
+pub(super) fn read_colors(acc: &Accessor<'_>, buffers: &[Vec<u8>]) -> Result<Vec<glam::Vec4>, String> {
+    let what = "COLOR_0";
+    let dims = acc.dimensions();
+    if !matches!(dims, Dimensions::Vec3 | Dimensions::Vec4) {
+        return Err(format!("accessor {} ({what}) is {dims:?}, expected Vec3 or Vec4", acc.index()));
+    }
+    if acc.data_type() != DataType::F32 && !acc.normalized() {
+        return Err(format!(
+            "accessor {} ({what}) has {} components that are not normalized (glTF requires normalized integer colours)",
+            acc.index(),
+            type_name(acc.data_type())
+        ));
+    }
+    let v = read_floats(acc, buffers, what, dims, &[DataType::F32, DataType::U8, DataType::U16])?;
+    let n = dims.multiplicity();
+    let fix = |c: f32| if c.is_finite() { c } else { 1.0 };
+    Ok(v.chunks_exact(n)
+        .map(|c| glam::Vec4::new(fix(c[0]), fix(c[1]), fix(c[2]), if n == 4 { fix(c[3]) } else { 1.0 }))
+        .collect())
+}

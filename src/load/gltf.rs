@@ -3,11 +3,12 @@
 //! The gltf crate parses and validates the JSON; buffers, images and accessors are read here
 //! (see `accessor.rs` for why). What is used: the default scene (or `--scene-index`), its node
 //! hierarchy (TRS with normalized quaternions, or matrices), every triangle primitive (lists,
-//! strips, fans; points and lines are skipped with a warning), positions, normals, the base
-//! colour texture's uv set and tangents; materials (see `material_map.rs`: made per primitive, so
-//! a primitive without the `TEXCOORD_n` its base colour texture reads gets a variant of the
-//! material without the texture); perspective and orthographic cameras; KHR_lights_punctual
-//! lights.
+//! strips, fans; points and lines are skipped with a warning), positions, normals, `TEXCOORD_0`,
+//! `TEXCOORD_1` (when a texture slot of the material reads it), `COLOR_0` and tangents (generated
+//! with MikkTSpace when a normal map needs them); materials with every texture as a slot of its
+//! own `texCoord` and KHR_texture_transform (see `material_map.rs`: made per primitive, so a
+//! primitive without a uv set a slot reads gets a variant of the material without that slot);
+//! perspective and orthographic cameras; KHR_lights_punctual lights.
 //!
 //! Units: KHR_lights_punctual gives point and spot intensities in candela (lm/sr) and
 //! directional illuminance in lux (lm/m²). The renderer works in radiometric units, so they are
@@ -16,21 +17,24 @@
 //! after multiplying by the light's linear colour.
 //!
 //! UVs: glTF puts the texture origin at the top left, the renderer (like OBJ) at the bottom
-//! left, so `v` is flipped on load (`v' = 1 − v`), after KHR_texture_transform is applied.
+//! left, so `v` is flipped on load (`v' = 1 − v`); each slot's KHR_texture_transform is applied
+//! per hit in the flipped convention ([`UvTransform::gltf`]).
 
-use super::accessor::{read_floats, read_indices, view_bytes};
+use super::accessor::{read_colors, read_floats, read_indices, view_bytes};
 use super::limits::LoadLimits;
-use super::material_map::{FileMaterial, GltfMaterial, MaterialParams, MaterialSource, SceneMaterials};
+use super::material_map::{
+    FileMaterial, GltfMaterial, MaterialParams, MaterialSource, SceneMaterials, SpecularGlossiness,
+};
 use super::options::LoadOptions;
 use super::report::{LoadReport, Loaded, WarningCounter};
 use super::resolve::{read_referenced_file, AssetResolver};
-use super::texture::{channel_means, to_texture, TexelSpace};
+use super::texture::{to_texture, TexelSpace};
 use crate::camera::{Camera, Projection};
 use crate::color::Color;
 use crate::error::{Error, Result};
 use crate::geometry::Mesh;
 use crate::light::{DirectionalLight, Light, SpotLight};
-use crate::material::{Material, Texture, WrapMode};
+use crate::material::{AlphaMode, Material, NormalMap, OcclusionMap, Texture, TextureSlot, UvTransform, WrapMode};
 use crate::scene::Scene;
 use ::gltf::accessor::{DataType, Dimensions};
 use ::gltf::mesh::{Mode, Semantic};
@@ -56,7 +60,6 @@ pub const SUPPORTED_EXTENSIONS: &[&str] = &[
 /// The luminous efficacy that defines the candela, lm/W.
 pub const LUMENS_PER_WATT: f32 = 683.0;
 
-const FLOAT_ATTRIBUTE: &[DataType] = &[DataType::F32];
 /// POSITION: float, or any 8/16-bit integer with KHR_mesh_quantization.
 const POSITION_TYPES: &[DataType] = &[DataType::F32, DataType::I8, DataType::U8, DataType::I16, DataType::U16];
 /// NORMAL and TANGENT: float, or normalized i8/i16 with KHR_mesh_quantization.
@@ -241,7 +244,7 @@ struct Loader<'a> {
     limits: LoadLimits,
     buffers: Vec<Vec<u8>>,
     images: HashMap<usize, Arc<DynamicImage>>,
-    textures: HashMap<(usize, u8, u8), Arc<Texture>>,
+    textures: HashMap<(usize, u8, u8, TexelSpace), Arc<Texture>>,
     /// Each glTF material's data (textures loaded), made once whatever its primitives have.
     materials: HashMap<usize, (FileMaterial, GltfMaterialUse)>,
     /// Scene materials per (glTF material, what its primitive lacks of what it uses).
@@ -257,28 +260,31 @@ struct Loader<'a> {
     instanced_triangles: u64,
 }
 
-/// What a primitive needs to know of its material: which uv set the base colour texture reads
-/// and its KHR_texture_transform.
+/// What a primitive needs to know of its material before its attributes are read.
 #[derive(Clone, Copy, Debug, Default)]
 struct GltfMaterialUse {
-    tex_coord: u32,
-    transform: Option<UvTransform>,
+    /// A texture slot reads `TEXCOORD_1` (which is read only then).
+    reads_set1: bool,
 }
 
-/// KHR_texture_transform: `uv' = T·R·S·uv` (the extension's spec, "Overview").
-#[derive(Clone, Copy, Debug)]
-struct UvTransform {
-    offset: Vec2,
-    rotation: f32,
-    scale: Vec2,
+/// A KHR_texture_transform as the file gives it: offset, rotation, scale, texCoord override.
+type TransformSpec = (Vec2, f32, Vec2, Option<u32>);
+
+/// KHR_texture_transform from its JSON (for normalTexture and occlusionTexture, whose
+/// extension the gltf crate leaves unparsed), with the extension's defaults.
+fn transform_from_json(v: &::gltf::json::Value) -> TransformSpec {
+    let pair = |key: &str, default: Vec2| {
+        let a = v.get(key).and_then(|a| a.as_array()).filter(|a| a.len() == 2);
+        a.and_then(|a| Some(Vec2::new(a[0].as_f64()? as f32, a[1].as_f64()? as f32))).unwrap_or(default)
+    };
+    let rotation = v.get("rotation").and_then(|r| r.as_f64()).unwrap_or(0.0) as f32;
+    let tex_coord = v.get("texCoord").and_then(|t| t.as_u64()).map(|t| t.min(u32::MAX as u64) as u32);
+    (pair("offset", Vec2::ZERO), rotation, pair("scale", Vec2::ONE), tex_coord)
 }
 
-impl UvTransform {
-    fn apply(&self, uv: Vec2) -> Vec2 {
-        let (s, c) = self.rotation.sin_cos();
-        let p = uv * self.scale;
-        Vec2::new(c * p.x + s * p.y, -s * p.x + c * p.y) + self.offset
-    }
+/// A textureInfo's transform.
+fn info_transform(info: &::gltf::texture::Info) -> Option<TransformSpec> {
+    info.texture_transform().map(|t| (Vec2::from(t.offset()), t.rotation(), Vec2::from(t.scale()), t.tex_coord()))
 }
 
 impl Loader<'_> {
@@ -427,26 +433,39 @@ impl Loader<'_> {
                     .map(|v| if v.is_finite() { v } else { Vec3::ZERO })
                     .collect();
             }
-            if let Some(acc) = prim.get(&Semantic::TexCoords(usage.tex_coord)) {
-                let v = read_floats(&acc, &self.buffers, "TEXCOORD", Dimensions::Vec2, TEXCOORD_TYPES).map_err(err)?;
-                same_count(v.len() / 2, "TEXCOORD")?;
-                out.uvs = v
-                    .chunks_exact(2)
+            let uvs = |set: u32, loader: &Self| -> Result<Vec<Vec2>, String> {
+                let Some(acc) = prim.get(&Semantic::TexCoords(set)) else { return Ok(Vec::new()) };
+                let attr = format!("TEXCOORD_{set}");
+                let v = read_floats(&acc, &loader.buffers, &attr, Dimensions::Vec2, TEXCOORD_TYPES).map_err(err)?;
+                same_count(v.len() / 2, &attr)?;
+                Ok(v.chunks_exact(2)
                     .map(Vec2::from_slice)
-                    .map(|uv| usage.transform.map_or(uv, |t| t.apply(uv)))
                     .map(|uv| if uv.is_finite() { Vec2::new(uv.x, 1.0 - uv.y) } else { Vec2::ZERO })
-                    .collect();
+                    .collect())
+            };
+            out.uvs = uvs(0, self)?;
+            if usage.reads_set1 {
+                out.uvs1 = uvs(1, self)?;
+            }
+            if let Some(acc) = prim.get(&Semantic::Colors(0)) {
+                out.colors = read_colors(&acc, &self.buffers).map_err(err)?;
+                same_count(out.colors.len(), "COLOR_0")?;
             }
             if let Some(acc) = prim.get(&Semantic::Tangents) {
-                let v = read_floats(&acc, &self.buffers, "TANGENT", Dimensions::Vec4, DIRECTION_TYPES).map_err(err)?;
-                same_count(v.len() / 4, "TANGENT")?;
-                out.tangents = v
-                    .chunks_exact(4)
-                    .map(Vec4::from_slice)
-                    .map(|t| if t.is_finite() { t } else { Vec4::ZERO })
-                    .collect();
+                if out.normals.is_empty() {
+                    // glTF 2.0 §3.7.2.1: without normals, supplied tangents must be ignored.
+                    self.counter.add("TANGENT without NORMAL ignored (glTF 2.0 §3.7.2.1)", || what.clone());
+                } else {
+                    let v =
+                        read_floats(&acc, &self.buffers, "TANGENT", Dimensions::Vec4, DIRECTION_TYPES).map_err(err)?;
+                    same_count(v.len() / 4, "TANGENT")?;
+                    out.tangents = v
+                        .chunks_exact(4)
+                        .map(Vec4::from_slice)
+                        .map(|t| if t.is_finite() { t } else { Vec4::ZERO })
+                        .collect();
+                }
             }
-            let _ = FLOAT_ATTRIBUTE;
             let indices: Vec<u32> = match prim.indices() {
                 Some(acc) => read_indices(&acc, &self.buffers, n).map_err(err)?,
                 None => (0..n as u32).collect(),
@@ -476,7 +495,7 @@ impl Loader<'_> {
                 continue;
             }
             out.validate().map_err(err)?;
-            out.material = self.scene_material(material.index(), &out);
+            out.material = self.scene_material(material.index(), &mut out);
             self.scene.meshes.push(out);
         }
         Ok(())
@@ -506,8 +525,8 @@ impl Loader<'_> {
         Ok(img)
     }
 
-    /// A colour texture (sRGB → linear) with the sampler's wrap modes.
-    fn color_texture(&mut self, tex: &::gltf::Texture) -> Result<Arc<Texture>, String> {
+    /// A texture with the sampler's wrap modes, read as colour (sRGB → linear) or data.
+    fn texture(&mut self, tex: &::gltf::Texture, space: TexelSpace) -> Result<Arc<Texture>, String> {
         let wrap = |m: ::gltf::texture::WrappingMode| match m {
             ::gltf::texture::WrappingMode::ClampToEdge => WrapMode::ClampToEdge,
             ::gltf::texture::WrappingMode::MirroredRepeat => WrapMode::MirroredRepeat,
@@ -516,22 +535,60 @@ impl Loader<'_> {
         let sampler = tex.sampler();
         let image = tex.source();
         let (wrap_u, wrap_v) = (wrap(sampler.wrap_s()), wrap(sampler.wrap_t()));
-        let key = (image.index(), wrap_u as u8, wrap_v as u8);
+        let key = (image.index(), wrap_u as u8, wrap_v as u8, space);
         if let Some(t) = self.textures.get(&key) {
             return Ok(t.clone());
         }
         let img = self.image(&image)?;
         let name = image.name().map_or_else(|| format!("image {}", image.index()), str::to_string);
-        let mut t = to_texture(&name, &img, TexelSpace::Color);
+        let mut t = to_texture(&name, &img, space);
         (t.wrap_u, t.wrap_v) = (wrap_u, wrap_v);
         let t = Arc::new(t);
         self.textures.insert(key, t.clone());
         Ok(t)
     }
 
+    /// The slot of material property `property` of `what`: its texture, its `texCoord` (or its
+    /// KHR_texture_transform's override) and its transform. None, with a warning naming both,
+    /// when the set is above 1 (only `TEXCOORD_0` and `TEXCOORD_1` are read).
+    fn slot(
+        &mut self,
+        what: &str,
+        property: &str,
+        tex: &::gltf::Texture,
+        tex_coord: u32,
+        transform: Option<TransformSpec>,
+        space: TexelSpace,
+    ) -> Result<Option<TextureSlot>, String> {
+        let set = transform.and_then(|t| t.3).unwrap_or(tex_coord);
+        if set > 1 {
+            self.counter.add("texture slots reading TEXCOORD_2 or above ignored (only sets 0 and 1 are read)", || {
+                format!("{what} {property} (texCoord {set})")
+            });
+            return Ok(None);
+        }
+        let texture = self.texture(tex, space).map_err(|e| format!("{what} {property}: {e}"))?;
+        let transform = transform.map(|(offset, rotation, scale, _)| UvTransform::gltf(offset, rotation, scale));
+        Ok(Some(TextureSlot { texture, tex_coord: set as u8, transform }))
+    }
+
+    /// [`Loader::slot`] of a textureInfo.
+    fn info_slot(
+        &mut self,
+        what: &str,
+        property: &str,
+        info: Option<::gltf::texture::Info>,
+        space: TexelSpace,
+    ) -> Result<Option<TextureSlot>, String> {
+        match info {
+            Some(info) => self.slot(what, property, &info.texture(), info.tex_coord(), info_transform(&info), space),
+            None => Ok(None),
+        }
+    }
+
     /// The scene material for `mesh`, drawn with glTF material `index` (None: no material),
     /// whose data [`Loader::material`] has prepared.
-    fn scene_material(&mut self, index: Option<usize>, mesh: &Mesh) -> u32 {
+    fn scene_material(&mut self, index: Option<usize>, mesh: &mut Mesh) -> u32 {
         let prepared = index.and_then(|i| self.materials.get(&i).map(|(file, _)| (i, file)));
         if let Some((i, file)) = prepared {
             return self.scene_materials.get(i, file, mesh, &mut self.scene, &mut self.report);
@@ -545,8 +602,8 @@ impl Loader<'_> {
         d
     }
 
-    /// Reads glTF material `m` (once per material): its data for the mapping, and which uv set
-    /// its primitives must provide.
+    /// Reads glTF material `m` (once per material): its data for the mapping, with every
+    /// texture as a slot, and whether its primitives must provide `TEXCOORD_1`.
     fn material(&mut self, m: &::gltf::Material) -> Result<GltfMaterialUse, String> {
         let Some(index) = m.index() else {
             return Ok(GltfMaterialUse::default());
@@ -557,80 +614,81 @@ impl Loader<'_> {
         let name = m.name().map_or_else(|| format!("material {index}"), str::to_string);
         let what = format!("material {index} '{name}'");
         let pbr = m.pbr_metallic_roughness();
+        let factor = Vec4::from(pbr.base_color_factor());
+        let w = what.as_str();
         let mut g = GltfMaterial {
-            base_color: Color::from(Vec4::from(pbr.base_color_factor()).truncate().to_array()),
+            base_color: Color::from(factor.truncate().to_array()),
+            alpha: factor.w,
+            base_color_texture: self.info_slot(w, "baseColorTexture", pbr.base_color_texture(), TexelSpace::Color)?,
             metallic: pbr.metallic_factor(),
             roughness: pbr.roughness_factor(),
+            metallic_roughness_texture: self.info_slot(
+                w,
+                "metallicRoughnessTexture",
+                pbr.metallic_roughness_texture(),
+                TexelSpace::Data,
+            )?,
             emissive: Color::from(m.emissive_factor()) * m.emissive_strength().unwrap_or(1.0),
+            emissive_texture: self.info_slot(w, "emissiveTexture", m.emissive_texture(), TexelSpace::Color)?,
             ior: m.ior().unwrap_or(1.5),
             unlit: m.unlit(),
             double_sided: m.double_sided(),
+            alpha_mode: match m.alpha_mode() {
+                ::gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
+                ::gltf::material::AlphaMode::Mask => AlphaMode::Mask { cutoff: m.alpha_cutoff().unwrap_or(0.5) },
+                ::gltf::material::AlphaMode::Blend => AlphaMode::Blend,
+            },
             ..GltfMaterial::default()
         };
-        let mut usage = GltfMaterialUse::default();
-        let mut base_info = pbr.base_color_texture();
-        if let Some(sg) = m.pbr_specular_glossiness() {
-            g.specular_glossiness = Some((
-                Color::from(Vec4::from(sg.diffuse_factor()).truncate().to_array()),
-                Color::from(sg.specular_factor()),
-                sg.glossiness_factor(),
-            ));
-            base_info = sg.diffuse_texture();
-        }
-        if let Some(info) = base_info {
-            let t = self.color_texture(&info.texture()).map_err(|e| format!("{what}: {e}"))?;
-            let mean = {
-                let m = t.mean();
-                Color::new(m.x, m.y, m.z)
-            };
-            g.base_color_texture_mean = Some(mean);
-            g.base_color_texture = Some(t);
-            usage.tex_coord = info.tex_coord();
-            if let Some(tt) = info.texture_transform() {
-                usage.transform = Some(UvTransform {
-                    offset: Vec2::from(tt.offset()),
-                    rotation: tt.rotation(),
-                    scale: Vec2::from(tt.scale()),
-                });
-                if let Some(set) = tt.tex_coord() {
-                    usage.tex_coord = set;
-                }
+        if let AlphaMode::Mask { cutoff } = g.alpha_mode {
+            if !cutoff.is_finite() || cutoff < 0.0 {
+                return Err(format!("{what}: alphaCutoff {cutoff} must be a non-negative number"));
             }
-        }
-        // Textures the renderer cannot sample per texel are averaged into their factors.
-        if let Some(info) = pbr.metallic_roughness_texture() {
-            let img = self.image(&info.texture().source()).map_err(|e| format!("{what}: {e}"))?;
-            let mean = channel_means(&img);
-            g.roughness *= mean[1];
-            g.metallic *= mean[2];
-            self.counter.add("metallicRoughness textures averaged into the factors", || what.clone());
-        }
-        if let Some(info) = m.emissive_texture() {
-            let t = self.color_texture(&info.texture()).map_err(|e| format!("{what}: {e}"))?;
-            let mean = {
-                let m = t.mean();
-                Color::new(m.x, m.y, m.z)
-            };
-            g.emissive *= mean;
-            self.counter.add("emissive textures averaged into the emissive factor", || what.clone());
         }
         if let Some(tr) = m.transmission() {
             g.transmission = tr.transmission_factor();
-            if let Some(info) = tr.transmission_texture() {
-                let img = self.image(&info.texture().source()).map_err(|e| format!("{what}: {e}"))?;
-                g.transmission *= channel_means(&img)[0];
+            g.transmission_texture =
+                self.info_slot(w, "transmissionTexture", tr.transmission_texture(), TexelSpace::Data)?;
+        }
+        if let Some(n) = m.normal_texture() {
+            let transform = n.extension_value("KHR_texture_transform").map(transform_from_json);
+            let slot = self.slot(w, "normalTexture", &n.texture(), n.tex_coord(), transform, TexelSpace::Data)?;
+            g.normal = slot.map(|slot| NormalMap { slot, scale: n.scale() });
+        }
+        if let Some(o) = m.occlusion_texture() {
+            let transform = o.extension_value("KHR_texture_transform").map(transform_from_json);
+            let slot = self.slot(w, "occlusionTexture", &o.texture(), o.tex_coord(), transform, TexelSpace::Data)?;
+            if slot.is_some() && !g.unlit {
+                self.counter.add(
+                    "occlusion maps loaded but not rendered (point lights only: no ambient or environment light)",
+                    || what.clone(),
+                );
             }
+            g.occlusion = slot.map(|slot| OcclusionMap { slot, strength: o.strength() });
         }
-        if let Some(normal) = m.normal_texture() {
-            self.counter.add("normal maps ignored", || what.clone());
-            g.normal_texture_tex_coord = Some(normal.tex_coord());
+        if let Some(sg) = m.pbr_specular_glossiness() {
+            g.alpha = sg.diffuse_factor()[3];
+            g.specular_glossiness = Some(SpecularGlossiness {
+                diffuse: Color::from(Vec4::from(sg.diffuse_factor()).truncate().to_array()),
+                specular: Color::from(sg.specular_factor()),
+                glossiness: sg.glossiness_factor(),
+                diffuse_texture: self.info_slot(w, "diffuseTexture", sg.diffuse_texture(), TexelSpace::Color)?,
+                specular_glossiness_texture: self.info_slot(
+                    w,
+                    "specularGlossinessTexture",
+                    sg.specular_glossiness_texture(),
+                    TexelSpace::Color,
+                )?,
+            });
         }
-        if m.alpha_mode() != ::gltf::material::AlphaMode::Opaque {
-            self.counter.add("alpha modes MASK/BLEND ignored (rendered opaque)", || what.clone());
-        }
-        g.base_color_tex_coord = usage.tex_coord;
-        let source = describe(&what, &g);
-        let file = FileMaterial { params: MaterialParams { name, source: MaterialSource::Gltf(g) }, what, source };
+        let params = MaterialParams { name, source: MaterialSource::Gltf(g) };
+        let mapped = params.mapped();
+        let usage = GltfMaterialUse { reads_set1: mapped.texture_slots().iter().any(|(_, s, _)| s.tex_coord == 1) };
+        let source = match &params.source {
+            MaterialSource::Gltf(g) => describe(&what, g),
+            MaterialSource::Mtl(_) => String::new(),
+        };
+        let file = FileMaterial { params, what, source };
         self.materials.insert(index, (file, usage));
         Ok(usage)
     }
@@ -706,8 +764,8 @@ impl Loader<'_> {
 
 fn describe(what: &str, g: &GltfMaterial) -> String {
     let mut s = format!("glTF {what}: baseColor {}", g.base_color);
-    if let Some(t) = &g.base_color_texture {
-        s += &format!(" × texture {} ({}×{})", t.name, t.width, t.height);
+    if g.alpha != 1.0 {
+        s += &format!(", alpha {}", g.alpha);
     }
     s += &format!(", metallic {}, roughness {}", g.metallic, g.roughness);
     if !g.emissive.is_black() {
@@ -722,25 +780,19 @@ fn describe(what: &str, g: &GltfMaterial) -> String {
     if g.specular_glossiness.is_some() {
         s += ", specular-glossiness";
     }
-    if g.double_sided {
-        s += ", double-sided";
+    s += match g.alpha_mode {
+        AlphaMode::Opaque => ", OPAQUE".to_string(),
+        AlphaMode::Mask { cutoff } => format!(", MASK (cutoff {cutoff})"),
+        AlphaMode::Blend => ", BLEND".to_string(),
     }
+    .as_str();
+    s += if g.double_sided { ", double-sided" } else { ", single-sided" };
     s
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn uv_transform_follows_the_extension_spec() {
-        // Rotation by 90°: (1, 0) → (cos, −sin) = (0, −1), then offset.
-        let t = UvTransform { offset: Vec2::new(0.5, 1.0), rotation: std::f32::consts::FRAC_PI_2, scale: Vec2::ONE };
-        let p = t.apply(Vec2::X);
-        assert!((p - Vec2::new(0.5, 0.0)).length() < 1e-6, "{p}");
-        let s = UvTransform { offset: Vec2::ZERO, rotation: 0.0, scale: Vec2::new(2.0, 3.0) };
-        assert_eq!(s.apply(Vec2::ONE), Vec2::new(2.0, 3.0));
-    }
 
     #[test]
     fn data_uris_and_bad_uris() {

@@ -12,9 +12,12 @@
 //!   clipping for concave), one mesh per object/group and material.
 //! - A missing `.mtl` or texture file is a warning: the affected meshes get the default material
 //!   or lose the texture. A texture that exists but does not decode is an error.
-//! - Materials are made per mesh (`Mesh::create_material`): meshes without `vt` get a variant of
-//!   a `map_Kd` material without the texture, with a warning; `bump`/`map_Bump`/`norm` are
-//!   noted as ignored, and on meshes without `vn` or `vt` as unable to apply.
+//! - Materials are made per mesh (`Mesh::create_material`) with every texture map as a slot
+//!   (`map_Kd`, `map_Ks`, `map_Ns`, `map_d`, `map_Ke`, `map_Pr`, `map_Pm`, `bump`/`map_Bump`/`norm`
+//!   as a tangent-space normal map) and its `-o`/`-s`/`-clamp`/`-imfchan`/`-bm` options: meshes
+//!   without `vt` get a variant without the maps, with a warning; normal-mapped meshes get
+//!   MikkTSpace tangents, and those without `vn` lose the normal map, with a warning.
+//! - `v x y z r g b` vertex colours multiply the base colour.
 
 use super::limits::LoadLimits;
 use super::material_map::{FileMaterial, MaterialParams, MaterialSource, MtlMaterial, SceneMaterials};
@@ -26,9 +29,9 @@ use super::triangulate::{triangulate_polygon, PolygonKind};
 use crate::color::Color;
 use crate::error::{Error, Result};
 use crate::geometry::Mesh;
-use crate::material::{Material, Texture, WrapMode};
+use crate::material::{Channel, Material, NormalMap, ScalarMap, Texture, TextureSlot, UvTransform, WrapMode};
 use crate::scene::Scene;
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec4};
 use std::cell::RefCell;
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -89,7 +92,8 @@ pub(super) fn load_obj(path: &Path, bytes: &[u8], options: &LoadOptions) -> Resu
             continue;
         };
         let mut mesh = mesh;
-        mesh.material = builder.material(model.mesh.material_id, &mesh, &mut scene, &mut report, &mut counter, path)?;
+        mesh.material =
+            builder.material(model.mesh.material_id, &mut mesh, &mut scene, &mut report, &mut counter, path)?;
         scene.meshes.push(mesh);
     }
     counter.flush_into(&mut report.warnings);
@@ -124,6 +128,16 @@ fn build_mesh(model: &tobj::Model, w: &mut WarningCounter) -> Result<Option<Mesh
             .collect();
     } else if !m.texcoords.is_empty() {
         w.add("texture coordinates on only some vertices (dropped)", || format!("object '{}'", model.name));
+    }
+    if m.vertex_color.len() == 3 * n {
+        mesh.colors = m
+            .vertex_color
+            .chunks_exact(3)
+            .map(|c| Vec4::new(c[0], c[1], c[2], 1.0))
+            .map(|c| if c.is_finite() { c } else { Vec4::ONE })
+            .collect();
+    } else if !m.vertex_color.is_empty() {
+        w.add("vertex colours on only some vertices (dropped)", || format!("object '{}'", model.name));
     }
     if m.face_arities.is_empty() {
         mesh.indices = m.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
@@ -174,7 +188,17 @@ struct MaterialBuilder<'a> {
     prepared: Vec<Option<FileMaterial>>,
     variants: SceneMaterials<usize>,
     default: Option<u32>,
-    textures: HashMap<PathBuf, Arc<Texture>>,
+    textures: HashMap<(PathBuf, TexelSpace, bool), LoadedMap>,
+}
+
+/// A texture map statement's texture as loaded, with what its checks need.
+#[derive(Clone)]
+struct LoadedMap {
+    texture: Arc<Texture>,
+    /// The image has an alpha channel.
+    has_alpha: bool,
+    /// The image has one channel (or two: grey and alpha).
+    grey: bool,
 }
 
 impl MaterialBuilder<'_> {
@@ -182,7 +206,7 @@ impl MaterialBuilder<'_> {
     fn material(
         &mut self,
         id: Option<usize>,
-        mesh: &Mesh,
+        mesh: &mut Mesh,
         scene: &mut Scene,
         report: &mut LoadReport,
         counter: &mut WarningCounter,
@@ -202,13 +226,7 @@ impl MaterialBuilder<'_> {
             None => {
                 let t = &self.materials[id];
                 let dir = self.dirs.get(id).cloned().unwrap_or_default();
-                let mut params = mtl_params(t);
-                if let Some(spec) = &t.diffuse_texture {
-                    params.map_kd = self.texture(spec, &dir, obj, report)?;
-                }
-                if params.normal_map.is_some() {
-                    counter.add("normal maps ignored", || format!("material '{}'", t.name));
-                }
+                let params = self.mtl_params(t, &dir, obj, report, counter)?;
                 FileMaterial {
                     what: format!("material '{}'", t.name),
                     source: describe_mtl(&t.name, &params),
@@ -221,18 +239,133 @@ impl MaterialBuilder<'_> {
         Ok(i)
     }
 
-    fn texture(&mut self, spec: &str, dir: &Path, obj: &Path, report: &mut LoadReport) -> Result<Option<Arc<Texture>>> {
+    /// The fields of an MTL material for the mapping, with its texture maps loaded.
+    fn mtl_params(
+        &mut self,
+        t: &tobj::Material,
+        dir: &Path,
+        obj: &Path,
+        report: &mut LoadReport,
+        counter: &mut WarningCounter,
+    ) -> Result<MtlMaterial> {
+        let mut params = mtl_scalars(t);
+        let what = format!("material '{}'", t.name);
+        let unknown = |key: &str| t.unknown_param.get(key).map(String::as_str);
+        if let Some(spec) = &t.ambient_texture {
+            counter.add("map_Ka ignored (no ambient light)", || format!("{what}: map_Ka {spec}"));
+        }
+        for key in ["disp", "decal", "refl", "map_aat"] {
+            if let Some(spec) = unknown(key) {
+                counter.add("MTL maps disp, decal, refl, map_aat ignored", || format!("{what}: {key} {spec}"));
+            }
+        }
+        let (colour, data) = (TexelSpace::Color, TexelSpace::Data);
+        let mut ctx = MapContext { dir, obj, report, counter };
+        params.map_kd = self.map("map_Kd", t.diffuse_texture.as_deref(), colour, &mut ctx)?.map(|m| m.1);
+        params.map_ks = self.map("map_Ks", t.specular_texture.as_deref(), colour, &mut ctx)?.map(|m| m.1);
+        params.map_ke = self.map("map_Ke", unknown("map_Ke"), colour, &mut ctx)?.map(|m| m.1);
+        params.map_ns = self.scalar_map("map_Ns", t.shininess_texture.as_deref(), false, &what, &mut ctx)?;
+        params.map_pr = self.scalar_map("map_Pr", unknown("map_Pr"), false, &what, &mut ctx)?;
+        params.map_pm = self.scalar_map("map_Pm", unknown("map_Pm"), false, &what, &mut ctx)?;
+        // map_d: the matte channel, i.e. alpha where the image has one, else its grey value.
+        if let Some(map) = self.scalar_map("map_d", t.dissolve_texture.as_deref(), true, &what, &mut ctx)? {
+            params.map_d_binary = is_binary(&map);
+            params.map_d = Some(map);
+        }
+        // tobj reads `bump` and `map_Bump` as the normal texture and leaves `norm` unknown.
+        let normal_spec = t.normal_texture.as_deref().or(unknown("norm"));
+        if let Some((m, slot)) = self.map("bump map", normal_spec, data, &mut ctx)? {
+            let scale = parse_map_statement(normal_spec.unwrap_or_default()).bm.unwrap_or(1.0);
+            if m.grey || is_grey(&m.texture) {
+                // A height map (one channel) is not a tangent-space normal map: its texels would
+                // read as one tilt along (1, 1, 1).
+                ctx.report.warnings.push(format!(
+                    "{what}: bump map '{}' is greyscale — a height map, which is not rendered (bump, map_Bump \
+                     and norm are read as tangent-space normal maps); ignored",
+                    m.texture.name
+                ));
+            } else if !scale.is_finite() {
+                ctx.report.warnings.push(format!("{what}: bump map -bm {scale} is not a number; 1 used"));
+                params.normal_map = Some(NormalMap { slot, scale: 1.0 });
+            } else {
+                params.normal_map = Some(NormalMap { slot, scale });
+            }
+        }
+        Ok(params)
+    }
+
+    /// A scalar map: [`MaterialBuilder::map`] read from the channel `-imfchan` names (r, g, b;
+    /// m, the matte, is alpha; l of a grey image is its R), by default R, or A when `alpha_first`
+    /// and the image has alpha.
+    fn scalar_map(
+        &mut self,
+        statement: &str,
+        spec: Option<&str>,
+        alpha_first: bool,
+        what: &str,
+        ctx: &mut MapContext,
+    ) -> Result<Option<ScalarMap>> {
+        let Some((m, slot)) = self.map(statement, spec, TexelSpace::Data, ctx)? else { return Ok(None) };
+        let channel = match parse_map_statement(spec.unwrap_or_default()).imfchan.as_deref() {
+            None if alpha_first && m.has_alpha => Channel::A,
+            None => Channel::R,
+            Some("r") => Channel::R,
+            Some("g") => Channel::G,
+            Some("b") => Channel::B,
+            Some("m") => Channel::A,
+            Some("l") if m.grey => Channel::R,
+            Some(other) => {
+                ctx.counter.add("-imfchan l (of a colour image) and z read as r", || {
+                    format!("{what}: {statement} -imfchan {other} on {}", m.texture.name)
+                });
+                Channel::R
+            }
+        };
+        Ok(Some(ScalarMap { slot, channel }))
+    }
+
+    /// Loads the texture of map statement `statement` (`spec`: its options and file name) as
+    /// `space`, with its slot (`-o`/`-s` as the transform, `-clamp on` as clamp-to-edge). None,
+    /// with a warning, when the statement names no file or the file is not found.
+    fn map(
+        &mut self,
+        statement: &str,
+        spec: Option<&str>,
+        space: TexelSpace,
+        ctx: &mut MapContext,
+    ) -> Result<Option<(LoadedMap, TextureSlot)>> {
+        let Some(spec) = spec else { return Ok(None) };
         let map = parse_map_statement(spec);
+        for option in &map.ignored {
+            ctx.counter.add("MTL texture options ignored (only -o, -s, -clamp, -imfchan and -bm are used)", || {
+                format!("{statement} {option}")
+            });
+        }
+        let Some(loaded) = self.texture(statement, &map, space, ctx)? else { return Ok(None) };
+        let transform = (map.offset.is_some() || map.scale.is_some())
+            .then(|| UvTransform::mtl(map.offset.unwrap_or(Vec2::ZERO), map.scale.unwrap_or(Vec2::ONE)));
+        let slot = TextureSlot { texture: loaded.texture.clone(), tex_coord: 0, transform };
+        Ok(Some((loaded, slot)))
+    }
+
+    fn texture(
+        &mut self,
+        statement: &str,
+        map: &MapStatement,
+        space: TexelSpace,
+        ctx: &mut MapContext,
+    ) -> Result<Option<LoadedMap>> {
+        let (dir, obj) = (ctx.dir, ctx.obj);
         if map.file.is_empty() {
-            report.warnings.push(format!("map_Kd '{spec}' names no file; texture ignored"));
+            ctx.report.warnings.push(format!("{statement} '{}' names no file; texture ignored", map.spec));
             return Ok(None);
         }
         let resolver = AssetResolver::for_asset(&dir.join("x.mtl"), self.allow_external);
         let file = match find_texture(&resolver, &map.file) {
             Ok(Some(f)) => f,
             Ok(None) => {
-                report.warnings.push(format!(
-                    "texture '{}' not found (looked in {}); the material keeps its Kd colour",
+                ctx.report.warnings.push(format!(
+                    "texture '{}' ({statement}) not found (looked in {}); the material keeps its factor",
                     map.file,
                     resolver.root().display()
                 ));
@@ -240,31 +373,61 @@ impl MaterialBuilder<'_> {
             }
             // A reference the confinement rules refuse is an error, not a missing file: the
             // user must see that the asset reaches outside its folder (README, "Untrusted assets").
-            Err(e) => return Err(Error::load(obj, format!("map_Kd {e} (in {})", dir.display()))),
+            Err(e) => return Err(Error::load(obj, format!("{statement} {e} (in {})", dir.display()))),
         };
-        if let Some(t) = self.textures.get(&file) {
+        let key = (file.clone(), space, map.clamp);
+        if let Some(t) = self.textures.get(&key) {
             return Ok(Some(t.clone()));
         }
-        let bytes = read_referenced_file(&file, None).map_err(|e| Error::load(obj, format!("map_Kd: {e}")))?;
+        let bytes = read_referenced_file(&file, None).map_err(|e| Error::load(obj, format!("{statement}: {e}")))?;
         let img = self
             .limits
             .decode_image(&bytes)
             .map_err(|e| Error::load(&file, format!("{e} (texture of {})", obj.display())))?;
         let name = file.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
-        let mut tex = to_texture(&name, &img, TexelSpace::Color);
+        let mut tex = to_texture(&name, &img, space);
         if map.clamp {
             tex.wrap_u = WrapMode::ClampToEdge;
             tex.wrap_v = WrapMode::ClampToEdge;
         }
-        let tex = Arc::new(tex);
-        self.textures.insert(file, tex.clone());
-        Ok(Some(tex))
+        let loaded = LoadedMap {
+            texture: Arc::new(tex),
+            has_alpha: img.color().has_alpha(),
+            grey: img.color().channel_count() <= 2,
+        };
+        self.textures.insert(key, loaded.clone());
+        Ok(Some(loaded))
     }
 }
 
-/// The fields of a tobj material the mapping reads, including the PBR extension's statements
-/// that tobj leaves in `unknown_param`.
-fn mtl_params(t: &tobj::Material) -> MtlMaterial {
+/// Where a material's maps are loaded from and reported to.
+struct MapContext<'a> {
+    /// The `.mtl` file's folder.
+    dir: &'a Path,
+    obj: &'a Path,
+    report: &'a mut LoadReport,
+    counter: &'a mut WarningCounter,
+}
+
+/// True when every texel of `map`'s channel is 0 or 1: a cut-out, not a partial coverage.
+fn is_binary(map: &ScalarMap) -> bool {
+    let t = &map.slot.texture;
+    (0..t.height).all(|y| (0..t.width).all(|x| matches!(map.channel.of(t.texel(x, y)), 0.0 | 1.0)))
+}
+
+/// True when every texel has R = G = B (a height map saved as RGB).
+fn is_grey(t: &Texture) -> bool {
+    (0..t.height).all(|y| {
+        (0..t.width).all(|x| {
+            let c = t.texel(x, y);
+            c.x == c.y && c.y == c.z
+        })
+    })
+}
+
+/// The scalar and colour statements of a tobj material, including the PBR extension's that tobj
+/// leaves in `unknown_param`; the maps are loaded by [`MaterialBuilder::mtl_params`].
+fn mtl_scalars(t: &tobj::Material) -> MtlMaterial {
     let c = |v: Option<[f32; 3]>| v.map(Color::from);
     let f = |key: &str| -> Option<f32> {
         t.unknown_param.get(key).and_then(|v| v.split_whitespace().next()).and_then(|v| v.parse().ok())
@@ -284,14 +447,6 @@ fn mtl_params(t: &tobj::Material) -> MtlMaterial {
         d: t.dissolve,
         tr: f("Tr"),
         illum: t.illumination_model,
-        map_kd: None,
-        // tobj reads `bump` and `map_Bump` as the normal texture and leaves `norm` unknown.
-        normal_map: t
-            .normal_texture
-            .as_deref()
-            .or_else(|| t.unknown_param.get("norm").map(String::as_str))
-            .map(|spec| parse_map_statement(spec).file)
-            .filter(|file| !file.is_empty()),
         pr: f("Pr"),
         pm: f("Pm"),
         ps: f("Ps"),
@@ -299,6 +454,7 @@ fn mtl_params(t: &tobj::Material) -> MtlMaterial {
         pcr: f("Pcr"),
         aniso: f("aniso"),
         anisor: f("anisor"),
+        ..MtlMaterial::default()
     }
 }
 
@@ -323,15 +479,37 @@ fn describe_mtl(name: &str, m: &MtlMaterial) -> String {
     field("Ps", m.ps.map(|v| v.to_string()));
     field("Pc", m.pc.map(|v| v.to_string()));
     field("aniso", m.aniso.map(|v| v.to_string()));
-    field("map_Kd", m.map_kd.as_ref().map(|t| format!("{} ({}×{})", t.name, t.width, t.height)));
+    let slot = |t: &TextureSlot| format!("{} ({}×{})", t.texture.name, t.texture.width, t.texture.height);
+    let scalar = |m: &ScalarMap| format!("{} {}", slot(&m.slot), m.channel);
+    field("map_Kd", m.map_kd.as_ref().map(slot));
+    field("map_Ks", m.map_ks.as_ref().map(slot));
+    field("map_Ke", m.map_ke.as_ref().map(slot));
+    field("map_Ns", m.map_ns.as_ref().map(scalar));
+    field("map_d", m.map_d.as_ref().map(scalar));
+    field("map_Pr", m.map_pr.as_ref().map(scalar));
+    field("map_Pm", m.map_pm.as_ref().map(scalar));
+    field("bump", m.normal_map.as_ref().map(|n| format!("{} -bm {}", slot(&n.slot), n.scale)));
     s
 }
 
-/// A parsed `map_Kd` statement: options (`-clamp on`, `-o`, `-s`, `-bm`, …) and the file name.
-#[derive(Debug, PartialEq)]
+/// A parsed texture map statement: the options the renderer uses and the file name.
+#[derive(Debug, PartialEq, Default)]
 struct MapStatement {
+    /// The statement's text after the keyword.
+    spec: String,
     file: String,
+    /// `-clamp on`.
     clamp: bool,
+    /// `-o u [v [w]]` (u, v; v defaults to 0, w is ignored).
+    offset: Option<Vec2>,
+    /// `-s u [v [w]]` (u, v; v defaults to 1, w is ignored).
+    scale: Option<Vec2>,
+    /// `-bm mult`.
+    bm: Option<f32>,
+    /// `-imfchan r|g|b|m|l|z`.
+    imfchan: Option<String>,
+    /// Options given but not used (`-blendu on`, `-mm 0 1`, …), as written.
+    ignored: Vec<String>,
 }
 
 /// Splits a texture statement into options and file name (MTL spec, "Texture map statements").
@@ -340,7 +518,7 @@ struct MapStatement {
 fn parse_map_statement(spec: &str) -> MapStatement {
     let tokens: Vec<&str> = spec.split_whitespace().collect();
     let mut i = 0;
-    let mut clamp = false;
+    let mut m = MapStatement { spec: spec.to_string(), ..Default::default() };
     while i < tokens.len() {
         let args = match tokens[i] {
             "-blendu" | "-blendv" | "-cc" | "-clamp" | "-imfchan" | "-type" | "-bm" | "-boost" | "-texres" => 1,
@@ -351,13 +529,20 @@ fn parse_map_statement(spec: &str) -> MapStatement {
             }
             _ => break,
         };
-        if tokens[i] == "-clamp" {
-            clamp = tokens.get(i + 1).is_some_and(|v| v.eq_ignore_ascii_case("on"));
+        let values = tokens.get(i + 1..(i + 1 + args).min(tokens.len())).unwrap_or_default();
+        let number = |k: usize| values.get(k).and_then(|v| v.parse::<f32>().ok());
+        match tokens[i] {
+            "-clamp" => m.clamp = values.first().is_some_and(|v| v.eq_ignore_ascii_case("on")),
+            "-o" => m.offset = number(0).map(|u| Vec2::new(u, number(1).unwrap_or(0.0))),
+            "-s" => m.scale = number(0).map(|u| Vec2::new(u, number(1).unwrap_or(1.0))),
+            "-bm" => m.bm = number(0),
+            "-imfchan" => m.imfchan = values.first().map(|v| v.to_ascii_lowercase()),
+            option => m.ignored.push(format!("{option} {}", values.join(" "))),
         }
         i += 1 + args;
     }
-    let file = tokens.get(i..).map(|t| t.join(" ")).unwrap_or_default();
-    MapStatement { file, clamp }
+    m.file = tokens.get(i..).map(|t| t.join(" ")).unwrap_or_default();
+    m
 }
 
 /// Finds a texture file named in an MTL file, within what `resolver` allows: as written
@@ -723,8 +908,25 @@ mod tests {
 
     #[test]
     fn map_statement_options_are_skipped() {
-        let m = parse_map_statement("-o 0.5 0.5 -s 2 2 1 -clamp on -bm 0.3 my texture.png");
-        assert_eq!(m, MapStatement { file: "my texture.png".into(), clamp: true });
+        let spec = "-o 0.5 0.25 -s 2 3 1 -clamp on -bm 0.3 -imfchan M -mm 0 1 my texture.png";
+        let m = parse_map_statement(spec);
+        let want = MapStatement {
+            spec: spec.into(),
+            file: "my texture.png".into(),
+            clamp: true,
+            offset: Some(Vec2::new(0.5, 0.25)),
+            scale: Some(Vec2::new(2.0, 3.0)),
+            bm: Some(0.3),
+            imfchan: Some("m".into()),
+            ignored: vec!["-mm 0 1".into()],
+        };
+        assert_eq!(m, want);
+        // One number: -o u means v = 0, -s u means v = 1.
+        let m = parse_map_statement("-o 0.5 -s 2 t.png");
+        assert_eq!(
+            (m.offset, m.scale, m.file.as_str()),
+            (Some(Vec2::new(0.5, 0.0)), Some(Vec2::new(2.0, 1.0)), "t.png")
+        );
         assert_eq!(parse_map_statement("tex.png").file, "tex.png");
         assert_eq!(parse_map_statement("-s 2 tex.png").file, "tex.png");
         assert_eq!(parse_map_statement("-clamp").file, "");

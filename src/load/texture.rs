@@ -5,7 +5,8 @@
 //! texels are sRGB-encoded by convention (glTF 2.0 §3.9.2 requires it for baseColor and emissive;
 //! MTL files carry no colour-space information and every exporter writes sRGB), so they are
 //! converted to linear with the IEC 61966-2-1 curve; float images (HDR, EXR) are already linear.
-//! Data textures (glTF metallicRoughness, transmission) are read as stored.
+//! Data textures (glTF metallicRoughness, occlusion, normal, transmission; MTL scalar and bump
+//! maps) are read as stored.
 
 use crate::texture::{srgb_to_linear, Texels, Texture};
 use glam::Vec4;
@@ -17,7 +18,6 @@ pub(crate) enum TexelSpace {
     /// sRGB-encoded colour (RGB decoded to linear; alpha linear).
     Color,
     /// Linear data, read as stored.
-    #[allow(dead_code)]
     Data,
 }
 
@@ -40,19 +40,6 @@ pub(crate) fn to_texture(name: &str, img: &DynamicImage, space: TexelSpace) -> T
     };
     // w, h > 0 and texels.len() == w·h by construction.
     Texture::from_texels(name, w, h, texels).unwrap_or_else(|| unreachable_texture(name))
-}
-
-/// The mean of each channel (R, G, B, A) of a data texture, in [0, 1].
-pub(crate) fn channel_means(img: &DynamicImage) -> [f32; 4] {
-    let rgba = img.to_rgba32f();
-    let mut sum = [0f64; 4];
-    for p in rgba.pixels() {
-        for c in 0..4 {
-            sum[c] += p[c] as f64;
-        }
-    }
-    let n = (rgba.width() as f64 * rgba.height() as f64).max(1.0);
-    sum.map(|s| (s / n) as f32)
 }
 
 #[cold]
@@ -89,8 +76,6 @@ mod tests {
         assert!((t.texel(0, 1).y - 0.21586).abs() < 1e-4, "{}", t.texel(0, 1));
         let d = to_texture("d", &img, TexelSpace::Data);
         assert!((d.texel(0, 1).y - 128.0 / 255.0).abs() < 1e-6);
-        let m = channel_means(&img);
-        assert!((m[0] - 0.5).abs() < 1e-6 && (m[3] - 1.0).abs() < 1e-6);
     }
 
     #[test]
