@@ -816,3 +816,533 @@ mod base64_shim {
         s
     }
 }
+
+/// Builds the binary buffer, buffer views and accessors of a synthetic glTF.
+#[derive(Default)]
+struct GltfData {
+    bin: Vec<u8>,
+    views: Vec<Value>,
+    accessors: Vec<Value>,
+}
+
+impl GltfData {
+    /// An accessor of `count` elements of `ty` made of `bytes` (component type `component`).
+    fn accessor(&mut self, bytes: &[u8], component: u32, normalized: bool, count: usize, ty: &str) -> usize {
+        while self.bin.len() % 4 != 0 {
+            self.bin.push(0);
+        }
+        self.views.push(serde_json::json!({"buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len()}));
+        self.bin.extend_from_slice(bytes);
+        let mut a = serde_json::json!({"bufferView": self.views.len() - 1, "componentType": component, "count": count, "type": ty});
+        if normalized {
+            a["normalized"] = Value::from(true);
+        }
+        self.accessors.push(a);
+        self.accessors.len() - 1
+    }
+
+    fn floats(&mut self, v: &[f32], ty: &str) -> usize {
+        let n = match ty {
+            "VEC2" => 2,
+            "VEC3" => 3,
+            _ => 4,
+        };
+        let bytes: Vec<u8> = v.iter().flat_map(|f| f.to_le_bytes()).collect();
+        self.accessor(&bytes, 5126, false, v.len() / n, ty)
+    }
+
+    /// The unit quad (0,0)–(1,1) in z = 0 facing +z, with glTF uvs (x, 1 − y) as TEXCOORD_0,
+    /// two triangles (0, 1, 2) and (0, 2, 3): the attributes of a primitive.
+    fn quad(&mut self) -> Value {
+        let position = self.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0, 0.0], "VEC3");
+        let normal = self.floats(&[0.0, 0.0, 1.0].repeat(4), "VEC3");
+        let uv = self.floats(&[0.0, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0], "VEC2");
+        serde_json::json!({"POSITION": position, "NORMAL": normal, "TEXCOORD_0": uv})
+    }
+
+    fn indices(&mut self) -> usize {
+        let idx: [u16; 6] = [0, 1, 2, 0, 2, 3];
+        let bytes: Vec<u8> = idx.iter().flat_map(|i| i.to_le_bytes()).collect();
+        self.accessor(&bytes, 5123, false, 6, "SCALAR")
+    }
+
+    /// A document with one node per primitive (node k at x = 2k, each its own mesh `names[k]`).
+    fn doc(&self, prims: Vec<(&str, Value)>, materials: Value, textures: Value, images: Value) -> Value {
+        let nodes: Vec<Value> = (0..prims.len())
+            .map(|k| serde_json::json!({"mesh": k, "translation": [2.0 * k as f32, 0.0, 0.0]}))
+            .collect();
+        let meshes: Vec<Value> =
+            prims.into_iter().map(|(name, p)| serde_json::json!({"name": name, "primitives": [p]})).collect();
+        serde_json::json!({
+            "asset": {"version": "2.0"},
+            "extensionsUsed": ["KHR_texture_transform", "KHR_materials_unlit"],
+            "scenes": [{"nodes": (0..nodes.len()).collect::<Vec<_>>()}],
+            "nodes": nodes,
+            "meshes": meshes,
+            "materials": materials,
+            "textures": textures,
+            "images": images,
+            "samplers": [{"magFilter": 9728, "minFilter": 9728}],
+            "bufferViews": self.views,
+            "accessors": self.accessors,
+        })
+    }
+}
+
+/// A PNG data URI of a `w`×`h` RGB image.
+fn png_uri(w: u32, h: u32, f: impl Fn(u32, u32) -> [u8; 3]) -> String {
+    format!("data:image/png;base64,{}", base64_shim::encode(&png_rgb(w, h, f)))
+}
+
+/// The 2×2 quadrant image: red top left, green top right, blue bottom left, white bottom right.
+fn quadrants(x: u32, y: u32) -> [u8; 3] {
+    [[[255, 0, 0], [0, 255, 0]], [[0, 0, 255], [255, 255, 255]]][y as usize][x as usize]
+}
+
+/// The intersection of the ray straight down −z onto the quad of node `k` at its point (x, y).
+fn hit_quad(s: &prtracer::PreparedScene, k: usize, x: f32, y: f32) -> prtracer::Intersection<'_> {
+    let ray = Ray::new(Vec3A::new(2.0 * k as f32 + x, y, 5.0), -Vec3A::Z);
+    s.intersect(&ray).unwrap_or_else(|| panic!("the ray at ({x}, {y}) misses quad {k}"))
+}
+
+fn close(a: Color, b: Color, tol: f32) -> bool {
+    (a.r - b.r).abs() < tol && (a.g - b.g).abs() < tol && (a.b - b.b).abs() < tol
+}
+
+/// sRGB → linear (IEC 61966-2-1), written out here rather than taken from the crate.
+fn srgb(byte: u8) -> f32 {
+    let c = byte as f32 / 255.0;
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+#[test]
+fn gltf_vertex_colours_multiply_the_base_colour() {
+    // VertexColorTest's design: the test half (vertex colours) must look like the pass half (the
+    // same colour from a texture). Quads: 0 u8 RGBA, 1 float RGB, 2 u16 RGB (equal to the sRGB
+    // texel (188, 64, 32) of quad 3, decoded), 3 textured, 4 u8 RGBA per-vertex gradient, 5 the
+    // gradient on an unlit material.
+    let dir = scratch("vertex-colours");
+    let mut d = GltfData::default();
+    let idx = d.indices();
+    let prim = |d: &mut GltfData, colour: Option<usize>, material: u32| {
+        let mut a = d.quad();
+        if let Some(c) = colour {
+            a["COLOR_0"] = Value::from(c);
+        }
+        serde_json::json!({"attributes": a, "indices": idx, "material": material})
+    };
+    let u8_rgba = d.accessor(&[255, 128, 0, 64].repeat(4), 5121, true, 4, "VEC4");
+    let f_rgb = d.floats(&[0.25, 0.5, 1.0].repeat(4), "VEC3");
+    let texel = [188u8, 64, 32];
+    let lin = texel.map(srgb);
+    let u16s: Vec<u8> =
+        lin.iter().flat_map(|&c| ((c * 65535.0).round() as u16).to_le_bytes()).collect::<Vec<_>>().repeat(4);
+    let u16_rgb = d.accessor(&u16s, 5123, true, 4, "VEC3");
+    // Corner colours: vertex 0 red, 2 blue, 1 and 3 green (alpha 255 except vertex 2: 0).
+    let grad = d.accessor(&[255, 0, 0, 255, 0, 255, 0, 255, 0, 0, 255, 0, 0, 255, 0, 255], 5121, true, 4, "VEC4");
+    let prims = vec![
+        ("u8", prim(&mut d, Some(u8_rgba), 0)),
+        ("float", prim(&mut d, Some(f_rgb), 0)),
+        ("u16", prim(&mut d, Some(u16_rgb), 1)),
+        ("textured", prim(&mut d, None, 2)),
+        ("gradient", prim(&mut d, Some(grad), 1)),
+        ("unlit", prim(&mut d, Some(grad), 3)),
+    ];
+    let materials = serde_json::json!([
+        {"name": "half", "pbrMetallicRoughness": {"baseColorFactor": [0.5, 1.0, 1.0, 0.5]}},
+        {"name": "white"},
+        {"name": "texture", "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}},
+        {"name": "unlit", "pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.5, 0.5, 1.0]}, "extensions": {"KHR_materials_unlit": {}}}
+    ]);
+    let doc = d.doc(
+        prims,
+        materials,
+        serde_json::json!([{"source": 0}]),
+        serde_json::json!([{"uri": png_uri(1, 1, |_, _| texel)}]),
+    );
+    let l = load_ok(&write_gltf(&dir, "colours.gltf", doc, &d.bin));
+    assert!(l.report.warnings.is_empty(), "{:?}", l.report.warnings);
+    assert_eq!(mesh(&l.scene, "u8").colors.len(), 4);
+    let s = l.scene.prepare(&AccelConfig::default()).unwrap();
+    let seen = |k: usize, x: f32, y: f32| {
+        let is = hit_quad(&s, k, x, y);
+        let p = is.point();
+        (is.material.evaluate(&p), is.material.alpha_at(&p))
+    };
+    // u8 normalized: c/255; factor (0.5, 1, 1, 0.5).
+    let (u8s, a) = seen(0, 0.5, 0.5);
+    assert!(close(u8s.base_color, Color::new(0.5, 128.0 / 255.0, 0.0), 1e-6), "{}", u8s.base_color);
+    assert!((a - 0.5 * 64.0 / 255.0).abs() < 1e-6, "{a}");
+    let (f, a) = seen(1, 0.5, 0.5);
+    assert!(close(f.base_color, Color::new(0.125, 0.5, 1.0), 1e-6) && a == 0.5, "{} {a}", f.base_color);
+    // The test half (u16 vertex colour) matches the pass half (the texture).
+    let (test, _) = seen(2, 0.5, 0.5);
+    let (pass, _) = seen(3, 0.5, 0.5);
+    assert!(close(test.base_color, Color::new(lin[0], lin[1], lin[2]), 1e-4), "{}", test.base_color);
+    assert!(close(test.base_color, pass.base_color, 1e-4), "{} vs {}", test.base_color, pass.base_color);
+    // The gradient at (0.25, 0.25) of triangle (0, 1, 2) = 0.75·vertex 0 + 0.25·vertex 2
+    // (barycentrics: p = (u + v, v) for v1 = (1, 0), v2 = (1, 1)): (0.75, 0, 0.25), alpha 0.75.
+    let (g, a) = seen(4, 0.25 + 0.0, 0.25);
+    assert!(close(g.base_color, Color::new(0.75, 0.0, 0.25), 1e-5) && (a - 0.75).abs() < 1e-5, "{} {a}", g.base_color);
+    // Unlit: base colour factor × vertex colour is emitted, nothing is lit.
+    let is = hit_quad(&s, 5, 0.25, 0.25);
+    let u = is.material.evaluate(&is.point());
+    assert!(is.material.unlit && close(u.emission, Color::new(0.375, 0.0, 0.125), 1e-5), "{}", u.emission);
+    assert_eq!(is.material.direct_weight(&u), 0.0);
+}
+
+#[test]
+fn gltf_slots_read_their_own_set_through_their_own_transform() {
+    // TextureTransformTest/MultiTest logic on one quad. TEXCOORD_1 mirrors u: uv1 = (1 − u, v).
+    // At the quad point (0.25, 0.75): glTF uv0 = (0.25, 0.25), uv1 = (0.75, 0.25).
+    // baseColorTexture, texCoord 1, offset (0.5, 0): (1.25, 0.25) → wraps to (0.25, 0.25): red
+    //   (without the transform green, through set 0 green as well).
+    // emissiveTexture, texCoord 0 overridden to 1 by the transform, rotation 90°, offset (0.5, 1):
+    //   R·(0.75, 0.25) = (c·x + s·y, −s·x + c·y) = (0.25, −0.75), + offset = (0.75, 0.25): green
+    //   (no rotation: red; rotated the other way: blue; no override, set 0: white).
+    // occlusionTexture reads TEXCOORD_2: warned and absent.
+    let dir = scratch("uv-sets");
+    let mut d = GltfData::default();
+    let idx = d.indices();
+    let mut a = d.quad();
+    a["TEXCOORD_1"] = Value::from(d.floats(&[1.0, 1.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0], "VEC2"));
+    let prim = serde_json::json!({"attributes": a, "indices": idx, "material": 0});
+    let mut b = d.quad();
+    b.as_object_mut().unwrap().remove("TEXCOORD_1");
+    let bare = serde_json::json!({"attributes": b, "indices": idx, "material": 0});
+    let materials = serde_json::json!([{
+        "name": "sets",
+        "pbrMetallicRoughness": {"baseColorTexture": {"index": 0, "texCoord": 1,
+            "extensions": {"KHR_texture_transform": {"offset": [0.5, 0.0]}}}},
+        "emissiveFactor": [1.0, 1.0, 1.0],
+        "emissiveTexture": {"index": 0, "texCoord": 0,
+            "extensions": {"KHR_texture_transform": {"texCoord": 1, "rotation": std::f32::consts::FRAC_PI_2, "offset": [0.5, 1.0]}}},
+        "occlusionTexture": {"index": 0, "texCoord": 2}
+    }]);
+    let doc = d.doc(
+        vec![("two sets", prim), ("one set", bare)],
+        materials,
+        serde_json::json!([{"source": 0, "sampler": 0}]),
+        serde_json::json!([{"uri": png_uri(2, 2, quadrants)}]),
+    );
+    let l = load_ok(&write_gltf(&dir, "sets.gltf", doc, &d.bin));
+    let w = &l.report.warnings;
+    assert!(w.iter().any(|w| w.contains("TEXCOORD_2") && w.contains("occlusionTexture (texCoord 2)")), "{w:?}");
+    assert_eq!(mesh(&l.scene, "two sets").uvs1.len(), 4);
+    let dropped: Vec<String> = warnings_about(&l, "dropped on mesh 'one set'").into_iter().cloned().collect();
+    let w = w.clone();
+    let s = l.scene.prepare(&AccelConfig::default()).unwrap();
+    let is = hit_quad(&s, 0, 0.25, 0.75);
+    assert!(is.material.maps.occlusion.is_none());
+    let e = is.material.evaluate(&is.point());
+    assert!(close(e.base_color, RED, 1e-6), "base colour {}", e.base_color);
+    assert!(close(e.emission, GREEN, 1e-6), "emission {}", e.emission);
+    // The quad without TEXCOORD_1 gets the variant without both slots, with one warning.
+    let is = hit_quad(&s, 1, 0.25, 0.75);
+    assert!(is.material.base_color_texture.is_none() && is.material.maps.emission.is_none());
+    assert_eq!(dropped.len(), 1, "{w:?}");
+    assert!(dropped[0].contains("baseColorTexture 'image 0' and emissiveTexture 'image 0'"), "{}", dropped[0]);
+}
+
+#[test]
+fn gltf_metallic_roughness_is_linear_b_and_g_at_texel_centres() {
+    // A 2×2 metallicRoughness texture (R, G, B): top left (0, 51, 255), top right (0, 255, 0),
+    // bottom left (0, 102, 153), bottom right (0, 204, 51), read as data (no sRGB decoding):
+    // metallic = 0.5 × B/255, roughness = 0.8 × G/255 (glTF 2.0 §3.9.2).
+    let dir = scratch("metal-rough");
+    let texels = [[[0, 51, 255], [0, 255, 0]], [[0, 102, 153], [0, 204, 51]]];
+    let mut d = GltfData::default();
+    let idx = d.indices();
+    let a = d.quad();
+    let prim = serde_json::json!({"attributes": a, "indices": idx, "material": 0});
+    let materials = serde_json::json!([{"name": "mr", "pbrMetallicRoughness": {
+        "metallicFactor": 0.5, "roughnessFactor": 0.8, "metallicRoughnessTexture": {"index": 0}}}]);
+    let doc = d.doc(
+        vec![("quad", prim)],
+        materials,
+        serde_json::json!([{"source": 0, "sampler": 0}]),
+        serde_json::json!([{"uri": png_uri(2, 2, |x, y| texels[y as usize][x as usize])}]),
+    );
+    let s = load_ok(&write_gltf(&dir, "mr.gltf", doc, &d.bin)).scene.prepare(&AccelConfig::default()).unwrap();
+    // Texel (x, y) (y = 0 the top row) has its centre at glTF uv (0.25 + x/2, 0.25 + y/2), i.e. at
+    // the quad point (0.25 + x/2, 0.75 − y/2).
+    for (x, y) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+        let [_, g, b] = texels[y][x];
+        let is = hit_quad(&s, 0, 0.25 + 0.5 * x as f32, 0.75 - 0.5 * y as f32);
+        let e = is.material.evaluate(&is.point());
+        assert!((e.metallic - 0.5 * b as f32 / 255.0).abs() < 1e-6, "texel ({x}, {y}): metallic {}", e.metallic);
+        assert!((e.roughness - 0.8 * g as f32 / 255.0).abs() < 1e-6, "texel ({x}, {y}): roughness {}", e.roughness);
+    }
+}
+
+#[test]
+fn gltf_normal_map_with_supplied_tangents_and_their_handedness() {
+    // A constant normal map texel (128, 160, 255): tangent-space n = (2·128/255 − 1, 2·160/255 − 1,
+    // 1) = (1, 65, 255)/255. Quads facing +z with NORMAL +z and TANGENT (1, 0, 0, w): the
+    // bitangent is w·(n × t) = w·(+y), so the shading normal is (1, 65w, 255)/|·| (glTF 2.0
+    // §3.9.3): w = +1 tilts it towards +y, w = −1 (a mirrored uv layout) towards −y.
+    let dir = scratch("normal-map");
+    let mut d = GltfData::default();
+    let idx = d.indices();
+    let mut prims = Vec::new();
+    for (name, w) in [("right-handed", 1.0f32), ("mirrored", -1.0)] {
+        let mut a = d.quad();
+        a["TANGENT"] = Value::from(d.floats(&[1.0, 0.0, 0.0, w].repeat(4), "VEC4"));
+        prims.push((name, serde_json::json!({"attributes": a, "indices": idx, "material": 0})));
+    }
+    // And one without TANGENT: MikkTSpace gives t along +u (+x), bitangent along +v (up: +y).
+    let a = d.quad();
+    prims.push(("generated", serde_json::json!({"attributes": a, "indices": idx, "material": 0})));
+    let materials = serde_json::json!([{"name": "bumpy", "normalTexture": {"index": 0}}]);
+    let doc = d.doc(
+        prims,
+        materials,
+        serde_json::json!([{"source": 0, "sampler": 0}]),
+        serde_json::json!([{"uri": png_uri(1, 1, |_, _| [128, 160, 255])}]),
+    );
+    let l = load_ok(&write_gltf(&dir, "normal.gltf", doc, &d.bin));
+    let g = mesh(&l.scene, "generated");
+    assert!(g.tangents_generated && !mesh(&l.scene, "mirrored").tangents_generated);
+    for t in &g.tangents {
+        assert!((*t - glam::Vec4::new(1.0, 0.0, 0.0, 1.0)).length() < 1e-6, "MikkTSpace tangent {t}");
+    }
+    let s = l.scene.prepare(&AccelConfig::default()).unwrap();
+    for (k, w) in [(0, 1.0f32), (1, -1.0), (2, 1.0)] {
+        let mut is = hit_quad(&s, k, 0.5, 0.5);
+        is.evaluate();
+        let want = Vec3A::new(1.0, 65.0 * w, 255.0).normalize();
+        assert!((is.shading_normal - want).length() < 1e-5, "quad {k}: {} vs {want}", is.shading_normal);
+        assert_eq!(is.geometric_normal, Vec3A::Z, "the geometric normal does not bend");
+    }
+}
+
+#[test]
+fn gltf_alpha_modes_and_sides_are_parsed() {
+    let dir = scratch("alpha");
+    let mut d = GltfData::default();
+    let idx = d.indices();
+    let names = ["opaque", "mask", "mask 0.3", "blend", "two-sided"];
+    let prims: Vec<(&str, Value)> = names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| {
+            let a = d.quad();
+            (*n, serde_json::json!({"attributes": a, "indices": idx, "material": i}))
+        })
+        .collect();
+    let materials = serde_json::json!([
+        {"name": "opaque", "pbrMetallicRoughness": {"baseColorFactor": [1, 1, 1, 0.25]}},
+        {"name": "mask", "alphaMode": "MASK"},
+        {"name": "mask 0.3", "alphaMode": "MASK", "alphaCutoff": 0.3},
+        {"name": "blend", "alphaMode": "BLEND", "pbrMetallicRoughness": {"baseColorFactor": [1, 1, 1, 0.5]}},
+        {"name": "two-sided", "doubleSided": true}
+    ]);
+    let doc = d.doc(prims, materials, serde_json::json!([]), serde_json::json!([]));
+    let l = load_ok(&write_gltf(&dir, "alpha.gltf", doc, &d.bin));
+    use prtracer::material::AlphaMode;
+    let m = |n: &str| material(&l.scene, n);
+    // OPAQUE keeps the factor (ignored by the mode); the default cutoff is 0.5 (glTF 2.0 §5.19).
+    assert_eq!((m("opaque").alpha_mode, m("opaque").alpha), (AlphaMode::Opaque, 0.25));
+    assert_eq!(m("mask").alpha_mode, AlphaMode::Mask { cutoff: 0.5 });
+    assert_eq!(m("mask 0.3").alpha_mode, AlphaMode::Mask { cutoff: 0.3 });
+    assert_eq!((m("blend").alpha_mode, m("blend").alpha), (AlphaMode::Blend, 0.5));
+    // doubleSided defaults to false.
+    assert_eq!(names.map(|n| m(n).double_sided), [false, false, false, false, true]);
+    let src = &l.report.material_sources;
+    assert!(src.iter().any(|s| s.contains("MASK (cutoff 0.3), single-sided")), "{src:?}");
+}
+
+#[test]
+fn obj_mtl_maps_options_vertex_colours_and_dissolve() {
+    let dir = scratch("mtl-maps");
+    let write = |name: &str, bytes: Vec<u8>| std::fs::write(dir.join(name), bytes).unwrap();
+    write("kd.png", png_rgb(2, 2, quadrants));
+    write("ks.png", png_rgb(1, 1, |_, _| [255, 255, 255]));
+    write("ns.png", png_rgb(1, 1, |_, _| [128, 128, 128]));
+    // Binary in R (0 or 255), partial in G.
+    write("d.png", png_rgb(2, 1, |x, _| if x == 0 { [0, 100, 0] } else { [255, 200, 0] }));
+    write("n.png", flat_normal_png());
+    write("height.png", png_rgb(2, 1, |x, _| [x as u8 * 200; 3]));
+    std::fs::write(
+        dir.join("m.mtl"),
+        "newmtl all\nKd 1 1 1\nKs 0.5 0.5 0.5\nmap_Kd -o 0.5 0 -s 2 1 kd.png\nmap_Ks -clamp on ks.png\n\
+         map_Ns ns.png\nmap_d -imfchan r d.png\nmap_Ke kd.png\nnorm -bm 0.3 n.png\nmap_Ka kd.png\n\
+         newmtl partial\nmap_d -imfchan g d.png\n\
+         newmtl pbr\nPr 0.5\nmap_Pr ns.png\nmap_Pm -imfchan g d.png\nbump height.png\n\
+         newmtl faded\nTr 0.25\n",
+    )
+    .unwrap();
+    let obj = "mtllib m.mtl\nv 0 0 0 1 0.5 0\nv 1 0 0 1 0.5 0\nv 0 1 0 0 0 1\nvt 0 0\nvt 1 0\nvt 0 1\nvn 0 0 1\n\
+               usemtl all\ng all\nf 1/1/1 2/2/1 3/3/1\nusemtl partial\ng partial\nf 1/1/1 2/2/1 3/3/1\n\
+               usemtl pbr\ng pbr\nf 1/1/1 2/2/1 3/3/1\nusemtl faded\ng faded\nf 1/1/1 2/2/1 3/3/1\n";
+    std::fs::write(dir.join("maps.obj"), obj).unwrap();
+    let l = load_ok(&dir.join("maps.obj"));
+    let w = &l.report.warnings;
+    use prtracer::material::{AlphaMode, Channel, UvTransform, WrapMode};
+    let all = material(&l.scene, "all");
+    let kd = all.base_color_texture.as_ref().unwrap();
+    // -o 0.5 0 -s 2 1: uv' = uv·(2, 1) + (0.5, 0) (MTL spec).
+    assert_eq!(kd.transform, Some(UvTransform::mtl(glam::Vec2::new(0.5, 0.0), glam::Vec2::new(2.0, 1.0))));
+    assert_eq!(kd.transform.unwrap().apply(glam::Vec2::new(0.25, 0.5)), glam::Vec2::new(1.0, 0.5));
+    assert_eq!(all.maps.specular.as_ref().map(|s| s.texture.wrap_u), Some(WrapMode::ClampToEdge));
+    // map_Ns is data: 128/255, not sRGB-decoded.
+    let ns = all.maps.shininess.as_ref().unwrap();
+    assert!((ns.slot.texture.texel(0, 0).x - 128.0 / 255.0).abs() < 1e-6);
+    assert!(all.maps.emission.is_some() && all.emission == Color::WHITE, "map_Ke without Ke multiplies 1");
+    assert_eq!(all.maps.normal.as_ref().map(|n| n.scale), Some(0.3));
+    // map_d on r (binary) with d = 1: MASK at 0.5; on g (partial): BLEND.
+    assert_eq!(all.maps.alpha.as_ref().map(|a| a.channel), Some(Channel::R));
+    assert_eq!(all.alpha_mode, AlphaMode::Mask { cutoff: 0.5 });
+    assert_eq!(material(&l.scene, "partial").alpha_mode, AlphaMode::Blend);
+    // Tr 0.25: coverage 0.75, blended; not a dielectric.
+    let faded = material(&l.scene, "faded");
+    assert_eq!((faded.alpha, faded.alpha_mode, faded.transparency), (0.75, AlphaMode::Blend, 0.0));
+    // PBR maps: roughness from R, metallic from G (-imfchan g), multiplying Pr and Pm (1).
+    let pbr = material(&l.scene, "pbr");
+    assert_eq!(pbr.maps.roughness.as_ref().map(|m| m.channel), Some(Channel::R));
+    assert_eq!(pbr.maps.metallic.as_ref().map(|m| m.channel), Some(Channel::G));
+    assert_eq!(pbr.brdf.metallic_roughness(), (1.0, 0.5));
+    // A greyscale bump map is a height map: refused with a warning; map_Ka is warned about.
+    assert!(pbr.maps.normal.is_none());
+    assert!(w.iter().any(|w| w.contains("bump map 'height.png' is greyscale")), "{w:?}");
+    assert!(w.iter().any(|w| w.contains("map_Ka ignored")), "{w:?}");
+    // Vertex colours `v x y z r g b`, alpha 1; the normal map got MikkTSpace tangents.
+    let m = mesh(&l.scene, "all");
+    assert_eq!(
+        m.colors,
+        vec![
+            glam::Vec4::new(1.0, 0.5, 0.0, 1.0),
+            glam::Vec4::new(1.0, 0.5, 0.0, 1.0),
+            glam::Vec4::new(0.0, 0.0, 1.0, 1.0)
+        ]
+    );
+    assert!(m.tangents_generated);
+}
+
+/// The evaluated inputs at the front-facing hit straight down −z at (x, y): base colour,
+/// emission, metallic, roughness, occlusion and the shading normal after the normal map.
+fn inputs_at(s: &prtracer::PreparedScene, x: f32, y: f32) -> Option<(String, [f32; 12])> {
+    let mut is = s.intersect(&Ray::new(Vec3A::new(x, y, 5.0), -Vec3A::Z))?;
+    let e = is.evaluate();
+    let n = is.shading_normal;
+    let (b, em) = (e.base_color, e.emission);
+    let v = [b.r, b.g, b.b, em.r, em.g, em.b, e.metallic, e.roughness, e.occlusion, n.x, n.y, n.z];
+    Some((is.material.name.clone(), v))
+}
+
+#[test]
+fn khronos_texture_transform_multi_test_tiles_of_a_row_match() {
+    // TextureTransformMultiTest: in each row the "UV 0" tile (TEXCOORD_0 + transform) and the
+    // "UV 1" tile (TEXCOORD_1 + transform) must look like the "Sample" tile (untransformed).
+    // Each input is evaluated at a 32×32 grid of points inside the tiles. The transformed tiles
+    // magnify another region of the texture, so the checkmark's edges fall a little apart: the
+    // inputs must agree at most points, and the normal map's tilts, averaged over 4×4 blocks
+    // (the bevels are steep), must be alike.
+    let Some(d) = shared_models() else { return };
+    let p = d.join("khronos/TextureTransformMultiTest/glTF-Binary/TextureTransformMultiTest.glb");
+    if !p.is_file() {
+        return eprintln!("note: {} is absent; skipped", p.display());
+    }
+    let scene = load_ok(&p).scene;
+    let bounds = |name: &str| {
+        let v = world_vertices(mesh(&scene, name));
+        let lo = v.iter().fold(Vec3::splat(f32::MAX), |a, b| a.min(*b));
+        let hi = v.iter().fold(Vec3::splat(f32::MIN), |a, b| a.max(*b));
+        (lo, hi)
+    };
+    let rows = ["BaseColor", "Emission", "Normal", "MetalRough", "Occlusion", "Unlit"];
+    let tiles: Vec<[(Vec3, Vec3); 3]> =
+        rows.iter().map(|r| ["UV0", "UV1", "Sample"].map(|c| bounds(&format!("{r}{c}")))).collect();
+    let s = scene.prepare(&AccelConfig::default()).unwrap();
+    let (n, block) = (32, 4);
+    for (row, tiles) in rows.iter().zip(&tiles) {
+        // Points where UV 0 and UV 1 differ, and where each differs from the sample tile.
+        let mut differ = [0usize; 3];
+        // Block sums of the normals' tilts (x, y) of UV 0, UV 1 and the sample.
+        let mut tilts = vec![[Vec2::ZERO; 3]; (n / block) * (n / block)];
+        for i in 0..n {
+            for j in 0..n {
+                let t = (Vec2::new(i as f32, j as f32) + 0.5) / n as f32 * 0.9 + Vec2::splat(0.05);
+                let at = |(lo, hi): (Vec3, Vec3)| {
+                    inputs_at(&s, lo.x + t.x * (hi.x - lo.x), lo.y + t.y * (hi.y - lo.y)).expect("the tile is hit")
+                };
+                let hits = tiles.map(at);
+                for ((name, _), col) in hits.iter().zip(["0", "1", "Sample"]) {
+                    assert!(name.starts_with(row) && name.contains(col), "{row}: the UV {col} tile hit {name}");
+                }
+                let [(_, uv0), (_, uv1), (_, sample)] = &hits;
+                let far = |a: &[f32; 12], b: &[f32; 12]| a.iter().zip(b).any(|(a, b)| (a - b).abs() > 0.05);
+                for (k, (a, b)) in [(uv0, uv1), (uv0, sample), (uv1, sample)].into_iter().enumerate() {
+                    differ[k] += far(a, b) as usize;
+                }
+                let b = &mut tilts[(j / block) * (n / block) + i / block];
+                for (k, (_, v)) in hits.iter().enumerate() {
+                    b[k] += Vec2::new(v[9], v[10]);
+                }
+            }
+        }
+        // The cosine similarity of the block tilts of UV k and the sample.
+        let similarity = [0, 1].map(|k| {
+            let (ab, aa, bb) = tilts.iter().fold((0.0, 0.0, 0.0), |(ab, aa, bb), t| {
+                (ab + t[k].dot(t[2]), aa + t[k].length_squared(), bb + t[2].length_squared())
+            });
+            if aa * bb > 0.0 {
+                ab / (aa * bb as f32).sqrt()
+            } else {
+                1.0
+            }
+        });
+        // UV 0 and UV 1 read the same texels through the same transform: (nearly) identical.
+        assert!(differ[0] * 50 <= n * n, "{row}: UV 0 and UV 1 differ at {} of {} points", differ[0], n * n);
+        for k in 0..2 {
+            if *row == "Normal" {
+                assert!(similarity[k] > 0.8, "{row}: UV {k}'s normal tilts are unlike the sample's: {}", similarity[k]);
+            } else {
+                let d = differ[1 + k];
+                assert!(d * 5 <= n * n, "{row}: the UV {k} tile differs from the sample at {d} of {} points", n * n);
+            }
+        }
+    }
+}
+
+#[test]
+fn khronos_normal_tangent_mirror_test_cells_match_the_geometry() {
+    // NormalTangentMirrorTest: in each row, the normal-mapped cells ("Normal", "V Mirror",
+    // "U Mirror", the last two with mirrored uvs and tangents of handedness −1) must shade like
+    // the real dome of the "Geometry" cell. Cell centres (from the file's vertices): x = −1.275,
+    // −0.955, −0.629, −0.291 (left panel) and 0.3, 0.62, 0.9525, 1.264 (right panel), y = 0.8,
+    // 0.4, 0, −0.4, −0.8. At 0.05 from a centre towards ±x and ±y, each cell's shading normal
+    // must tilt the same way as the dome's.
+    let Some(d) = shared_models() else { return };
+    let p = d.join("khronos/NormalTangentMirrorTest/glTF-Binary/NormalTangentMirrorTest.glb");
+    if !p.is_file() {
+        return eprintln!("note: {} is absent; skipped", p.display());
+    }
+    let s = load_ok(&p).scene.prepare(&AccelConfig::default()).unwrap();
+    let normal = |x: f32, y: f32| {
+        let mut is = s.intersect(&Ray::new(Vec3A::new(x, y, 5.0), -Vec3A::Z)).expect("the panel is hit");
+        is.evaluate();
+        is.shading_normal
+    };
+    let mut worst = 0.0f32;
+    for xs in [[-1.275, -0.955, -0.629, -0.291], [0.3, 0.62, 0.9525, 1.264]] {
+        for y in [0.8, 0.4, 0.0, -0.4, -0.8] {
+            for (dx, dy) in [(0.05, 0.0), (-0.05, 0.0), (0.0, 0.05), (0.0, -0.05)] {
+                let dome = normal(xs[0] + dx, y + dy);
+                // The dome's normal tilts away from its centre.
+                assert!((dome.x * dx + dome.y * dy) / 0.05 > 0.1, "geometry cell at ({}, {y}): {dome}", xs[0]);
+                for &x in &xs[1..] {
+                    let n = normal(x + dx, y + dy);
+                    let angle = n.dot(dome).clamp(-1.0, 1.0).acos().to_degrees();
+                    worst = worst.max(angle);
+                    assert!(angle < 12.0, "cell at ({x}, {y}) offset ({dx}, {dy}): {n} vs the dome's {dome}: {angle}°");
+                }
+            }
+        }
+    }
+    eprintln!("largest angle between a normal-mapped cell and the dome: {worst}°");
+}

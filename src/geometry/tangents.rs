@@ -25,7 +25,7 @@ pub struct TangentReport {
 /// The mesh as MikkTSpace reads it, with a tangent slot per corner.
 struct Corners<'a> {
     mesh: &'a Mesh,
-    uvs: &'a [Vec2],
+    uvs: Vec<Vec2>,
     /// Faces MikkTSpace may read (finite data); the others report 0 corners and are skipped.
     usable: Vec<bool>,
     tangents: Vec<Option<[f32; 4]>>,
@@ -75,7 +75,18 @@ impl Mesh {
     ///
     /// Errors (nothing is changed) when the mesh has no normals or no such uv set.
     pub fn generate_tangents(&mut self, uv_set: u8) -> Result<TangentReport, String> {
-        let uvs = if uv_set == 0 { &self.uvs } else { &self.uvs1 };
+        self.generate_tangents_mapped(uv_set, &|uv| uv)
+    }
+
+    /// [`Mesh::generate_tangents`] from the uv set `uv_set` mapped by `map`: the coordinates the
+    /// normal map is read at when its slot has a transform (KHR_texture_transform, MTL `-o`/`-s`),
+    /// so that the frame follows the texture's axes (a rotated normal map rotates its frame).
+    pub fn generate_tangents_mapped(
+        &mut self,
+        uv_set: u8,
+        map: &dyn Fn(Vec2) -> Vec2,
+    ) -> Result<TangentReport, String> {
+        let uvs: Vec<Vec2> = if uv_set == 0 { &self.uvs } else { &self.uvs1 }.iter().map(|&uv| map(uv)).collect();
         if self.normals.is_empty() || uvs.is_empty() {
             return Err(format!(
                 "mesh '{}': MikkTSpace tangents need normals and texture coordinates of set {uv_set}",
@@ -203,6 +214,16 @@ mod tests {
         assert_frame(&m, -Vec3::X, -1.0);
         let (t, b) = tangent_frame(Vec3::Z, m.tangents[0]).unwrap();
         assert_eq!((t, b), (-Vec3::X, Vec3::Y));
+    }
+
+    #[test]
+    fn mapped_uvs_turn_the_frame_with_them() {
+        // (u, v) → (v, −u): u' grows along +y and v' along −x, so t = +y and the bitangent
+        // n × t = z × y = −x, w = +1.
+        let mut m = quad([Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y]);
+        m.generate_tangents_mapped(0, &|uv| Vec2::new(uv.y, -uv.x)).unwrap();
+        assert_frame(&m, Vec3::Y, 1.0);
+        assert_eq!(m.uvs, vec![Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y], "the stored uvs are kept");
     }
 
     #[test]

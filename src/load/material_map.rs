@@ -879,11 +879,17 @@ impl Mesh {
     /// generation left corners without a tangent.
     pub(crate) fn prepare_for(&mut self, params: &MaterialParams) -> Option<String> {
         let material = params.mapped();
-        let set = material.maps.normal.as_ref()?.slot.tex_coord;
-        if !self.tangents.is_empty() || self.normals.is_empty() || !self.has_uv_set(set) {
+        let slot = &material.maps.normal.as_ref()?.slot;
+        if !self.tangents.is_empty() || self.normals.is_empty() || !self.has_uv_set(slot.tex_coord) {
             return None;
         }
-        let report = self.generate_tangents(set).ok()?;
+        // From the coordinates the map is read at (after its transform): glTF 2.0 §3.7.2.1 asks
+        // for the normal texture's coordinates.
+        let report = match &slot.transform {
+            Some(t) => self.generate_tangents_mapped(slot.tex_coord, &|uv| t.apply(uv)),
+            None => self.generate_tangents(slot.tex_coord),
+        }
+        .ok()?;
         self.tangents_generated = true;
         (report.without_tangent > 0).then(|| {
             format!(
