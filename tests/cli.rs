@@ -83,7 +83,7 @@ fn bad_input_fails_with_a_clear_message() {
         (&["render", "--light", "0,1,0:1,1"], "R,G,B"),
         (&["render", "--accel", "octree"], "unknown accelerator"),
         (&["render", "--intersector", "fast"], "unknown intersector"),
-        (&["render", "--aov", "albedo"], "unknown AOV"),
+        (&["render", "--aov", "roughness"], "unknown AOV"),
         (&["render", "-o", "image.bmp"], "unknown image format"),
         (&["render", "does-not-exist.obj"], "does-not-exist.obj"),
         (&["render", "scene.xyz"], "unsupported scene format"),

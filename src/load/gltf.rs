@@ -764,6 +764,9 @@ impl Loader<'_> {
 
 fn describe(what: &str, g: &GltfMaterial) -> String {
     let mut s = format!("glTF {what}: baseColor {}", g.base_color);
+    if let Some(t) = &g.base_color_texture {
+        s += &format!(" × texture {} ({}×{})", t.texture.name, t.texture.width, t.texture.height);
+    }
     if g.alpha != 1.0 {
         s += &format!(", alpha {}", g.alpha);
     }
