@@ -1287,11 +1287,11 @@ fn khronos_texture_transform_multi_test_tiles_of_a_row_match() {
         }
         // The cosine similarity of the block tilts of UV k and the sample.
         let similarity = [0, 1].map(|k| {
-            let (ab, aa, bb) = tilts.iter().fold((0.0, 0.0, 0.0), |(ab, aa, bb), t| {
+            let (ab, aa, bb) = tilts.iter().fold((0.0f32, 0.0f32, 0.0f32), |(ab, aa, bb), t| {
                 (ab + t[k].dot(t[2]), aa + t[k].length_squared(), bb + t[2].length_squared())
             });
             if aa * bb > 0.0 {
-                ab / (aa * bb as f32).sqrt()
+                ab / (aa * bb).sqrt()
             } else {
                 1.0
             }
