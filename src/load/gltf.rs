@@ -507,6 +507,17 @@ impl Loader<'_> {
             return Ok(img.clone());
         }
         let mut what = image.name().map_or_else(|| format!("image {i}"), |n| format!("image {i} '{n}'"));
+        // gltf 1.4.1's `Image::source` unwraps the mimeType of an image in a bufferView, which
+        // glTF 2.0 (§5.16) requires but a damaged file may lack.
+        let json = &self.doc.as_json().images[i];
+        if json.buffer_view.is_some() && json.mime_type.is_none() {
+            return Err(format!(
+                "{what}: it is stored in a bufferView but has no mimeType (glTF 2.0 §5.16 requires one)"
+            ));
+        }
+        if json.buffer_view.is_none() && json.uri.is_none() {
+            return Err(format!("{what}: it has neither a uri nor a bufferView"));
+        }
         if let ::gltf::image::Source::Uri { uri, .. } = image.source() {
             if !uri.starts_with("data:") {
                 what += &format!(" ({})", uri.chars().take(200).collect::<String>());
