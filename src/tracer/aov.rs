@@ -12,8 +12,8 @@ use crate::texture::TextureFilter;
 use rayon::prelude::*;
 
 /// The most surfaces an AOV ray passes through (alpha-blended or cut-out texels) before it
-/// stops; a path weight below [`MIN_WEIGHT`] stops it earlier.
-const MAX_LAYERS: u32 = 64;
+/// stops, as for the tracer's rays; a path weight below [`MIN_WEIGHT`] stops it earlier.
+const MAX_LAYERS: u32 = super::whitted::MAX_BLEND_LAYERS;
 /// The weight of what lies behind the surfaces passed so far below which the rest is left out.
 const MIN_WEIGHT: f32 = 1e-3;
 
