@@ -2,6 +2,7 @@
 
 use crate::color::Color;
 use crate::light::LightSample;
+use crate::material::ext::coat_weight;
 use crate::material::{refract, Material, ShadingFrame, SurfacePoint, SurfaceSample};
 use crate::numerics::{offset_ray_origin, orthonormal_basis};
 use crate::ray::Ray;
@@ -79,18 +80,44 @@ impl<'a> Intersection<'a> {
     /// (x, y, z) in [`Self::normal_frame`] (glTF 2.0 §3.9.3), turned to the viewer's side like the
     /// interpolated normal, then adapted by [`adapt_shading_normal`] so that the mirror direction
     /// stays above the geometric surface.
+    ///
+    /// A clearcoat (KHR_materials_clearcoat) takes its own normal: its normal map's in the same
+    /// frame, else the interpolated normal — never the base normal map ("Clearcoat") — and darkens
+    /// the emission beneath it by `1 − clearcoat·Fc(v·n_c)` ("Emission").
     #[inline]
     pub fn evaluate(&mut self) -> SurfaceSample {
-        let sample = self.material.evaluate(&self.point());
-        if let (Some(nt), Some(frame)) = (sample.normal, &self.normal_frame) {
-            let mapped = frame.to_world(nt).normalize_or_zero();
-            if mapped != Vec3A::ZERO && mapped.is_finite() {
-                // The frame is the mesh's; the shading normal was turned to the viewer with it.
-                let mapped = if frame.n.dot(self.shading_normal) < 0.0 { -mapped } else { mapped };
-                self.shading_normal = adapt_shading_normal(self.geometric_normal, self.view, mapped);
+        let mut sample = self.material.evaluate(&self.point());
+        let interpolated = self.shading_normal;
+        if let Some(n) = sample.normal.and_then(|nt| self.mapped_normal(nt, interpolated)) {
+            self.shading_normal = n;
+        }
+        if let Some(e) = &mut sample.ext {
+            if e.clearcoat > 0.0 {
+                let coat =
+                    e.clearcoat_normal_map.and_then(|nt| self.mapped_normal(nt, interpolated)).unwrap_or(interpolated);
+                if coat != self.shading_normal {
+                    e.coat_normal = Some(coat);
+                }
+                let w = coat_weight(e.clearcoat, self.view.dot(coat));
+                sample.emission *= 1.0 - w;
             }
         }
         sample
+    }
+
+    /// The tangent-space normal `nt` of a map in [`Self::normal_frame`], in world space, on the
+    /// side of the `interpolated` shading normal and adapted ([`adapt_shading_normal`]); `None`
+    /// without a frame or for a degenerate normal.
+    #[inline]
+    fn mapped_normal(&self, nt: Vec3A, interpolated: Vec3A) -> Option<Vec3A> {
+        let frame = self.normal_frame.as_ref()?;
+        let mapped = frame.to_world(nt).normalize_or_zero();
+        if mapped == Vec3A::ZERO || !mapped.is_finite() {
+            return None;
+        }
+        // The frame is the mesh's; the shading normal was turned to the viewer with it.
+        let mapped = if frame.n.dot(interpolated) < 0.0 { -mapped } else { mapped };
+        Some(adapt_shading_normal(self.geometric_normal, self.view, mapped))
     }
 
     /// The orthonormal shading frame: the shading normal, with the tangent when there is one

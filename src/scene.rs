@@ -379,8 +379,8 @@ impl PreparedScene {
                 uv_per_world_area = [r; 2];
             }
             // The longitude tangent with w = 1: the bitangent n × t points towards the north pole.
-            let normal_frame = match (&material.maps.normal, tangent) {
-                (Some(_), Some(t)) => frame(Vec3::from(outward), Vec4::from((Vec3::from(t), 1.0))),
+            let normal_frame = match (material.uses_normal_frame(), tangent) {
+                (true, Some(t)) => frame(Vec3::from(outward), Vec4::from((Vec3::from(t), 1.0))),
                 _ => None,
             };
             return Intersection {
@@ -461,7 +461,7 @@ impl PreparedScene {
             let t4 = a * w + b * u + c * v;
             let t = Vec3A::from(t4.truncate());
             tangent = Some(t).filter(|t| t.is_finite() && t.length_squared() > 0.0);
-            if material.maps.normal.is_some() {
+            if material.uses_normal_frame() {
                 // The handedness of the triangle's first vertex (glTF requires one per triangle).
                 normal_frame = frame(Vec3::from(n_mesh), t4.truncate().extend(a.w));
             }

@@ -1346,3 +1346,47 @@ fn khronos_normal_tangent_mirror_test_cells_match_the_geometry() {
     }
     eprintln!("largest angle between a normal-mapped cell and the dome: {worst}°");
 }
+
+#[test]
+fn gpu_instancing_draws_the_mesh_once_per_instance_under_the_nodes_transform() {
+    // EXT_mesh_gpu_instancing: instance i is drawn with node world × T_i·R_i·S_i. Node translation
+    // (0, 0, 5); instances: identity; T (10, 0, 0); R 90° about z (q = (0, 0, sin 45°, cos 45°)) with
+    // S 2. The triangle's vertex (1, 0, 0) lands at (1, 0, 5), (11, 0, 5) and R·(2, 0, 0) = (0, 2, 0)
+    // → (0, 2, 5).
+    let dir = scratch("instancing");
+    let f32s = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+    let h = std::f32::consts::FRAC_1_SQRT_2;
+    let mut bin = f32s(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
+    bin.extend(f32s(&[0.0, 0.0, 0.0, 10.0, 0.0, 0.0, 0.0, 0.0, 0.0]));
+    bin.extend(f32s(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, h, h]));
+    bin.extend(f32s(&[1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 2.0, 2.0, 2.0]));
+    let mut doc = triangle_doc(5126, false, 36, None);
+    doc["extensionsUsed"] = serde_json::json!(["EXT_mesh_gpu_instancing"]);
+    doc["extensionsRequired"] = serde_json::json!(["EXT_mesh_gpu_instancing"]);
+    doc["nodes"][0]["translation"] = serde_json::json!([0.0, 0.0, 5.0]);
+    doc["nodes"][0]["extensions"] =
+        serde_json::json!({"EXT_mesh_gpu_instancing": {"attributes": {"TRANSLATION": 1, "ROTATION": 2, "SCALE": 3}}});
+    for (offset, len, ty) in [(36, 36, "VEC3"), (72, 48, "VEC4"), (120, 36, "VEC3")] {
+        let view = doc["bufferViews"].as_array().unwrap().len();
+        doc["bufferViews"]
+            .as_array_mut()
+            .unwrap()
+            .push(serde_json::json!({"buffer": 0, "byteOffset": offset, "byteLength": len}));
+        doc["accessors"]
+            .as_array_mut()
+            .unwrap()
+            .push(serde_json::json!({"bufferView": view, "componentType": 5126, "count": 3, "type": ty}));
+    }
+    let p = write_gltf(&dir, "instanced.gltf", doc.clone(), &bin);
+    let s = load_ok(&p).scene;
+    assert_eq!(s.meshes.len(), 3);
+    let got: Vec<Vec3> = s.meshes.iter().map(|m| m.transform.transform_point3(Vec3::X)).collect();
+    let want = [Vec3::new(1.0, 0.0, 5.0), Vec3::new(11.0, 0.0, 5.0), Vec3::new(0.0, 2.0, 5.0)];
+    for (g, w) in got.iter().zip(want) {
+        assert!((*g - w).length() < 1e-5, "{got:?} vs {want:?}");
+    }
+    // Attributes of different counts are an error naming the node and the extension.
+    doc["accessors"][3]["count"] = Value::from(2);
+    let e = load_err(&write_gltf(&dir, "mismatched.gltf", doc, &bin));
+    assert!(e.contains("node 0: EXT_mesh_gpu_instancing") && e.contains("different counts"), "{e}");
+}

@@ -151,6 +151,60 @@ fn a_glass_slab_at_normal_incidence_passes_the_background_through() {
 }
 
 #[test]
+fn beer_lambert_through_a_slab_of_known_thickness() {
+    // The slab above (η = 1.5, z from −2 to −3: thickness 1) with KHR_materials_volume:
+    // attenuationColor c = (0.5, 0.25, 1) at attenuationDistance 2, so a path of length d inside
+    // is attenuated by c^(d/2) (Beer–Lambert). Head-on, every crossing is 1 long: c^½ =
+    // (0.70710678, 0.5, 1).
+    // - max_depth 2: one crossing: L = T²·c^½·B.
+    // - the defaults: plus the echo, reflected inside at the back and the front face (it stays in
+    //   the medium) and crossing three times: L = T²(c^½ + F²c^(3/2))·B, c^(3/2) = (0.35355339,
+    //   0.125, 1).
+    // Thin-walled (thicknessFactor 0): no medium, the plain slab's T²·B.
+    use prtracer::material::{Extensions, Volume};
+    let background = [0.2, 0.5, 0.8];
+    let (f, t) = (0.04, 0.96);
+    let (half, three_halves) = ([std::f64::consts::FRAC_1_SQRT_2, 0.5, 1.0], [0.35355339, 0.125, 1.0]);
+    for thickness in [1.0, 0.0] {
+        let mut scene = Scene::new("slab");
+        let volume = Volume {
+            thickness,
+            attenuation_distance: 2.0,
+            attenuation_color: Color::new(0.5, 0.25, 1.0),
+            ..Default::default()
+        };
+        let ext = Extensions { volume: Some(volume), ..Default::default() };
+        let glass = scene.add_material(Material { ext: Some(Box::new(ext)), ..Material::glass("glass", 1.5) });
+        let black = scene.add_material(Material::diffuse("wall", Color::BLACK));
+        scene.meshes.push(quad(-10.0, 10.0, -10.0, 10.0, -2.0, glass));
+        scene.meshes.push(quad_at(
+            [
+                Vec3::new(-10.0, -10.0, -3.0),
+                Vec3::new(-10.0, 10.0, -3.0),
+                Vec3::new(10.0, 10.0, -3.0),
+                Vec3::new(10.0, -10.0, -3.0),
+            ],
+            glass,
+        ));
+        scene.meshes.push(quad(-10.0, 10.0, -10.0, 10.0, 1.0, black));
+        scene.background = Color::new(0.2, 0.5, 0.8);
+        let scene = prepare(scene);
+        let thick = thickness > 0.0;
+        let film = render_3x3(&scene, Vec3::ZERO, -Vec3::Z, 30.0, 2);
+        let want: Vec<f64> = (0..3).map(|k| t * t * if thick { half[k] } else { 1.0 } * background[k]).collect();
+        assert_paper(film.get(1, 1), [want[0], want[1], want[2]], "volume slab, max depth 2");
+        let film = render_3x3(&scene, Vec3::ZERO, -Vec3::Z, 30.0, RenderSettings::default().max_depth);
+        let want: Vec<f64> = (0..3)
+            .map(|k| {
+                let a = if thick { half[k] + f * f * three_halves[k] } else { 1.0 + f * f };
+                t * t * a * background[k]
+            })
+            .collect();
+        assert_paper(film.get(1, 1), [want[0], want[1], want[2]], "volume slab, default depth");
+    }
+}
+
+#[test]
 fn the_blinn_phong_highlight_where_the_half_vector_is_the_normal() {
     // A plane z = −4 facing +z; the camera at (−3, 0, 0) and a point light at (3, 0, 0) see its
     // point P = (0, 0, −4) from mirror-image directions wo = (−3, 0, 4)/5, wi = (3, 0, 4)/5, so

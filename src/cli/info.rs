@@ -66,6 +66,9 @@ pub fn run(args: &InfoArgs) -> Result<()> {
             m.emission,
             if m.double_sided { "double-sided" } else { "single-sided" },
         );
+        for ext in m.describe_extensions() {
+            out!("  {:<28} {ext}", "");
+        }
         for (slot, texture, what) in m.texture_slots() {
             out!("  {:<28} {slot}: {texture} ({what})", "");
         }

@@ -21,6 +21,7 @@
 //! per hit in the flipped convention ([`UvTransform::gltf`]).
 
 use super::accessor::{read_colors, read_floats, read_indices, view_bytes};
+use super::gltf_ext::{read_extensions, TextureRef};
 use super::limits::LoadLimits;
 use super::material_map::{
     FileMaterial, GltfMaterial, MaterialParams, MaterialSource, SceneMaterials, SpecularGlossiness,
@@ -34,7 +35,9 @@ use crate::color::Color;
 use crate::error::{Error, Result};
 use crate::geometry::Mesh;
 use crate::light::{DirectionalLight, Light, SpotLight};
-use crate::material::{AlphaMode, Material, NormalMap, OcclusionMap, Texture, TextureSlot, UvTransform, WrapMode};
+use crate::material::{
+    AlphaMode, Extensions, Material, NormalMap, OcclusionMap, Texture, TextureSlot, UvTransform, WrapMode,
+};
 use crate::scene::Scene;
 use ::gltf::accessor::{DataType, Dimensions};
 use ::gltf::mesh::{Mode, Semantic};
@@ -48,13 +51,18 @@ use std::sync::Arc;
 /// The extensions whose data is used (a file may require any of these).
 pub const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_lights_punctual",
+    "KHR_materials_clearcoat",
     "KHR_materials_emissive_strength",
     "KHR_materials_ior",
     "KHR_materials_pbrSpecularGlossiness",
+    "KHR_materials_sheen",
+    "KHR_materials_specular",
     "KHR_materials_transmission",
     "KHR_materials_unlit",
+    "KHR_materials_volume",
     "KHR_mesh_quantization",
     "KHR_texture_transform",
+    "EXT_mesh_gpu_instancing",
 ];
 
 /// The luminous efficacy that defines the candela, lm/W.
@@ -332,7 +340,35 @@ impl Loader<'_> {
             }
             let node_name = node.name().map_or_else(|| format!("node {i}"), |n| format!("node {i} '{n}'"));
             if let Some(mesh) = node.mesh() {
-                self.add_mesh(&mesh, world, &node_name)?;
+                let first = self.scene.meshes.len();
+                match self.instance_transforms(&node)? {
+                    None => self.add_mesh(&mesh, world, &node_name)?,
+                    Some(instances) => {
+                        // The mesh is read once, for the first instance, and its primitives are
+                        // copied for the others with their own transform (`world · instance`).
+                        let (head, rest) = instances.split_first().unwrap_or((&Mat4::IDENTITY, &[]));
+                        self.add_mesh(&mesh, world * *head, &format!("{node_name} instance 0"))?;
+                        let added: Vec<Mesh> = self.scene.meshes[first..].to_vec();
+                        let triangles: u64 = added.iter().map(|m| m.indices.len() as u64).sum();
+                        for (k, t) in rest.iter().enumerate() {
+                            let m = world * *t;
+                            if !m.is_finite() {
+                                return Err(format!(
+                                    "{node_name}: EXT_mesh_gpu_instancing instance {} is not finite",
+                                    k + 1
+                                ));
+                            }
+                            self.instanced_triangles = self.instanced_triangles.saturating_add(triangles);
+                            self.limits.check_triangles(self.instanced_triangles).map_err(|e| {
+                                format!("{node_name}: {e} (counting every EXT_mesh_gpu_instancing instance)")
+                            })?;
+                            for mut copy in added.iter().cloned() {
+                                copy.transform = Affine3A::from_mat4(m);
+                                self.scene.meshes.push(copy);
+                            }
+                        }
+                    }
+                }
             }
             if let Some(cam) = node.camera() {
                 self.add_camera(&cam, world, &node_name, order);
@@ -353,6 +389,53 @@ impl Loader<'_> {
             self.report.warnings.push(format!("{} animation(s) ignored", self.doc.animations().len()));
         }
         Ok(())
+    }
+
+    /// EXT_mesh_gpu_instancing: the node's instance transforms T·R·S (each attribute optional,
+    /// all of one count; rotations are unit quaternions, float or normalized i8/i16), or `None`
+    /// when the node does not use the extension.
+    fn instance_transforms(&mut self, node: &::gltf::Node) -> Result<Option<Vec<Mat4>>, String> {
+        let Some(ext) = node.extension_value("EXT_mesh_gpu_instancing") else { return Ok(None) };
+        let what = format!("node {}: EXT_mesh_gpu_instancing", node.index());
+        let attributes = ext
+            .get("attributes")
+            .and_then(|a| a.as_object())
+            .ok_or_else(|| format!("{what} has no attributes object"))?;
+        let read = |name: &str, dims: Dimensions, types: &[DataType]| -> Result<Option<Vec<f32>>, String> {
+            let Some(v) = attributes.get(name) else { return Ok(None) };
+            let index = v.as_u64().ok_or_else(|| format!("{what}.{name} must be an accessor index"))?;
+            let acc = usize::try_from(index)
+                .ok()
+                .and_then(|i| self.doc.accessors().nth(i))
+                .ok_or_else(|| format!("{what}.{name}: accessor {index} does not exist"))?;
+            read_floats(&acc, &self.buffers, name, dims, types).map(Some).map_err(|e| format!("{what}: {e}"))
+        };
+        let t = read("TRANSLATION", Dimensions::Vec3, &[DataType::F32])?;
+        let r = read("ROTATION", Dimensions::Vec4, &[DataType::F32, DataType::I8, DataType::I16])?;
+        let s = read("SCALE", Dimensions::Vec3, &[DataType::F32])?;
+        let counts =
+            [t.as_ref().map(|v| v.len() / 3), r.as_ref().map(|v| v.len() / 4), s.as_ref().map(|v| v.len() / 3)];
+        let Some(n) = counts.iter().flatten().copied().max() else {
+            return Err(format!("{what} has none of TRANSLATION, ROTATION and SCALE"));
+        };
+        if counts.iter().flatten().any(|&c| c != n) {
+            return Err(format!("{what}: TRANSLATION, ROTATION and SCALE have different counts {counts:?}"));
+        }
+        for other in attributes.keys().filter(|a| !["TRANSLATION", "ROTATION", "SCALE"].contains(&a.as_str())) {
+            self.counter.add("EXT_mesh_gpu_instancing attributes other than TRS ignored", || format!("{what}.{other}"));
+        }
+        let mut out = Vec::with_capacity(n);
+        for i in 0..n {
+            let tr = t.as_ref().map_or(Vec3::ZERO, |v| Vec3::from_slice(&v[3 * i..]));
+            let sc = s.as_ref().map_or(Vec3::ONE, |v| Vec3::from_slice(&v[3 * i..]));
+            let q = r.as_ref().map_or(Vec4::W, |v| Vec4::from_slice(&v[4 * i..]));
+            let len = q.length();
+            if !(tr.is_finite() && sc.is_finite() && len.is_finite() && len > 1e-12) {
+                return Err(format!("{what}: instance {i} has a non-finite or zero transform"));
+            }
+            out.push(Mat4::from_scale_rotation_translation(sc, Quat::from_vec4(q / len), tr));
+        }
+        Ok(Some(out))
     }
 
     /// The node's local transform: its matrix, or T·R·S with the quaternion normalized.
@@ -692,6 +775,7 @@ impl Loader<'_> {
                 )?,
             });
         }
+        g.ext = self.material_extensions(m, &what)?;
         let params = MaterialParams { name, source: MaterialSource::Gltf(g) };
         let mapped = params.mapped();
         let usage = GltfMaterialUse { reads_set1: mapped.texture_slots().iter().any(|(_, s, _)| s.tex_coord == 1) };
@@ -702,6 +786,32 @@ impl Loader<'_> {
         let file = FileMaterial { params, what, source };
         self.materials.insert(index, (file, usage));
         Ok(usage)
+    }
+
+    /// KHR_materials_specular, clearcoat, sheen and volume of `m` ([`read_extensions`]), their
+    /// textures loaded through the same cache as the core slots; notes on clamped or unused values
+    /// are warned about.
+    fn material_extensions(&mut self, m: &::gltf::Material, what: &str) -> Result<Option<Extensions>, String> {
+        let doc = self.doc;
+        let mut slot = |r: &TextureRef| -> Result<Option<TextureSlot>, String> {
+            if r.tex_coord > 1 {
+                self.counter
+                    .add("texture slots reading TEXCOORD_2 or above ignored (only sets 0 and 1 are read)", || {
+                        format!("{what} extension texture {} (texCoord {})", r.index, r.tex_coord)
+                    });
+                return Ok(None);
+            }
+            let tex = doc.textures().nth(r.index).ok_or_else(|| {
+                format!("an extension's texture {} does not exist (the file has {})", r.index, doc.textures().len())
+            })?;
+            let texture = self.texture(&tex, r.space).map_err(|e| format!("extension texture {}: {e}", r.index))?;
+            Ok(Some(TextureSlot { texture, tex_coord: r.tex_coord as u8, transform: r.transform }))
+        };
+        let read = read_extensions(m, &mut slot).map_err(|e| format!("{what}: {e}"))?;
+        for note in read.notes {
+            self.counter.add("material extension values clamped or not used", || format!("{what}: {note}"));
+        }
+        Ok(read.ext)
     }
 
     fn add_camera(&mut self, cam: &::gltf::Camera, world: Mat4, node_name: &str, order: usize) {
@@ -793,6 +903,9 @@ fn describe(what: &str, g: &GltfMaterial) -> String {
     }
     if g.specular_glossiness.is_some() {
         s += ", specular-glossiness";
+    }
+    if let Some(e) = &g.ext {
+        s += &format!(", {}", e.names().join(", "));
     }
     s += match g.alpha_mode {
         AlphaMode::Opaque => ", OPAQUE".to_string(),

@@ -24,9 +24,10 @@ use super::report::LoadReport;
 use crate::color::Color;
 use crate::geometry::Mesh;
 use crate::material::brdf::{CookTorrance, DiffuseMix, Masking, MicrofacetDistribution};
+use crate::material::ext::CLEARCOAT_NORMAL;
 use crate::material::{
-    AlphaMode, BlinnPhong, Brdf, Channel, Lambert, Material, MaterialMaps, NormalMap, OcclusionMap, ScalarMap,
-    TextureSlot,
+    AlphaMode, BlinnPhong, Brdf, Channel, Extensions, Lambert, Material, MaterialMaps, NormalMap, OcclusionMap,
+    ScalarMap, TextureSlot,
 };
 use crate::scene::Scene;
 use std::collections::HashMap;
@@ -148,6 +149,8 @@ pub struct GltfMaterial {
     pub alpha_mode: AlphaMode,
     /// `doubleSided` (glTF's default is false: the back face is not rendered).
     pub double_sided: bool,
+    /// KHR_materials_specular, clearcoat, sheen and volume (`None`: none of them).
+    pub ext: Option<Extensions>,
 }
 
 /// `KHR_materials_pbrSpecularGlossiness`.
@@ -186,6 +189,7 @@ impl Default for GltfMaterial {
             specular_glossiness: None,
             alpha_mode: AlphaMode::Opaque,
             double_sided: false,
+            ext: None,
         }
     }
 }
@@ -241,6 +245,8 @@ pub struct Surface {
     pub alpha_mode: AlphaMode,
     /// False when back faces are not rendered.
     pub double_sided: bool,
+    /// The glTF material extensions layered on the metallic-roughness lobe.
+    pub ext: Option<Box<Extensions>>,
 }
 
 /// Phong exponent of a perceptual roughness: `Ns = 2/α² − 2`, `α = r²` (Walter et al. 2007).
@@ -324,6 +330,8 @@ pub(crate) enum SlotKind {
     Alpha,
     Normal,
     Occlusion,
+    /// A texture of a glTF material extension, by its property name.
+    Extension(&'static str),
 }
 
 /// Removes every slot for which `drop` is true from a base colour texture and its maps; returns
@@ -430,6 +438,7 @@ impl Surface {
             alpha_mode: AlphaMode::Opaque,
             // OBJ has no notion of sides.
             double_sided: true,
+            ext: None,
         };
         if has_pbr {
             // The PBR extension's dielectric reflectance comes from Ni, not Ks, and its lobe width
@@ -552,6 +561,7 @@ impl Surface {
             alpha: unit(Some(g.alpha), 1.0, "baseColorFactor alpha", notes),
             alpha_mode: g.alpha_mode,
             double_sided: g.double_sided,
+            ext: g.ext.clone().map(Box::new),
         };
         s.shininess = shininess_from_roughness(s.roughness);
         let mr = g.metallic_roughness_texture.as_ref();
@@ -582,6 +592,15 @@ impl Surface {
                     "specularGlossinessTexture '{}': its glossiness (A) is not applied per texel (the exponent \
                      is not factor × texture); glossinessFactor alone sets it, the RGB specular is applied",
                     t.texture.name
+                ));
+            }
+        }
+        if s.lobe != SurfaceLobe::Pbr || g.unlit {
+            if let Some(e) = s.ext.take() {
+                let which = if g.unlit { "KHR_materials_unlit" } else { "KHR_materials_pbrSpecularGlossiness" };
+                notes.push(format!(
+                    "{} ignored: they layer on metallic-roughness, and the material uses {which}",
+                    e.names().join(", ")
                 ));
             }
         }
@@ -658,6 +677,7 @@ impl Surface {
             alpha_mode: self.alpha_mode,
             double_sided: self.double_sided,
             unlit: self.lobe == SurfaceLobe::Unlit,
+            ext: if self.lobe == SurfaceLobe::Pbr { self.ext.clone() } else { None },
         }
     }
 }
@@ -675,6 +695,7 @@ fn gltf_slot_name(kind: SlotKind, specular_glossiness: bool) -> &'static str {
         SlotKind::Normal => "normalTexture",
         SlotKind::Occlusion => "occlusionTexture",
         SlotKind::Shininess | SlotKind::Alpha => "texture",
+        SlotKind::Extension(property) => property,
     }
 }
 
@@ -689,8 +710,16 @@ fn mtl_slot_name(kind: SlotKind) -> &'static str {
         SlotKind::Emission => "map_Ke",
         SlotKind::Alpha => "map_d",
         SlotKind::Normal => "bump map",
-        SlotKind::Transmission | SlotKind::Occlusion => "texture",
+        SlotKind::Transmission | SlotKind::Occlusion | SlotKind::Extension(_) => "texture",
     }
+}
+
+/// [`Extensions::drop_slots`] on the material's extensions (nothing without them).
+fn drop_ext_slots(
+    material: &mut Material,
+    drop: &dyn Fn(&'static str, &TextureSlot) -> bool,
+) -> Vec<(&'static str, String)> {
+    material.ext.as_mut().map_or_else(Vec::new, |e| e.drop_slots(drop))
 }
 
 /// "baseColorTexture 'a' and normalTexture 'b'": each file property once.
@@ -814,7 +843,10 @@ impl Mesh {
             if self.has_uv_set(set) {
                 continue;
             }
-            let dropped = drop_slots(&mut material.base_color_texture, &mut material.maps, &|_, s| s.tex_coord == set);
+            let mut dropped =
+                drop_slots(&mut material.base_color_texture, &mut material.maps, &|_, s| s.tex_coord == set);
+            let ext_dropped = drop_ext_slots(&mut material, &|_, s| s.tex_coord == set);
+            dropped.extend(ext_dropped.iter().map(|(p, t)| (SlotKind::Extension(p), t.clone())));
             if dropped.is_empty() {
                 continue;
             }
@@ -836,9 +868,11 @@ impl Mesh {
             }
             parts.push(format!("without {uvs}: {} dropped", names.join(", ")));
         }
-        if material.maps.normal.is_some() && self.tangents.is_empty() {
-            let dropped =
+        if material.uses_normal_frame() && self.tangents.is_empty() {
+            let mut dropped =
                 drop_slots(&mut material.base_color_texture, &mut material.maps, &|k, _| k == SlotKind::Normal);
+            let ext_dropped = drop_ext_slots(&mut material, &|p, _| p == CLEARCOAT_NORMAL);
+            dropped.extend(ext_dropped.iter().map(|(p, t)| (SlotKind::Extension(p), t.clone())));
             missing.normal_map_frame = true;
             let (normals, tangents) = params.frame_names();
             let list = describe_slots(&dropped, &name);
@@ -879,7 +913,8 @@ impl Mesh {
     /// generation left corners without a tangent.
     pub(crate) fn prepare_for(&mut self, params: &MaterialParams) -> Option<String> {
         let material = params.mapped();
-        let slot = &material.maps.normal.as_ref()?.slot;
+        let map = material.maps.normal.as_ref().or_else(|| material.ext.as_ref()?.clearcoat_normal())?;
+        let slot = &map.slot;
         if !self.tangents.is_empty() || self.normals.is_empty() || !self.has_uv_set(slot.tex_coord) {
             return None;
         }

@@ -17,6 +17,9 @@
 
 mod accessor;
 mod gltf;
+// Wired into `Loader::material` once the core material loader lands.
+#[allow(dead_code)]
+mod gltf_ext;
 pub mod limits;
 mod material_map;
 mod obj;

@@ -27,8 +27,14 @@ pub fn refract(i: Vec3A, n: Vec3A, eta: f32) -> Option<Vec3A> {
 /// approximation right on both sides of an interface; beyond the critical angle `F = 1`.
 #[inline]
 pub fn fresnel_schlick(cos_i: f32, eta: f32) -> f32 {
+    fresnel_schlick_f0(cos_i, eta, ((eta - 1.0) / (eta + 1.0)).powi(2))
+}
+
+/// [`fresnel_schlick`] with the normal-incidence reflectance `f0` given (KHR_materials_specular
+/// scales the one of the index), the angle still from `eta`.
+#[inline]
+pub fn fresnel_schlick_f0(cos_i: f32, eta: f32, f0: f32) -> f32 {
     let cos_i = cos_i.clamp(0.0, 1.0);
-    let f0 = ((eta - 1.0) / (eta + 1.0)).powi(2);
     let cos = if eta > 1.0 {
         let sin2_t = eta * eta * (1.0 - cos_i * cos_i);
         if sin2_t >= 1.0 {

@@ -5,6 +5,7 @@
 //! read.
 
 pub mod brdf;
+pub mod ext;
 mod fresnel;
 mod point;
 mod sample;
@@ -12,7 +13,8 @@ mod slot;
 
 pub use crate::texture::{linear_to_srgb, srgb_to_linear, Texture, WrapMode};
 pub use brdf::{BlinnPhong, Brdf, Bxdf, Lambert};
-pub use fresnel::{fresnel_schlick, refract};
+pub use ext::{Clearcoat, ExtSample, Extensions, Sheen, Specular, Volume};
+pub use fresnel::{fresnel_schlick, fresnel_schlick_f0, refract};
 pub use point::SurfacePoint;
 pub use sample::SurfaceSample;
 pub use slot::{Channel, NormalMap, OcclusionMap, ScalarMap, TextureSlot, UvOrigin, UvTransform};
@@ -101,6 +103,9 @@ pub struct Material {
     pub double_sided: bool,
     /// The base colour is emitted and nothing is lit (KHR_materials_unlit, MTL `illum 0`).
     pub unlit: bool,
+    /// The glTF material extensions (specular, clearcoat, sheen, volume); `None` for a material
+    /// without any, which then costs one branch per hit.
+    pub ext: Option<Box<Extensions>>,
 }
 
 impl Default for Material {
@@ -126,6 +131,7 @@ impl Material {
             alpha_mode: AlphaMode::Opaque,
             double_sided: true,
             unlit: false,
+            ext: None,
         }
     }
 
@@ -181,11 +187,31 @@ impl Material {
     /// The BRDF value `f_r(light_dir → view)` in the shading frame `frame` for the evaluated
     /// surface `s`, *without* the cosine factor. `view` points from the surface towards the
     /// viewer, `light_dir` towards the light (both unit length, world space).
+    /// A clearcoat normal that differs from the shading normal (`s.ext.coat_normal`, world space) is
+    /// taken into the frame for the coat's lobe.
     #[inline]
     pub fn eval_brdf(&self, frame: &ShadingFrame, view: Vec3A, light_dir: Vec3A, s: &SurfaceSample) -> Color {
         let wo = frame.to_local(view);
         let wi = frame.to_local(light_dir);
-        self.brdf.eval_sample(wo, wi, s)
+        match s.ext.and_then(|e| e.coat_normal) {
+            Some(n) => self.brdf.eval_sample_coated(wo, wi, s, frame.to_local(n)),
+            None => self.brdf.eval_sample(wo, wi, s),
+        }
+    }
+
+    /// True when hits on the material need the normal map's tangent frame (a normal map or a
+    /// clearcoat normal map).
+    #[inline]
+    pub fn uses_normal_frame(&self) -> bool {
+        self.maps.normal.is_some()
+            || self.ext.as_ref().is_some_and(|e| e.clearcoat.as_ref().is_some_and(|c| c.normal.is_some()))
+    }
+
+    /// The absorption coefficient of the medium inside (KHR_materials_volume), `None` when a
+    /// refracted ray sees none ([`Volume::absorption`]).
+    #[inline]
+    pub fn absorption(&self) -> Option<Color> {
+        self.ext.as_ref().and_then(|e| e.absorption())
     }
 
     /// True when the material has a mirror part.
@@ -245,6 +271,57 @@ impl Material {
         if let Some(o) = &m.occlusion {
             out.push(("occlusion", &o.slot, format!("R, strength {}", o.strength)));
         }
+        if let Some(e) = &self.ext {
+            if let Some(s) = &e.specular {
+                scalar(&mut out, "specular", &s.texture, "KHR_materials_specular specular");
+                if let Some(t) = &s.color_texture {
+                    out.push(("specularColor", t, "RGB × KHR_materials_specular specular colour".to_string()));
+                }
+            }
+            if let Some(c) = &e.clearcoat {
+                scalar(&mut out, "clearcoat", &c.texture, "clearcoat");
+                scalar(&mut out, "clearcoatRoughness", &c.roughness_texture, "clearcoat roughness");
+                if let Some(n) = &c.normal {
+                    out.push(("clearcoatNormal", &n.slot, format!("tangent-space coat normal, scale {}", n.scale)));
+                }
+            }
+            if let Some(s) = &e.sheen {
+                if let Some(t) = &s.color_texture {
+                    out.push(("sheenColor", t, "RGB × sheen colour".to_string()));
+                }
+                scalar(&mut out, "sheenRoughness", &s.roughness_texture, "sheen roughness");
+            }
+            if let Some(v) = &e.volume {
+                scalar(&mut out, "thickness", &v.thickness_texture, "thickness (not needed: path lengths are traced)");
+            }
+        }
+        out
+    }
+
+    /// The extension parameters in words, for `info` (empty without extensions).
+    pub fn describe_extensions(&self) -> Vec<String> {
+        let Some(e) = &self.ext else { return Vec::new() };
+        let mut out = Vec::new();
+        if let Some(s) = &e.specular {
+            out.push(format!("KHR_materials_specular: specular {}, specular colour {}", s.factor, s.color));
+        }
+        if let Some(c) = &e.clearcoat {
+            out.push(format!("KHR_materials_clearcoat: clearcoat {}, roughness {}", c.factor, c.roughness));
+        }
+        if let Some(s) = &e.sheen {
+            out.push(format!("KHR_materials_sheen: sheen colour {}, roughness {}", s.color, s.roughness));
+        }
+        if let Some(v) = &e.volume {
+            let medium = match v.absorption() {
+                Some(sigma) => format!("absorption σ = {sigma} per unit length"),
+                None if v.thickness <= 0.0 => "thin-walled (no medium)".to_string(),
+                None => "no absorption".to_string(),
+            };
+            out.push(format!(
+                "KHR_materials_volume: thickness {}, attenuation colour {} at distance {}: {medium}",
+                v.thickness, v.attenuation_color, v.attenuation_distance
+            ));
+        }
         out
     }
 
@@ -267,7 +344,7 @@ impl Material {
             m.normal.is_some(),
             m.occlusion.is_some(),
         ];
-        n.iter().filter(|&&b| b).count() as u32 - shared
+        n.iter().filter(|&&b| b).count() as u32 - shared + self.ext.as_ref().map_or(0, |e| e.lookups())
     }
 
     /// Checks that the weights and the index are in range; returns what is wrong.
@@ -294,6 +371,9 @@ impl Material {
                 "material '{}': alpha {} must be in [0, 1] and the cutoff {cutoff} finite",
                 self.name, self.alpha
             ));
+        }
+        if let Some(e) = &self.ext {
+            e.validate().map_err(|m| format!("material '{}': {m}", self.name))?;
         }
         if let Some(n) = &self.maps.normal {
             if !n.scale.is_finite() {

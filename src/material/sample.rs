@@ -1,6 +1,6 @@
 //! The evaluated material of one surface point: every input after its texture.
 
-use super::{Material, SurfacePoint};
+use super::{ExtSample, Material, SurfacePoint};
 use crate::color::Color;
 use glam::Vec3A;
 
@@ -32,6 +32,8 @@ pub struct SurfaceSample {
     pub occlusion: f32,
     /// The normal map's scaled tangent-space normal (not normalized), `None` without a normal map.
     pub normal: Option<Vec3A>,
+    /// The material extensions' inputs (specular, clearcoat, sheen), `None` without extensions.
+    pub ext: Option<ExtSample>,
 }
 
 impl Material {
@@ -112,6 +114,7 @@ impl Material {
             reflectivity,
             occlusion,
             normal: m.normal.as_ref().map(|n| n.sample(p)),
+            ext: self.ext.as_ref().map(|e| e.evaluate(p)),
         }
     }
 

@@ -10,15 +10,25 @@ use crate::accel::PACKET;
 use crate::camera::Camera;
 use crate::color::Color;
 use crate::intersection::Intersection;
+use crate::material::ext::{specular_fresnel, transmittance};
 use crate::material::{fresnel_schlick, AlphaMode, SurfaceSample};
 use crate::ray::{Hit, Ray, RayCone};
 use crate::rng::Rng;
 use crate::scene::PreparedScene;
 use crate::texture::TextureFilter;
+use glam::Vec3A;
 use rayon::prelude::*;
 
 /// The most alpha-blended surfaces a camera, secondary or shadow ray passes through.
 pub const MAX_BLEND_LAYERS: u32 = 64;
+
+/// The absorbing medium a ray travels in (KHR_materials_volume): its absorption coefficient and
+/// the surface point where the ray's segment inside began.
+#[derive(Clone, Copy, Debug)]
+struct Medium {
+    sigma: Color,
+    entry: Vec3A,
+}
 
 /// The Whitted tracer over a prepared scene: `compute_image → trace_pixel → trace`.
 pub struct WhittedTracer<'s> {
@@ -169,7 +179,21 @@ impl<'s> WhittedTracer<'s> {
     /// for a non-zero mirror or Fresnel weight, secondary rays only while the path weight stays
     /// above `min_throughput` and the depth below `max_depth`.
     pub fn trace(&self, ray: &Ray, depth: u32, throughput: f32, cone: RayCone, counts: &mut RayCounts) -> Color {
-        self.shade(ray, self.scene.closest_hit(ray).as_ref(), depth, throughput, cone, counts)
+        self.trace_in(ray, None, depth, throughput, cone, counts)
+    }
+
+    /// [`Self::trace`] for a ray travelling through an absorbing `medium` (KHR_materials_volume;
+    /// `None`: none).
+    fn trace_in(
+        &self,
+        ray: &Ray,
+        medium: Option<Medium>,
+        depth: u32,
+        throughput: f32,
+        cone: RayCone,
+        counts: &mut RayCounts,
+    ) -> Color {
+        self.shade_in(ray, self.scene.closest_hit(ray).as_ref(), medium, depth, throughput, cone, counts)
     }
 
     /// [`Self::trace`] for a ray whose closest hit is already known (`None`: a miss).
@@ -196,8 +220,35 @@ impl<'s> WhittedTracer<'s> {
         cone: RayCone,
         counts: &mut RayCounts,
     ) -> Color {
+        self.shade_in(ray, hit, None, depth, throughput, cone, counts)
+    }
+
+    /// [`Self::shade`] for a ray inside a medium: what arrives from a surface is attenuated by the
+    /// Beer–Lambert transmittance `exp(−σ·d)` of the distance `d` from where the ray's segment
+    /// inside began (the surface point it left) to that surface (KHR_materials_volume,
+    /// "Properties": `attenuationColor^(d / attenuationDistance)`); a ray that leaves a medium
+    /// without hitting anything (an open surface) has crossed an infinite distance of it.
+    ///
+    /// Which medium a ray is in follows the path: a refracted ray entering a volume material
+    /// (front face) is inside its medium, one leaving it (back face) is outside every medium, a
+    /// reflected ray stays where it was. Media are not nested: leaving an object inside another
+    /// one leads to no medium.
+    fn shade_in(
+        &self,
+        ray: &Ray,
+        hit: Option<&Hit>,
+        medium: Option<Medium>,
+        depth: u32,
+        throughput: f32,
+        cone: RayCone,
+        counts: &mut RayCounts,
+    ) -> Color {
+        let attenuated = |c: Color, at: Option<Vec3A>| match medium {
+            None => c,
+            Some(m) => c * transmittance(m.sigma, at.map_or(f32::INFINITY, |p| (p - m.entry).length())),
+        };
         let Some(mut is) = hit.map(|h| self.scene.intersection(ray, h)) else {
-            return self.scene.scene.background;
+            return attenuated(self.scene.scene.background, None);
         };
         is.cone_width = cone.width_at(is.t);
         // The cone of the rays leaving this hit.
@@ -206,15 +257,15 @@ impl<'s> WhittedTracer<'s> {
         let s = is.evaluate();
         counts.texture_lookups += is.material.lookups_per_hit() as u64;
         if !self.scene.features.blend || is.material.alpha_mode != AlphaMode::Blend {
-            return self.shade_surface(&is, &s, depth, throughput, cone, counts);
+            return attenuated(self.shade_surface(&is, &s, medium, depth, throughput, cone, counts), Some(is.position));
         }
         let (mut sum, mut weight) = (Color::BLACK, 1.0f32);
         let (mut ray, mut is, mut s) = (*ray, is, s);
         for _ in 0..MAX_BLEND_LAYERS {
             let coverage = if is.material.alpha_mode == AlphaMode::Blend { s.alpha.clamp(0.0, 1.0) } else { 1.0 };
             if coverage > 0.0 {
-                sum += self.shade_surface(&is, &s, depth, throughput * weight * coverage, cone, counts)
-                    * (weight * coverage);
+                let l = self.shade_surface(&is, &s, medium, depth, throughput * weight * coverage, cone, counts);
+                sum += attenuated(l, Some(is.position)) * (weight * coverage);
             }
             weight *= 1.0 - coverage;
             if throughput * weight < self.settings.min_throughput {
@@ -224,7 +275,7 @@ impl<'s> WhittedTracer<'s> {
             counts.blend_continued += 1;
             ray = Ray { origin: is.spawn_origin(ray.dir), ..ray };
             let Some(hit) = self.scene.closest_hit(&ray) else {
-                return sum + self.scene.scene.background * weight;
+                return sum + attenuated(self.scene.scene.background, None) * weight;
             };
             is = self.scene.intersection(&ray, &hit);
             is.cone_width = cone.width_at(is.t);
@@ -242,6 +293,7 @@ impl<'s> WhittedTracer<'s> {
         &self,
         is: &Intersection<'_>,
         s: &SurfaceSample,
+        medium: Option<Medium>,
         depth: u32,
         throughput: f32,
         next_cone: RayCone,
@@ -263,9 +315,21 @@ impl<'s> WhittedTracer<'s> {
         }
         let mut w_reflect = w_mirror;
         let mut w_refract = 0.0;
+        // The Fresnel reflection's colour where KHR_materials_specular tints it.
+        let mut tint = None;
         if transmits {
             let cos_i = is.view.dot(is.shading_normal);
-            let f = fresnel_schlick(cos_i, is.eta());
+            let f = match s.ext.filter(|e| e.has_specular) {
+                None => fresnel_schlick(cos_i, is.eta()),
+                Some(e) => {
+                    let fc = specular_fresnel(cos_i, is.eta(), e.specular, e.specular_color);
+                    let f = fc.max_component();
+                    if f > 0.0 {
+                        tint = Some(fc * s.transmission);
+                    }
+                    f
+                }
+            };
             w_reflect += s.transmission * f;
             w_refract = s.transmission * (1.0 - f);
         }
@@ -278,7 +342,12 @@ impl<'s> WhittedTracer<'s> {
                     Some(dir) => {
                         counts.refraction += 1;
                         let r = Ray::new(is.spawn_origin(dir), dir);
-                        radiance += self.trace(&r, depth + 1, throughput * w_refract, next_cone, counts) * w_refract;
+                        let inside = match m.absorption() {
+                            Some(sigma) if is.front_face => Some(Medium { sigma, entry: is.position }),
+                            _ => None,
+                        };
+                        radiance +=
+                            self.trace_in(&r, inside, depth + 1, throughput * w_refract, next_cone, counts) * w_refract;
                     }
                     // Schlick's F and Snell's law agree on the critical angle; should rounding ever
                     // differ, total internal reflection sends the weight to the reflected ray.
@@ -293,7 +362,14 @@ impl<'s> WhittedTracer<'s> {
                 counts.reflection += 1;
                 // A mirror ray sees what the camera would: single-sided back faces are culled.
                 let r = is.reflected_ray().culling_back_faces();
-                radiance += self.trace(&r, depth + 1, throughput * w_reflect, next_cone, counts) * w_reflect;
+                // A reflected segment inside a medium starts here.
+                let inside = medium.map(|md| Medium { entry: is.position, ..md });
+                let l = self.trace_in(&r, inside, depth + 1, throughput * w_reflect, next_cone, counts);
+                radiance += match tint {
+                    None => l * w_reflect,
+                    // The untinted rest (mirror part, total internal reflection) plus the tinted Fresnel part.
+                    Some(fc) => l * (Color::splat(w_reflect - fc.max_component()) + fc),
+                };
             }
         }
         radiance

@@ -2,8 +2,10 @@
 //! V-cavity or Smith masking-shadowing term, parametrised like glTF 2.0's metallic-roughness PBR.
 
 use super::spec::{choice, number, Key, Params};
-use super::{above, half_vector, schlick_fresnel, write_keys, Bxdf, MIN_COS};
+use super::{above, half_vector, schlick_fresnel, schlick_weight, write_keys, Bxdf, MIN_COS};
 use crate::color::Color;
+use crate::material::ext::{charlie_brdf, coat_weight, sheen_albedo, ExtSample};
+use crate::numerics::orthonormal_basis;
 use glam::Vec3A;
 use std::f32::consts::{FRAC_1_PI, PI};
 use std::fmt;
@@ -206,6 +208,101 @@ impl Bxdf for CookTorrance {
     }
 }
 
+impl CookTorrance {
+    /// The metallic-roughness BRDF with the glTF material extensions of `e`, the clearcoat's
+    /// normal `coat_n` given in the same local frame as `wo` and `wi` (z = the base's shading
+    /// normal). Layers, bottom up:
+    ///
+    /// - the base, with `KHR_materials_specular`'s dielectric Fresnel ("Implementation"):
+    ///   `F_d = f0_d + (specular − f0_d)(1 − v·h)⁵`, `f0_d = min(f0·specularColor, 1)·specular`
+    ///   (`f0` from `KHR_materials_ior`), the metal's `F_m = base + (1 − base)(1 − v·h)⁵`,
+    ///   `F = mix(F_d, F_m, metallic)` on the specular lobe and the diffuse weighted by
+    ///   `1 − mix(max(F_d), F_m, metallic)` (the extension's `1 − max_value(dielectric_fresnel)`,
+    ///   mixed with the metal part as glTF 2.0 Appendix B's implementation mixes `1 − F`);
+    /// - `KHR_materials_sheen` ("Albedo-scaling technique"): `sheenColor·f_sheen + base·
+    ///   min(1 − max(sheenColor)·E(n·v), 1 − max(sheenColor)·E(n·l))`, Charlie lobe and `E` from
+    ///   [`sheen_albedo`];
+    /// - `KHR_materials_clearcoat` ("Layering"): `mix(material, f_coat, clearcoat·Fc)`,
+    ///   `Fc = 0.04 + 0.96(1 − |v·n_c|)⁵`, `f_coat = D·G/(4|v·n_c||l·n_c|)` with this model's `D`
+    ///   and `G` at `α = clearcoatRoughness²` about `n_c`.
+    ///
+    /// With neutral values (specular 1 and white, no sheen, no coat) this is [`Bxdf::eval`] up to
+    /// rounding; sheen colour black and clearcoat 0 leave the base bit for bit.
+    pub fn eval_layered(&self, wo: Vec3A, wi: Vec3A, base_color: Color, e: &ExtSample, coat_n: Vec3A) -> Color {
+        let mut f = self.eval_base(wo, wi, base_color, e);
+        let sheen_max = e.sheen_color.max_component();
+        if sheen_max > 0.0 && above(wo, wi) {
+            if let Some((h, _)) = half_vector(wo, wi) {
+                let (nv, nl) = (wo.z.max(MIN_COS), wi.z.max(MIN_COS));
+                let r = e.sheen_roughness.clamp(0.0, 1.0);
+                let sheen = charlie_brdf(r * r, nv, nl, h.z.max(0.0));
+                let scale = (1.0 - sheen_max * sheen_albedo(nv, r)).min(1.0 - sheen_max * sheen_albedo(nl, r));
+                f = e.sheen_color * sheen + f * scale;
+            }
+        }
+        if e.clearcoat > 0.0 {
+            let (cv, cl) = (wo.dot(coat_n), wi.dot(coat_n));
+            let fc = coat_weight(e.clearcoat, cv);
+            let coat = if cv > 0.0 && cl > 0.0 { self.coat_lobe(wo, wi, e.clearcoat_roughness, coat_n) } else { 0.0 };
+            f = f * (1.0 - fc) + Color::splat(coat * fc);
+        }
+        f
+    }
+
+    /// The base layer of [`Self::eval_layered`].
+    #[inline]
+    fn eval_base(&self, wo: Vec3A, wi: Vec3A, base_color: Color, e: &ExtSample) -> Color {
+        if !above(wo, wi) {
+            return Color::BLACK;
+        }
+        let Some((h, vh)) = half_vector(wo, wi) else { return Color::BLACK };
+        let (nv, nl) = (wo.z.max(MIN_COS), wi.z.max(MIN_COS));
+        let w = schlick_weight(vh);
+        let m = self.metallic;
+        let f0_d = (e.specular_color * self.f0).map(|c| c.min(1.0)) * e.specular;
+        let f_d = f0_d + (Color::splat(e.specular) - f0_d) * w;
+        let f_m = base_color + (Color::WHITE - base_color) * w;
+        let f = f_d.lerp(f_m, m);
+        let diffuse = match self.diffuse {
+            DiffuseMix::Gltf => {
+                (Color::WHITE - Color::splat(f_d.max_component()).lerp(f_m, m)) * base_color * ((1.0 - m) * FRAC_1_PI)
+            }
+            DiffuseMix::Coupled => {
+                let k = |c: f32| {
+                    let q = 1.0 - 0.5 * c;
+                    1.0 - q * q * q * q * q
+                };
+                let f0 = Color::splat(f0_d.max_component()).lerp(base_color, m);
+                (Color::WHITE - f0) * base_color * (28.0 / (23.0 * PI) * (1.0 - m) * k(nl) * k(nv))
+            }
+        };
+        if h.z <= 0.0 {
+            return diffuse;
+        }
+        diffuse + f * (self.d(h) * self.g(h, wo, wi, vh) / (4.0 * nv * nl))
+    }
+
+    /// `D·G/(4 (n_c·v)(n_c·l))` of this model at perceptual roughness `roughness` about the unit
+    /// normal `n` (both directions above it).
+    fn coat_lobe(&self, wo: Vec3A, wi: Vec3A, roughness: f32, n: Vec3A) -> f32 {
+        let coat = CookTorrance { roughness, ..*self };
+        // Into a frame with z = n: D and G are isotropic, so the azimuth of the frame is free.
+        let (wo, wi) = if n == Vec3A::Z {
+            (wo, wi)
+        } else {
+            let (t, b) = orthonormal_basis(n);
+            let local = |w: Vec3A| Vec3A::new(w.dot(t), w.dot(b), w.dot(n));
+            (local(wo), local(wi))
+        };
+        let Some((h, vh)) = half_vector(wo, wi) else { return 0.0 };
+        if h.z <= 0.0 {
+            return 0.0;
+        }
+        let (nv, nl) = (wo.z.max(MIN_COS), wi.z.max(MIN_COS));
+        coat.d(h) * coat.g(h, wo, wi, vh) / (4.0 * nv * nl)
+    }
+}
+
 impl Params for CookTorrance {
     const NAME: &'static str = "cook-torrance";
     const KEYS: &'static [Key] = &[
@@ -330,6 +427,106 @@ mod tests {
         let vc = CookTorrance { masking: Masking::VCavity, ..ct };
         let f = vc.eval(Vec3A::new(s, 0.0, 0.5), Vec3A::new(-s, 0.0, 0.5), Color::BLACK);
         assert!(close(f.g, 0.07 * 4.0 / PI, 1e-4), "{f}");
+    }
+
+    fn ggx_smith(roughness: f32) -> CookTorrance {
+        CookTorrance { roughness, masking: Masking::Smith, ..Default::default() }
+    }
+
+    /// wo = n and wi at 60° from n in the x-z plane.
+    fn sixty() -> (Vec3A, Vec3A) {
+        (Vec3A::Z, Vec3A::new(0.75f32.sqrt(), 0.0, 0.5))
+    }
+
+    #[test]
+    fn clearcoat_zero_and_sheen_black_leave_the_base_bit_for_bit() {
+        let ct = ggx_smith(0.6);
+        let base = Color::new(0.8, 0.4, 0.2);
+        let neutral = ExtSample::default();
+        let tilted = Vec3A::new(0.3, 0.0, 0.9).normalize();
+        let (wo, wi) = sixty();
+        let f = ct.eval_layered(wo, wi, base, &neutral, Vec3A::Z);
+        // Clearcoat 0 with a roughness and a tilted coat normal; sheen black with a roughness.
+        let coat0 = ExtSample { clearcoat: 0.0, clearcoat_roughness: 0.3, coat_normal: Some(tilted), ..neutral };
+        assert_eq!(ct.eval_layered(wo, wi, base, &coat0, tilted), f);
+        let sheen0 = ExtSample { sheen_color: Color::BLACK, sheen_roughness: 0.5, ..neutral };
+        assert_eq!(ct.eval_layered(wo, wi, base, &sheen0, Vec3A::Z), f);
+        // The neutral layered model is the core one up to rounding.
+        let core = ct.eval(wo, wi, base);
+        for c in 0..3 {
+            assert!(close(f[c], core[c], 1e-6), "{f} vs {core}");
+        }
+    }
+
+    #[test]
+    fn a_full_clearcoat_at_normal_incidence() {
+        // wo = wi = n, base roughness 1 (α = 1), coat roughness ½ (α_c = ¼), black base colour,
+        // metallic 0. Base: diffuse 0, specular F₀·D·G/4 = 0.04·(1/π)·1/4 = 0.01/π (GGX D(n) =
+        // 1/(πα²), Smith Λ(n) = 0). Coat: Fc = 0.04 (|v·n| = 1), lobe D·G/4 = (16/π)/4 = 4/π.
+        // f = base·(1 − 0.04) + 0.04·4/π = (0.0096 + 0.16)/π.
+        let ct = ggx_smith(1.0);
+        let e = ExtSample { clearcoat: 1.0, clearcoat_roughness: 0.5, ..Default::default() };
+        let f = ct.eval_layered(Vec3A::Z, Vec3A::Z, Color::BLACK, &e, Vec3A::Z);
+        assert!(close(f.r, 0.1696 / PI, 1e-5) && f.r == f.g && f.g == f.b, "{f}");
+        // Without the base's specular (KHR_materials_specular 0) only the coat's GGX lobe with
+        // F₀ = 0.04 is left: 0.16/π.
+        let bare = ExtSample { specular: 0.0, has_specular: true, ..e };
+        let f = ct.eval_layered(Vec3A::Z, Vec3A::Z, Color::BLACK, &bare, Vec3A::Z);
+        assert!(close(f.r, 0.16 / PI, 1e-5), "{f}");
+        // A coat normal facing away from the light has no lobe: only the base, weighted by 1 − Fc.
+        let away = Vec3A::new(0.0, -1.0, -0.1).normalize();
+        let f = ct.eval_layered(Vec3A::Z, Vec3A::Z, Color::BLACK, &e, away);
+        assert!(f.r < 0.01 / PI, "{f}");
+    }
+
+    #[test]
+    fn specular_factor_and_colour() {
+        // specular 0: the dielectric has no specular lobe and a full diffuse weight: base/π at
+        // any pair of directions.
+        let ct = ggx_smith(0.5);
+        let base = Color::new(0.8, 0.4, 0.2);
+        let (wo, wi) = sixty();
+        let none = ExtSample { specular: 0.0, has_specular: true, ..Default::default() };
+        assert_eq!(ct.eval_layered(wo, wi, base, &none, Vec3A::Z), base * FRAC_1_PI);
+        // A metal keeps its lobe: the specular extension changes the dielectric only.
+        let metal = CookTorrance { metallic: 1.0, ..ct };
+        let m = metal.eval_layered(wo, wi, base, &none, Vec3A::Z);
+        let core = metal.eval(wo, wi, base);
+        for c in 0..3 {
+            assert!(close(m[c], core[c], 1e-6), "{m} vs {core}");
+        }
+        // specularColor (2, 1, 0) at normal incidence, white base, α = ¼: F_d = 0.04·(2, 1, 0)
+        // = (0.08, 0.04, 0), the lobe D·G/4 = 4/π, the diffuse weight 1 − max(F_d) = 0.92:
+        // f = (0.32, 0.16, 0)/π + 0.92/π.
+        let tint = ExtSample { specular_color: Color::new(2.0, 1.0, 0.0), has_specular: true, ..Default::default() };
+        let f = ct.eval_layered(Vec3A::Z, Vec3A::Z, Color::WHITE, &tint, Vec3A::Z);
+        let want = [1.24 / PI, 1.08 / PI, 0.92 / PI];
+        for c in 0..3 {
+            assert!(close(f[c], want[c], 1e-5), "{f} vs {want:?}");
+        }
+    }
+
+    #[test]
+    fn sheen_over_a_black_base() {
+        // Base black and specular 0: only the sheen: sheenColor·f_sheen, with sheen roughness 1
+        // at wo = n, n·l = ½: f_sheen = 0.0698031 (ext.rs, charlie_lobe_against_hand_values).
+        let ct = ggx_smith(0.5);
+        let e = ExtSample {
+            specular: 0.0,
+            has_specular: true,
+            sheen_color: Color::new(1.0, 0.5, 0.25),
+            sheen_roughness: 1.0,
+            ..Default::default()
+        };
+        let (wo, wi) = sixty();
+        let f = ct.eval_layered(wo, wi, Color::BLACK, &e, Vec3A::Z);
+        for (c, k) in [1.0, 0.5, 0.25].into_iter().enumerate() {
+            assert!(close(f[c], 0.0698031 * k, 1e-5), "{f}");
+        }
+        // Over a white diffuse base the base is scaled down by 1 − max(sheenColor)·E(·) < 1.
+        let d = ExtSample { specular: 0.0, has_specular: true, sheen_color: Color::WHITE, sheen_roughness: 1.0, ..e };
+        let f = ct.eval_layered(wo, wi, Color::WHITE, &d, Vec3A::Z);
+        assert!(f.r > 0.0698031 && f.r < 0.0698031 + FRAC_1_PI, "{f}");
     }
 
     #[test]

@@ -149,12 +149,28 @@ impl Brdf {
     pub fn eval_sample(&self, wo: Vec3A, wi: Vec3A, s: &SurfaceSample) -> Color {
         match self {
             Brdf::CookTorrance(c) => {
-                CookTorrance { metallic: s.metallic, roughness: s.roughness, ..*c }.eval(wo, wi, s.base_color)
+                let ct = CookTorrance { metallic: s.metallic, roughness: s.roughness, ..*c };
+                match &s.ext {
+                    None => ct.eval(wo, wi, s.base_color),
+                    Some(e) => ct.eval_layered(wo, wi, s.base_color, e, Vec3A::Z),
+                }
             }
             Brdf::BlinnPhong(b) => {
                 BlinnPhong { specular: s.specular, shininess: s.shininess, ..*b }.eval(wo, wi, s.base_color)
             }
             other => other.eval(wo, wi, s.base_color),
+        }
+    }
+
+    /// [`Brdf::eval_sample`] with the clearcoat's normal `coat_n` (a unit vector in the local frame
+    /// of `wo`, `wi`) where it differs from the shading normal. The extensions of `s.ext` layer on
+    /// [`CookTorrance`] only ([`CookTorrance::eval_layered`]); the other models ignore them.
+    #[inline]
+    pub fn eval_sample_coated(&self, wo: Vec3A, wi: Vec3A, s: &SurfaceSample, coat_n: Vec3A) -> Color {
+        match (self, &s.ext) {
+            (Brdf::CookTorrance(c), Some(e)) => CookTorrance { metallic: s.metallic, roughness: s.roughness, ..*c }
+                .eval_layered(wo, wi, s.base_color, e, coat_n),
+            _ => self.eval_sample(wo, wi, s),
         }
     }
 
