@@ -775,7 +775,7 @@ impl Loader<'_> {
                 )?,
             });
         }
-        g.ext = self.material_extensions(m, &what)?;
+        g.ext = self.material_extensions(m, &what)?.map(Box::new);
         let params = MaterialParams { name, source: MaterialSource::Gltf(g) };
         let mapped = params.mapped();
         let usage = GltfMaterialUse { reads_set1: mapped.texture_slots().iter().any(|(_, s, _)| s.tex_coord == 1) };

@@ -150,7 +150,7 @@ pub struct GltfMaterial {
     /// `doubleSided` (glTF's default is false: the back face is not rendered).
     pub double_sided: bool,
     /// KHR_materials_specular, clearcoat, sheen and volume (`None`: none of them).
-    pub ext: Option<Extensions>,
+    pub ext: Option<Box<Extensions>>,
 }
 
 /// `KHR_materials_pbrSpecularGlossiness`.
@@ -561,7 +561,7 @@ impl Surface {
             alpha: unit(Some(g.alpha), 1.0, "baseColorFactor alpha", notes),
             alpha_mode: g.alpha_mode,
             double_sided: g.double_sided,
-            ext: g.ext.clone().map(Box::new),
+            ext: g.ext.clone(),
         };
         s.shininess = shininess_from_roughness(s.roughness);
         let mr = g.metallic_roughness_texture.as_ref();

@@ -1,7 +1,8 @@
 //! The glTF material extensions that layer on the metallic-roughness BRDF or change what a
 //! refracted ray sees: `KHR_materials_specular`, `KHR_materials_clearcoat`, `KHR_materials_sheen`
 //! and `KHR_materials_volume`. A material without them holds `None` ([`Material::ext`]) and pays
-//! one branch per hit.
+//! one branch per hit (the extension paths are kept out of line, so that they do not bloat the
+//! common path they branch off).
 //!
 //! [`Material::ext`]: super::Material::ext
 
@@ -175,6 +176,7 @@ impl Default for ExtSample {
 
 impl Extensions {
     /// The extensions' inputs at `p`: only the textures the material has are sampled.
+    #[inline(never)]
     pub fn evaluate(&self, p: &SurfacePoint) -> ExtSample {
         let mut e = ExtSample::default();
         if let Some(s) = &self.specular {
@@ -203,6 +205,7 @@ impl Extensions {
     }
 
     /// How many texture lookups [`Extensions::evaluate`] makes.
+    #[inline(never)]
     pub fn lookups(&self) -> u32 {
         let mut n = 0;
         if let Some(s) = &self.specular {

@@ -327,6 +327,7 @@ impl Material {
 
     /// How many texture lookups [`Material::evaluate`] makes per hit (metallic and roughness
     /// from one texture are one lookup).
+    #[inline]
     pub fn lookups_per_hit(&self) -> u32 {
         let m = &self.maps;
         let shared = match (&m.metallic, &m.roughness) {

@@ -30,6 +30,16 @@ struct Medium {
     entry: Vec3A,
 }
 
+/// Where a ray of a path stands: its bounce depth, the path's weight so far, the ray cone at its
+/// origin and the medium it travels in.
+#[derive(Clone, Copy, Debug)]
+struct Path {
+    depth: u32,
+    throughput: f32,
+    cone: RayCone,
+    medium: Option<Medium>,
+}
+
 /// The Whitted tracer over a prepared scene: `compute_image → trace_pixel → trace`.
 pub struct WhittedTracer<'s> {
     scene: &'s PreparedScene,
@@ -179,21 +189,12 @@ impl<'s> WhittedTracer<'s> {
     /// for a non-zero mirror or Fresnel weight, secondary rays only while the path weight stays
     /// above `min_throughput` and the depth below `max_depth`.
     pub fn trace(&self, ray: &Ray, depth: u32, throughput: f32, cone: RayCone, counts: &mut RayCounts) -> Color {
-        self.trace_in(ray, None, depth, throughput, cone, counts)
+        self.trace_path(ray, Path { depth, throughput, cone, medium: None }, counts)
     }
 
-    /// [`Self::trace`] for a ray travelling through an absorbing `medium` (KHR_materials_volume;
-    /// `None`: none).
-    fn trace_in(
-        &self,
-        ray: &Ray,
-        medium: Option<Medium>,
-        depth: u32,
-        throughput: f32,
-        cone: RayCone,
-        counts: &mut RayCounts,
-    ) -> Color {
-        self.shade_in(ray, self.scene.closest_hit(ray).as_ref(), medium, depth, throughput, cone, counts)
+    /// [`Self::trace`] for a ray of the path state `path`.
+    fn trace_path(&self, ray: &Ray, path: Path, counts: &mut RayCounts) -> Color {
+        self.shade_path(ray, self.scene.closest_hit(ray).as_ref(), path, counts)
     }
 
     /// [`Self::trace`] for a ray whose closest hit is already known (`None`: a miss).
@@ -220,7 +221,7 @@ impl<'s> WhittedTracer<'s> {
         cone: RayCone,
         counts: &mut RayCounts,
     ) -> Color {
-        self.shade_in(ray, hit, None, depth, throughput, cone, counts)
+        self.shade_path(ray, hit, Path { depth, throughput, cone, medium: None }, counts)
     }
 
     /// [`Self::shade`] for a ray inside a medium: what arrives from a surface is attenuated by the
@@ -233,16 +234,8 @@ impl<'s> WhittedTracer<'s> {
     /// (front face) is inside its medium, one leaving it (back face) is outside every medium, a
     /// reflected ray stays where it was. Media are not nested: leaving an object inside another
     /// one leads to no medium.
-    fn shade_in(
-        &self,
-        ray: &Ray,
-        hit: Option<&Hit>,
-        medium: Option<Medium>,
-        depth: u32,
-        throughput: f32,
-        cone: RayCone,
-        counts: &mut RayCounts,
-    ) -> Color {
+    fn shade_path(&self, ray: &Ray, hit: Option<&Hit>, path: Path, counts: &mut RayCounts) -> Color {
+        let Path { throughput, cone, medium, .. } = path;
         let attenuated = |c: Color, at: Option<Vec3A>| match medium {
             None => c,
             Some(m) => c * transmittance(m.sigma, at.map_or(f32::INFINITY, |p| (p - m.entry).length())),
@@ -257,14 +250,15 @@ impl<'s> WhittedTracer<'s> {
         let s = is.evaluate();
         counts.texture_lookups += is.material.lookups_per_hit() as u64;
         if !self.scene.features.blend || is.material.alpha_mode != AlphaMode::Blend {
-            return attenuated(self.shade_surface(&is, &s, medium, depth, throughput, cone, counts), Some(is.position));
+            return attenuated(self.shade_surface(&is, &s, Path { cone, ..path }, counts), Some(is.position));
         }
         let (mut sum, mut weight) = (Color::BLACK, 1.0f32);
         let (mut ray, mut is, mut s) = (*ray, is, s);
         for _ in 0..MAX_BLEND_LAYERS {
             let coverage = if is.material.alpha_mode == AlphaMode::Blend { s.alpha.clamp(0.0, 1.0) } else { 1.0 };
             if coverage > 0.0 {
-                let l = self.shade_surface(&is, &s, medium, depth, throughput * weight * coverage, cone, counts);
+                let layer = Path { throughput: throughput * weight * coverage, cone, ..path };
+                let l = self.shade_surface(&is, &s, layer, counts);
                 sum += attenuated(l, Some(is.position)) * (weight * coverage);
             }
             weight *= 1.0 - coverage;
@@ -288,17 +282,9 @@ impl<'s> WhittedTracer<'s> {
     }
 
     /// The radiance leaving the surface at `is` (evaluated as `s`) towards the viewer: emission,
-    /// direct light and the mirror and refraction paths, whose rays start with `next_cone`.
-    fn shade_surface(
-        &self,
-        is: &Intersection<'_>,
-        s: &SurfaceSample,
-        medium: Option<Medium>,
-        depth: u32,
-        throughput: f32,
-        next_cone: RayCone,
-        counts: &mut RayCounts,
-    ) -> Color {
+    /// direct light and the mirror and refraction paths, whose rays start with `path.cone`.
+    fn shade_surface(&self, is: &Intersection<'_>, s: &SurfaceSample, path: Path, counts: &mut RayCounts) -> Color {
+        let Path { depth, throughput, cone: next_cone, medium } = path;
         let m = is.material;
         let mut radiance = s.emission;
         let w_direct = m.direct_weight(s);
@@ -346,8 +332,13 @@ impl<'s> WhittedTracer<'s> {
                             Some(sigma) if is.front_face => Some(Medium { sigma, entry: is.position }),
                             _ => None,
                         };
-                        radiance +=
-                            self.trace_in(&r, inside, depth + 1, throughput * w_refract, next_cone, counts) * w_refract;
+                        let next = Path {
+                            depth: depth + 1,
+                            throughput: throughput * w_refract,
+                            cone: next_cone,
+                            medium: inside,
+                        };
+                        radiance += self.trace_path(&r, next, counts) * w_refract;
                     }
                     // Schlick's F and Snell's law agree on the critical angle; should rounding ever
                     // differ, total internal reflection sends the weight to the reflected ray.
@@ -364,7 +355,9 @@ impl<'s> WhittedTracer<'s> {
                 let r = is.reflected_ray().culling_back_faces();
                 // A reflected segment inside a medium starts here.
                 let inside = medium.map(|md| Medium { entry: is.position, ..md });
-                let l = self.trace_in(&r, inside, depth + 1, throughput * w_reflect, next_cone, counts);
+                let next =
+                    Path { depth: depth + 1, throughput: throughput * w_reflect, cone: next_cone, medium: inside };
+                let l = self.trace_path(&r, next, counts);
                 radiance += match tint {
                     None => l * w_reflect,
                     // The untinted rest (mirror part, total internal reflection) plus the tinted Fresnel part.

@@ -228,6 +228,7 @@ impl CookTorrance {
     ///
     /// With neutral values (specular 1 and white, no sheen, no coat) this is [`Bxdf::eval`] up to
     /// rounding; sheen colour black and clearcoat 0 leave the base bit for bit.
+    #[inline(never)]
     pub fn eval_layered(&self, wo: Vec3A, wi: Vec3A, base_color: Color, e: &ExtSample, coat_n: Vec3A) -> Color {
         let mut f = self.eval_base(wo, wi, base_color, e);
         let sheen_max = e.sheen_color.max_component();
