@@ -43,6 +43,7 @@ pub mod tracer;
 pub mod builtin;
 pub mod camera;
 pub mod color;
+pub mod display;
 pub mod error;
 pub mod geometry;
 pub mod intersection;

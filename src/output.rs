@@ -1,6 +1,7 @@
-//! Writing images: PNG (sRGB-encoded, clamped), EXR and PFM (linear floats).
+//! Writing images: PNG (sRGB-encoded, clamped or tone-mapped), EXR and PFM (linear floats).
 
 use crate::color::Color;
+use crate::display::Display;
 use crate::error::{Error, Result};
 use crate::material::linear_to_srgb;
 use crate::tracer::{Aov, AovImage, Film};
@@ -37,10 +38,23 @@ impl ImageFormat {
     }
 }
 
-/// Writes a colour render to `path` (format by extension).
+/// Writes a colour image to `path` (format by extension) as it is: PNG clamps to [0, 1].
 pub fn write_film(film: &Film, path: &Path) -> Result<()> {
-    let rgb: Vec<f32> = film.pixels.iter().flat_map(|c| c.to_array()).collect();
-    write_floats(path, film.width, film.height, 3, &rgb, |c| c.map(linear_to_srgb))
+    write_film_with(film, path, &Display::default())
+}
+
+/// Writes a rendered image to `path` (format by extension) as `display` asks: the radiance
+/// scaled by 2^EV in every format, then in PNG the tone curve and the sRGB encoding; EXR and PFM
+/// hold the scaled linear values.
+pub fn write_film_with(film: &Film, path: &Path, display: &Display) -> Result<()> {
+    let scale = display.scale();
+    let rgb: Vec<f32> = if scale == 1.0 {
+        film.pixels.iter().flat_map(|c| c.to_array()).collect()
+    } else {
+        film.pixels.iter().flat_map(|&c| (c * scale).to_array()).collect()
+    };
+    let tonemap = display.tonemap;
+    write_floats(path, film.width, film.height, 3, &rgb, |c| tonemap.apply(c).map(linear_to_srgb))
 }
 
 /// Writes an AOV image to `path`. PFM and EXR hold the exact values; PNG holds a preview
@@ -428,6 +442,40 @@ mod tests {
         write_json(&d.join("s.json"), &serde_json::json!({"width": 2})).unwrap();
         assert_eq!(std::fs::read_to_string(d.join("s.json")).unwrap(), "{\n  \"width\": 2\n}\n");
         assert_eq!(entries(&d), ["a.exr", "a.pfm", "a.png", "s.json"], "no temporary file is left");
+    }
+
+    /// +1 EV doubles every stored value exactly (×2 is exact in binary floating point); a tone
+    /// curve leaves the linear formats alone; the default PNG is the plain clamped one.
+    #[test]
+    fn exposure_scales_every_format_and_the_curve_touches_png_only() {
+        use crate::display::ToneMap;
+        let d = scratch("display");
+        let film =
+            Film { width: 3, height: 1, pixels: vec![Color::new(0.1, 0.7, 3.0), Color::BLACK, Color::splat(0.3)] };
+        let plus_one = Display { exposure_ev: 1.0, tonemap: ToneMap::Clamp };
+        write_film(&film, &d.join("a.pfm")).unwrap();
+        write_film_with(&film, &d.join("b.pfm"), &plus_one).unwrap();
+        let (_, _, _, a) = read_pfm(&d.join("a.pfm")).unwrap();
+        let (_, _, _, b) = read_pfm(&d.join("b.pfm")).unwrap();
+        assert_eq!(a.iter().map(|v| v * 2.0).collect::<Vec<_>>(), b);
+        assert_eq!(b[..3], [0.2, 1.4, 6.0]);
+        let aces = Display { exposure_ev: 0.0, tonemap: ToneMap::Aces };
+        for ext in ["pfm", "exr"] {
+            write_film(&film, &d.join(format!("plain.{ext}"))).unwrap();
+            write_film_with(&film, &d.join(format!("aces.{ext}")), &aces).unwrap();
+            let read = |n: &str| std::fs::read(d.join(format!("{n}.{ext}"))).unwrap();
+            assert_eq!(read("plain"), read("aces"), "{ext} stays linear");
+        }
+        write_film(&film, &d.join("plain.png")).unwrap();
+        write_film_with(&film, &d.join("clamp.png"), &Display::default()).unwrap();
+        write_film_with(&film, &d.join("aces.png"), &aces).unwrap();
+        let png = |n: &str| image::open(d.join(format!("{n}.png"))).unwrap().into_rgb8().into_raw();
+        // sRGB by hand: 0.1 → 1.055·0.1^(1/2.4) − 0.055 = 0.3492 → 89; 0.7 → 0.8543 → 218;
+        // 3.0 → clamped 255; 0.3 → 0.5838 → 149.
+        assert_eq!(png("plain"), [89, 218, 255, 0, 0, 0, 149, 149, 149]);
+        assert_eq!(png("clamp"), png("plain"));
+        assert_ne!(png("aces"), png("plain"), "the curve is applied to PNG");
+        assert!(png("aces")[2] < 255, "ACES rolls 3.0 off below white");
     }
 
     #[test]

@@ -3,6 +3,7 @@
 use clap::{Args, Parser, Subcommand};
 use glam::Vec3;
 use prtracer::accel::{BvhLayout, BvhOptions, BvhQuality, LeafCluster};
+use prtracer::display::ToneMap;
 use prtracer::{AccelKind, Aov, Brdf, Color, IntersectorKind, TextureFilter};
 
 use super::parse;
@@ -137,6 +138,8 @@ pub struct RenderArgs {
     pub brdf: Option<Box<Brdf>>,
     #[command(flatten)]
     pub bvh: BvhArgs,
+    #[command(flatten)]
+    pub display: DisplayArgs,
     /// Write the render summary as JSON.
     #[arg(long, value_name = "FILE.json")]
     pub stats: Option<PathBuf>,
@@ -153,6 +156,23 @@ impl Default for RenderArgs {
             _ => unreachable!("'render' parses as the render command"),
         }
     }
+}
+
+/// How the rendered image is written (README, "Exposure and tone mapping"); the colour render
+/// only, not the AOVs.
+#[derive(Args, Debug, Clone, Copy, Default)]
+pub struct DisplayArgs {
+    /// Scale the radiance by 2^EV before writing, in every format; with `--auto-exposure`, an
+    /// offset added to the EV it picks.
+    #[arg(long, default_value_t = 0.0, value_parser = parse::exposure, value_name = "EV", allow_hyphen_values = true)]
+    pub exposure: f64,
+    /// Pick the EV that maps the image's log-average luminance to middle grey 0.18 (Reinhard et
+    /// al. 2002); printed in the summary.
+    #[arg(long)]
+    pub auto_exposure: bool,
+    /// Tone curve of PNG output: clamp, khronos-neutral, aces or agx. EXR and PFM stay linear.
+    #[arg(long, default_value = "clamp", value_parser = |s: &str| s.parse::<ToneMap>(), value_name = "CURVE")]
+    pub tonemap: ToneMap,
 }
 
 /// BVH layout and build preset (used when the accelerator is, or `auto` picks, a BVH).

@@ -67,6 +67,16 @@ pub fn threshold(s: &str) -> Result<f32, String> {
     Ok(v)
 }
 
+/// An exposure in EV: a finite number in [−64, 64] (2^±64 spans any radiance an f32 holds in
+/// a sensible image).
+pub fn exposure(s: &str) -> Result<f64, String> {
+    let v: f64 = s.trim().parse().map_err(|_| format!("'{s}' is not a number of EV"))?;
+    if !(v.is_finite() && (-64.0..=64.0).contains(&v)) {
+        return Err(format!("exposure {s} EV must be a finite number in -64..=64"));
+    }
+    Ok(v)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

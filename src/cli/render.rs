@@ -1,12 +1,13 @@
 //! `prtracer render`.
 
-use super::args::{RenderArgs, SceneArgs, ViewArgs};
+use super::args::{DisplayArgs, RenderArgs, SceneArgs, ViewArgs};
 use super::output_check::{self, Format};
 use anyhow::{bail, Context, Result};
 use glam::Vec3;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use prtracer::display::{auto_exposure, AutoExposure, Display, ToneMap};
 use prtracer::load::{LoadOptions, LoadReport};
-use prtracer::output::{write_aov, write_film, write_json};
+use prtracer::output::{write_aov, write_film, write_film_with, write_json, ImageFormat};
 use prtracer::{
     builtin_scene, AccelConfig, AdaptiveSettings, Aov, Camera, Light, RenderSettings, RenderStats, Scene, WhittedTracer,
 };
@@ -164,6 +165,11 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
     }
     let (width, height) = args.size;
     let start = Instant::now();
+    let mut display = Display::default();
+    let mut auto = None;
+    if args.aov != Aov::Color {
+        warn_display_ignored(&args.display, args.aov);
+    }
     let (samples, rays) = if args.aov != Aov::Color {
         let img = prtracer::render_aov_filtered(&prepared, &camera, width, height, args.aov, args.texture_filter);
         write_aov(&img, &args.output)?;
@@ -198,7 +204,8 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
             _ => tracer.compute_image(Some(&tick)),
         };
         bar.finish_and_clear();
-        write_film(&film, &args.output)?;
+        (display, auto) = display_for(&film, &args.display, &args.output);
+        write_film_with(&film, &args.output, &display)?;
         let spp = (rays.camera as f64 / (width as f64 * height as f64)).round() as u32;
         (spp, rays)
     };
@@ -216,6 +223,9 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
         triangles: c.triangles,
         threads,
         texture_filter: args.texture_filter.name().to_string(),
+        exposure_ev: display.exposure_ev,
+        auto_exposure: auto,
+        tonemap: display.tonemap.name().to_string(),
     };
     if !args.quiet {
         out!("{}: {stats}", args.output.display());
@@ -224,6 +234,44 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
         write_json(path, &stats)?;
     }
     Ok(())
+}
+
+/// How the colour render `film` is written to `output`: `--exposure` plus, with
+/// `--auto-exposure`, the EV that maps its log-average luminance to middle grey; the tone curve,
+/// which only PNG takes (warned about for EXR and PFM).
+fn display_for(film: &Film, args: &DisplayArgs, output: &std::path::Path) -> (Display, Option<AutoExposure>) {
+    let auto = if args.auto_exposure {
+        let a = auto_exposure(&film.pixels);
+        if a.is_none() {
+            diag!(
+                "warning: --auto-exposure: no pixel has a finite luminance above 0; the exposure stays at --exposure"
+            );
+        }
+        a
+    } else {
+        None
+    };
+    if args.tonemap != ToneMap::Clamp && ImageFormat::from_path(output).ok() != Some(ImageFormat::Png) {
+        diag!(
+            "warning: --tonemap {}: ignored for {} (EXR and PFM hold linear radiance; the curve applies to PNG)",
+            args.tonemap,
+            output.display()
+        );
+    }
+    let exposure_ev = auto.map_or(0.0, |a| a.ev) + args.exposure;
+    (Display { exposure_ev, tonemap: args.tonemap }, auto)
+}
+
+/// AOVs are not radiance: exposure and tone curves leave them alone, said once per flag given.
+fn warn_display_ignored(args: &DisplayArgs, aov: Aov) {
+    let given = [
+        (args.exposure != 0.0, "--exposure"),
+        (args.auto_exposure, "--auto-exposure"),
+        (args.tonemap != ToneMap::Clamp, "--tonemap"),
+    ];
+    for (_, flag) in given.iter().filter(|(on, _)| *on) {
+        diag!("warning: {flag}: ignored for the {aov:?} AOV (only the colour render is exposed and tone-mapped)");
+    }
 }
 
 /// The one-line scene summary printed before rendering.

@@ -94,6 +94,13 @@ pub struct RenderStats {
     pub threads: usize,
     /// Texture filter (`--texture-filter`): "bilinear" or "trilinear".
     pub texture_filter: String,
+    /// Exposure applied when writing, in EV (`--exposure`, plus `--auto-exposure`'s).
+    pub exposure_ev: f64,
+    /// What `--auto-exposure` measured; absent without it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub auto_exposure: Option<crate::display::AutoExposure>,
+    /// Tone curve of PNG output (`--tonemap`).
+    pub tonemap: String,
 }
 
 impl std::fmt::Display for RenderStats {
@@ -129,6 +136,19 @@ impl std::fmt::Display for RenderStats {
                 "; through blended surfaces: {} camera/secondary, {} shadow",
                 self.rays.blend_continued, self.rays.shadow_blend_continued
             )?;
+        }
+        if self.exposure_ev != 0.0 || self.auto_exposure.is_some() {
+            write!(f, "; exposure {:+.3} EV", self.exposure_ev)?;
+            if let Some(a) = &self.auto_exposure {
+                write!(
+                    f,
+                    " (auto {:+.3} EV: log-average luminance {:.4e} over {} pixels)",
+                    a.ev, a.log_average_luminance, a.pixels
+                )?;
+            }
+        }
+        if !self.tonemap.is_empty() && self.tonemap != "clamp" {
+            write!(f, "; tone map {}", self.tonemap)?;
         }
         Ok(())
     }
