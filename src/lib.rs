@@ -5,7 +5,7 @@
 //! The data path runs one way: a [`Scene`] is loaded ([`load::load_scene`]) or built
 //! ([`builtin_scene`]); [`Scene::prepare`] takes it to world space and builds its
 //! [`Accelerator`]; a [`WhittedTracer`] renders a [`Film`] from the [`PreparedScene`]; [`output`]
-//! writes it as PNG, EXR or PFM.
+//! writes it as PNG, EXR or PFM, with [`display`]'s exposure and tone curves.
 //!
 //! ```
 //! use prtracer::{builtin_scene, AccelConfig, RenderSettings, WhittedTracer};

@@ -36,10 +36,10 @@ fn the_defaults_write_the_same_bytes_as_no_flag() {
     render(&d, &["-o", "plain.png", "--quiet"]);
     render(&d, &["-o", "clamp.png", "--quiet", "--tonemap", "clamp", "--exposure", "0"]);
     let read = |n: &str| std::fs::read(d.join(n)).unwrap();
-    assert_eq!(read("plain.png"), read("clamp.png"));
+    assert!(read("plain.png") == read("clamp.png"), "--tonemap clamp --exposure 0 changed the PNG");
     render(&d, &["-o", "plain.pfm", "--quiet"]);
     render(&d, &["-o", "zero.pfm", "--quiet", "--exposure", "-0"]);
-    assert_eq!(read("plain.pfm"), read("zero.pfm"));
+    assert!(read("plain.pfm") == read("zero.pfm"), "--exposure -0 changed the PFM");
 }
 
 /// ×2 and ×1/4 are exact in binary floating point, so +1 EV doubles every stored value exactly
@@ -52,12 +52,12 @@ fn exposure_scales_the_linear_formats_exactly_and_the_curve_leaves_them_alone() 
     render(&d, &["-o", "down.exr", "--quiet", "--exposure=-2"]);
     let plain = pfm(&d, "plain.pfm");
     assert!(plain.iter().any(|&v| v > 0.0));
-    assert_eq!(pfm(&d, "up.pfm"), plain.iter().map(|v| v * 2.0).collect::<Vec<_>>());
+    assert!(pfm(&d, "up.pfm") == plain.iter().map(|v| v * 2.0).collect::<Vec<_>>(), "+1 EV is not ×2");
     let exr = image::open(d.join("down.exr")).unwrap().into_rgb32f().into_raw();
-    assert_eq!(exr, plain.iter().map(|v| v * 0.25).collect::<Vec<_>>());
+    assert!(exr == plain.iter().map(|v| v * 0.25).collect::<Vec<_>>(), "−2 EV is not ×1/4");
     let err = render(&d, &["-o", "aces.pfm", "--tonemap", "aces"]);
     assert!(err.contains("--tonemap aces: ignored"), "{err}");
-    assert_eq!(pfm(&d, "aces.pfm"), plain);
+    assert!(pfm(&d, "aces.pfm") == plain, "the curve changed the PFM");
 }
 
 #[test]
@@ -70,7 +70,7 @@ fn a_curve_changes_the_png_and_aovs_are_left_alone() {
         render(&d, &["-o", &name, "--quiet", "--tonemap", curve]);
         let img = image::open(d.join(&name)).unwrap().into_rgb8();
         assert_eq!(img.dimensions(), plain.dimensions());
-        assert_ne!(img.as_raw(), plain.as_raw(), "{curve}");
+        assert!(img.as_raw() != plain.as_raw(), "{curve} left the PNG as it was");
         if curve == "khronos-neutral" {
             // The top-left corner sees the background, radiance (0.02, 0.025, 0.04). By hand from
             // PBR Neutral's specification: min 0.02 < 0.08, so f = 0.02 − 0.02²/0.16 = 0.0175;
@@ -82,7 +82,7 @@ fn a_curve_changes_the_png_and_aovs_are_left_alone() {
     render(&d, &["-o", "n.pfm", "--aov", "normal", "--quiet"]);
     let err = render(&d, &["-o", "n2.pfm", "--aov", "normal", "--exposure", "3", "--tonemap", "agx"]);
     assert!(err.contains("--exposure: ignored") && err.contains("--tonemap: ignored"), "{err}");
-    assert_eq!(pfm(&d, "n.pfm"), pfm(&d, "n2.pfm"), "normals are not radiance");
+    assert!(pfm(&d, "n.pfm") == pfm(&d, "n2.pfm"), "normals are not radiance");
 }
 
 #[test]
