@@ -15,15 +15,14 @@ use glam::{DMat3, DVec3};
 /// The tone curve of 8-bit output (`--tonemap`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum ToneMap {
-    /// No curve: the sRGB encoding clamps each channel to [0, 1] (the PNG writer's behaviour
-    /// before tone curves existed).
+    /// No curve: the sRGB encoding clamps each channel to [0, 1].
     #[default]
     Clamp,
-    /// Khronos PBR Neutral ([`khronos_neutral`]).
+    /// Khronos PBR Neutral (the `khronos_neutral` curve below).
     KhronosNeutral,
-    /// Stephen Hill's fit of ACES RRT + sRGB ODT as three.js uses it ([`aces`]).
+    /// Stephen Hill's fit of the ACES RRT + sRGB ODT as three.js uses it (`aces` below).
     Aces,
-    /// AgX (Troy Sobotka) as three.js implements it ([`agx`]).
+    /// AgX (Troy Sobotka) as three.js implements it (`agx` below).
     Agx,
 }
 
