@@ -55,8 +55,11 @@ fn exposure_scales_the_linear_formats_exactly_and_the_curve_leaves_them_alone() 
     assert!(pfm(&d, "up.pfm") == plain.iter().map(|v| v * 2.0).collect::<Vec<_>>(), "+1 EV is not ×2");
     let exr = image::open(d.join("down.exr")).unwrap().into_rgb32f().into_raw();
     assert!(exr == plain.iter().map(|v| v * 0.25).collect::<Vec<_>>(), "−2 EV is not ×1/4");
-    let err = render(&d, &["-o", "aces.pfm", "--tonemap", "aces"]);
+    let err = render(&d, &["-o", "aces.pfm", "--tonemap", "aces", "--stats", "aces.json"]);
     assert!(err.contains("--tonemap aces: ignored"), "{err}");
+    let stats: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("aces.json")).unwrap()).unwrap();
+    assert_eq!(stats["tonemap"], "none", "no curve was applied");
     assert!(pfm(&d, "aces.pfm") == plain, "the curve changed the PFM");
 }
 

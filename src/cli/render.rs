@@ -225,7 +225,13 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
         texture_filter: args.texture_filter.name().to_string(),
         exposure_ev: display.exposure_ev,
         auto_exposure: auto,
-        tonemap: display.tonemap.name().to_string(),
+        // The curve applied: only a colour render written as PNG takes one.
+        tonemap: if args.aov == Aov::Color && ImageFormat::from_path(&args.output).ok() == Some(ImageFormat::Png) {
+            display.tonemap.name()
+        } else {
+            "none"
+        }
+        .to_string(),
     };
     if !args.quiet {
         out!("{}: {stats}", args.output.display());

@@ -99,7 +99,8 @@ pub struct RenderStats {
     /// What `--auto-exposure` measured; absent without it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub auto_exposure: Option<crate::display::AutoExposure>,
-    /// Tone curve of PNG output (`--tonemap`).
+    /// The tone curve applied (`--tonemap`), or "none" when the output is not a colour PNG
+    /// (EXR and PFM are linear; AOVs are not radiance).
     pub tonemap: String,
 }
 
@@ -147,7 +148,7 @@ impl std::fmt::Display for RenderStats {
                 )?;
             }
         }
-        if !self.tonemap.is_empty() && self.tonemap != "clamp" {
+        if !matches!(self.tonemap.as_str(), "" | "clamp" | "none") {
             write!(f, "; tone map {}", self.tonemap)?;
         }
         Ok(())
