@@ -52,6 +52,7 @@ pub mod material;
 pub mod numerics;
 pub mod ray;
 pub mod rng;
+pub mod sampling;
 pub mod texture;
 // Test and benchmark inputs, and the tools built on the renderer.
 pub mod fixtures;
