@@ -6,7 +6,7 @@ use crate::color::Color;
 use crate::error::{Error, Result};
 use crate::geometry::{tangent_frame, AlphaSource, Bounds, Geometry, HitFilter, Mesh, Sphere};
 use crate::intersection::Intersection;
-use crate::light::Light;
+use crate::light::{AreaLights, Environment, Light};
 use crate::material::{AlphaMode, Material, ShadingFrame};
 use crate::ray::{Hit, Ray};
 use glam::{Vec2, Vec3, Vec3A, Vec4};
@@ -29,8 +29,14 @@ pub struct Scene {
     pub lights: Vec<Light>,
     /// Cameras (the first is the default).
     pub cameras: Vec<Camera>,
-    /// Radiance of rays that leave the scene.
+    /// Radiance of rays that leave the scene (when there is no [`Self::environment`]).
     pub background: Color,
+    /// The environment (`--env`): seen by rays that leave the scene instead of the background,
+    /// and a light.
+    pub environment: Option<Arc<Environment>>,
+    /// Emissive triangles are seen but light nothing (`--no-area-lights`): [`Scene::prepare`]
+    /// builds no area lights.
+    pub no_area_lights: bool,
     /// How [`Scene::framing_camera`] frames the scene when it has no camera.
     pub framing: Framing,
 }
@@ -55,8 +61,12 @@ pub struct SceneFeatures {
     pub refraction: bool,
     /// Some material has a texture (of any input).
     pub textures: bool,
-    /// Some light exists: shadow rays may be needed.
+    /// Some punctual light exists: shadow rays may be needed.
     pub lights: bool,
+    /// Some triangle emits and area lights are on: area-light samples may be needed.
+    pub area_lights: bool,
+    /// An environment that is not black everywhere: environment samples may be needed.
+    pub environment: bool,
     /// Some material is alpha-blended (glTF `BLEND`): camera and secondary rays continue through
     /// its surfaces, and shadow rays gather their transmittance.
     pub blend: bool,
@@ -86,6 +96,8 @@ pub struct SceneCounts {
     pub textures: usize,
     /// Lights.
     pub lights: usize,
+    /// Emissive triangles sampled as area lights (0 with `--no-area-lights`).
+    pub emissive_triangles: usize,
     /// Cameras.
     pub cameras: usize,
 }
@@ -180,7 +192,11 @@ impl Scene {
             self.meshes.iter().any(|m| m.material as usize == i)
                 || self.spheres.iter().any(|s| s.material as usize == i)
         };
-        let mut f = SceneFeatures { lights: !self.lights.is_empty(), ..Default::default() };
+        let mut f = SceneFeatures {
+            lights: !self.lights.is_empty(),
+            environment: self.environment.as_ref().is_some_and(|e| !e.is_black()),
+            ..Default::default()
+        };
         for (i, m) in self.materials.iter().enumerate().filter(|(i, _)| used(*i)) {
             f.reflection |= m.reflects();
             f.refraction |= m.transmits();
@@ -191,6 +207,17 @@ impl Scene {
             f.single_sided |= !m.double_sided && self.meshes.iter().any(|mesh| mesh.material as usize == i);
         }
         f
+    }
+
+    /// True when the scene is lit without punctual lights: some triangle of a mesh emits (and area
+    /// lights are on), or the environment is not black. Such a scene gets no default light.
+    pub fn lit_by_emitters_or_environment(&self) -> bool {
+        let emitters = !self.no_area_lights
+            && self.meshes.iter().any(|m| {
+                self.materials.get(m.material as usize).is_some_and(crate::light::area::is_emitter)
+                    && m.triangle_count() > 0
+            });
+        emitters || self.environment.as_ref().is_some_and(|e| !e.is_black())
     }
 
     /// The camera used when the scene has none, for an image of `aspect` = width/height, vertical
@@ -276,11 +303,13 @@ impl Scene {
         Some(Light::point(p.into(), Color::splat(2.5 * d2)))
     }
 
-    /// Validates the scene, takes every mesh to world space and builds the accelerator.
+    /// Validates the scene, takes every mesh to world space, gathers its emissive triangles as
+    /// area lights (when some triangle emits, unless [`Self::no_area_lights`]) and builds the
+    /// accelerator.
     pub fn prepare(mut self, config: &AccelConfig) -> Result<PreparedScene> {
         self.validate()?;
-        let features = self.features();
-        let counts = self.counts();
+        let mut features = self.features();
+        let mut counts = self.counts();
         let mut geometry = Geometry::default();
         let mut mesh_first_triangle = Vec::with_capacity(self.meshes.len());
         for m in &mut self.meshes {
@@ -289,6 +318,21 @@ impl Scene {
             geometry.triangles.extend((0..m.triangle_count()).map(|i| m.world_triangle(i)));
         }
         geometry.spheres = self.spheres.clone();
+        let area_lights = if self.no_area_lights { None } else { AreaLights::gather(&self.meshes, &self.materials) };
+        features.area_lights = area_lights.is_some();
+        counts.emissive_triangles = area_lights.as_ref().map_or(0, AreaLights::len);
+        let emissive_spheres = self
+            .spheres
+            .iter()
+            .filter(|s| self.materials.get(s.material as usize).is_some_and(crate::light::area::is_emitter))
+            .count();
+        if emissive_spheres > 0 && !self.no_area_lights {
+            crate::diag!(
+                "warning: {}: {emissive_spheres} emissive spheres are seen but not sampled as area lights \
+                 (only emissive triangles are)",
+                self.name
+            );
+        }
         if features.masked || features.single_sided {
             let n = geometry.triangles.len();
             geometry.filter = Some(Arc::new(hit_filter(&self.meshes, &self.materials, &mesh_first_triangle, n)));
@@ -296,7 +340,16 @@ impl Scene {
         let start = Instant::now();
         let accel = Accelerator::build(&geometry, config);
         let build_time = start.elapsed();
-        Ok(PreparedScene { scene: self, geometry, mesh_first_triangle, accel, features, counts, build_time })
+        Ok(PreparedScene {
+            scene: self,
+            geometry,
+            mesh_first_triangle,
+            accel,
+            features,
+            counts,
+            build_time,
+            area_lights,
+        })
     }
 }
 
@@ -316,6 +369,8 @@ pub struct PreparedScene {
     pub counts: SceneCounts,
     /// How long building the accelerator took.
     pub build_time: Duration,
+    /// The emissive triangles as area lights (`None`: no triangle emits, or area lights are off).
+    pub area_lights: Option<AreaLights>,
 }
 
 impl PreparedScene {
@@ -323,6 +378,23 @@ impl PreparedScene {
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
         self.accel.occluded(ray)
+    }
+
+    /// Any-hit queries of many rays at once (the shadow rays of one shading point; the wide BVH's
+    /// packet path): `occluded[i]` = `occluded(&rays[i])`.
+    #[inline]
+    pub fn occluded_many(&self, rays: &[Ray], occluded: &mut [bool]) {
+        self.accel.occluded_many(rays, occluded)
+    }
+
+    /// The radiance of a ray leaving the scene along `dir`: the environment's, else the
+    /// background colour.
+    #[inline]
+    pub fn escaped(&self, dir: Vec3A) -> Color {
+        match &self.scene.environment {
+            Some(e) => e.eval(dir),
+            None => self.scene.background,
+        }
     }
 
     /// Closest-hit query without shading data.

@@ -92,6 +92,12 @@ macro_rules! accelerator_table {
                     $(Accelerator::$variant(a) => a.occluded(ray),)*
                 }
             }
+            #[inline]
+            fn occluded_many(&self, rays: &[Ray], occluded: &mut [bool]) {
+                match self {
+                    $(Accelerator::$variant(a) => a.occluded_many(rays, occluded),)*
+                }
+            }
         }
     };
 }

@@ -71,6 +71,16 @@ pub trait RayAccelerator: Send + Sync {
             *h = self.closest_hit(r);
         }
     }
+    /// `occluded[i] = self.occluded(&rays[i])` for every ray (`occluded.len() == rays.len()`):
+    /// the shadow rays of one shading point towards an area light or the environment. Accelerators
+    /// with a packet path ([`WideBvh`]) walk the top of the tree once for up to [`PACKET`] rays
+    /// that share their origin; the answers are the same as one by one.
+    fn occluded_many(&self, rays: &[Ray], occluded: &mut [bool]) {
+        assert_eq!(rays.len(), occluded.len());
+        for (r, o) in rays.iter().zip(occluded) {
+            *o = self.occluded(r);
+        }
+    }
 }
 
 /// A structure of the accelerator table: built from a scene's primitives by an [`AccelConfig`]

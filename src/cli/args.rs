@@ -77,6 +77,24 @@ pub struct ViewArgs {
     pub lights: Vec<(Vec3, Color)>,
 }
 
+/// Area lights and the environment (README, "Area lights and the environment").
+#[derive(Args, Debug, Clone)]
+pub struct LightArgs {
+    /// N for N×N stratified samples per shading point over the emissive triangles (area lights).
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=16), value_name = "N")]
+    pub light_samples: u32,
+    /// Emissive triangles are seen but light nothing.
+    #[arg(long)]
+    pub no_area_lights: bool,
+    /// The environment: constant radiance R,G,B (W·m⁻²·sr⁻¹), or an equirectangular .hdr/.exr
+    /// image (+Y up, Mitsuba 3's mapping) times SCALE; seen by rays that leave the scene, and a light.
+    #[arg(long, value_parser = |s: &str| prtracer::light::EnvSpec::parse(s), value_name = "R,G,B|FILE[:SCALE]")]
+    pub env: Option<prtracer::light::EnvSpec>,
+    /// N for N×N stratified environment samples per shading point.
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=16), value_name = "N")]
+    pub env_samples: u32,
+}
+
 /// `render` options.
 #[derive(Args, Debug, Clone)]
 pub struct RenderArgs {
@@ -84,6 +102,8 @@ pub struct RenderArgs {
     pub scene: SceneArgs,
     #[command(flatten)]
     pub view: ViewArgs,
+    #[command(flatten)]
+    pub lights: LightArgs,
     /// Output image: .png (sRGB), .exr or .pfm (linear).
     #[arg(short, long, default_value = "output.png", value_name = "FILE")]
     pub output: PathBuf,
@@ -301,6 +321,8 @@ pub struct ConvergeArgs {
     pub scene: SceneArgs,
     #[command(flatten)]
     pub view: ViewArgs,
+    #[command(flatten)]
+    pub lights: LightArgs,
     /// Image size (kept small: every setting is rendered `--repeats` times).
     #[arg(long, value_parser = parse::size, default_value = "128x96", value_name = "WxH")]
     pub size: (u32, u32),

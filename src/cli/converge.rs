@@ -54,11 +54,15 @@ pub fn run(args: &ConvergeArgs) -> Result<()> {
 
 fn converge_in_pool(args: &ConvergeArgs, sweep: &[Sampling]) -> Result<()> {
     let mut scene = super::render::load(&args.scene, false)?;
+    super::render::apply_light_args(&mut scene, &args.lights)?;
     let camera = super::render::camera_and_lights(&mut scene, &args.view, args.size)?;
     let prepared =
         scene.prepare(&AccelConfig { kind: args.accel, intersector: args.intersector, ..Default::default() })?;
     let (width, height) = args.size;
-    let base = RenderSettings { width, height, max_depth: args.max_depth, ..Default::default() };
+    let base = super::render::with_light_settings(
+        RenderSettings { width, height, max_depth: args.max_depth, ..Default::default() },
+        &args.lights,
+    );
     let reference = match &args.reference {
         Some(path) => read_reference(path, width, height)?,
         None => {

@@ -1,6 +1,6 @@
 //! `prtracer render`.
 
-use super::args::{DisplayArgs, RenderArgs, SceneArgs, ViewArgs};
+use super::args::{DisplayArgs, LightArgs, RenderArgs, SceneArgs, ViewArgs};
 use super::output_check::{self, Format};
 use anyhow::{bail, Context, Result};
 use glam::Vec3;
@@ -47,15 +47,32 @@ pub fn load(args: &SceneArgs, quiet: bool) -> Result<Scene> {
     Ok(scene)
 }
 
+/// Sets the scene's environment (`--env`, loading its image) and `--no-area-lights`.
+pub fn apply_light_args(scene: &mut Scene, lights: &LightArgs) -> Result<()> {
+    scene.no_area_lights = lights.no_area_lights;
+    if let Some(spec) = &lights.env {
+        scene.environment = Some(std::sync::Arc::new(prtracer::light::Environment::load(spec)?));
+    }
+    Ok(())
+}
+
+/// The settings of `--light-samples` and `--env-samples` on `settings`.
+pub fn with_light_settings(settings: RenderSettings, lights: &LightArgs) -> RenderSettings {
+    RenderSettings { light_samples: lights.light_samples, env_samples: lights.env_samples, ..settings }
+}
+
 /// Adds the command line's lights; adds a default light only when the scene has no light of its
-/// own and none is given with `--light`. With the framing camera (the scene has no camera and no
+/// own, none is given with `--light`, and it is not lit by emissive triangles or the environment
+/// ([`Scene::lit_by_emitters_or_environment`]: they count as its lights). With the framing camera (the scene has no camera and no
 /// `--eye`) it is [`Scene::default_light`] (the Embree reference's `--auto-light`); with any other
 /// camera it is [`Scene::default_light_for`] that camera, so it lights the side that is seen.
 pub fn apply_lights(scene: &mut Scene, view: &ViewArgs, camera: &Camera, framed: bool) {
     for &(p, c) in &view.lights {
         scene.lights.push(Light::point(p, c));
     }
-    if scene.lights.is_empty() {
+    if scene.lights.is_empty() && scene.lit_by_emitters_or_environment() {
+        diag!("note: the scene is lit by its emissive triangles or the environment; no default light added");
+    } else if scene.lights.is_empty() {
         let light = if framed { scene.default_light() } else { scene.default_light_for(camera) };
         if let Some(l) = light {
             diag!("note: the scene has no lights; added {l}");
@@ -155,6 +172,7 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
             m.brdf = (**brdf).clone();
         }
     }
+    apply_light_args(&mut scene, &args.lights)?;
     let camera = camera_and_lights(&mut scene, &args.view, args.size)?;
     let config =
         AccelConfig { kind: args.accel, intersector: args.intersector, bvh: args.bvh.options_for(args.accel)? };
@@ -176,17 +194,20 @@ fn render(args: &RenderArgs, threads: usize) -> Result<()> {
         let n = (width * height) as u64;
         (1, prtracer::RayCounts { camera: n, ..Default::default() })
     } else {
-        let settings = RenderSettings {
-            width,
-            height,
-            samples: args.samples,
-            jitter: !args.no_jitter,
-            max_depth: args.max_depth,
-            seed: args.seed,
-            adaptive: adaptive(args),
-            texture_filter: args.texture_filter,
-            ..Default::default()
-        };
+        let settings = with_light_settings(
+            RenderSettings {
+                width,
+                height,
+                samples: args.samples,
+                jitter: !args.no_jitter,
+                max_depth: args.max_depth,
+                seed: args.seed,
+                adaptive: adaptive(args),
+                texture_filter: args.texture_filter,
+                ..Default::default()
+            },
+            &args.lights,
+        );
         let bar = progress_bar(height as u64, args.quiet);
         let tick = || bar.inc(1);
         let tracer = WhittedTracer::new(&prepared, camera, settings);
@@ -291,8 +312,15 @@ pub fn summary_line(name: &str, c: &prtracer::SceneCounts, bounds: &prtracer::Bo
     }
     let left_out = if left_out.is_empty() { String::new() } else { format!(" ({} left out)", left_out.join(", ")) };
     format!(
-        "{name}: {} triangles{left_out}, {} spheres, {} meshes, {} materials, {} textures, {} lights, {} cameras; bounds {bounds}",
-        c.triangles, c.spheres, c.meshes, c.materials, c.textures, c.lights, c.cameras
+        "{name}: {} triangles{left_out}, {} spheres, {} meshes, {} materials, {} textures, {} lights{}, {} cameras; bounds {bounds}",
+        c.triangles,
+        c.spheres,
+        c.meshes,
+        c.materials,
+        c.textures,
+        c.lights,
+        if c.emissive_triangles > 0 { format!(" + {} emissive triangles", c.emissive_triangles) } else { String::new() },
+        c.cameras
     )
 }
 

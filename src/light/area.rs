@@ -83,7 +83,7 @@ impl AreaLights {
         let mut power = Vec::new();
         for mesh in meshes {
             let Some(m) = materials.get(mesh.material as usize) else { continue };
-            if !emits(m) {
+            if !is_emitter(m) {
                 continue;
             }
             let textured = m.maps.emission.is_some() || varies_coverage(m);
@@ -256,8 +256,8 @@ impl Emitter {
     }
 }
 
-/// True when `m` is an area light's material: a non-black emission factor, and lit.
-fn emits(m: &Material) -> bool {
+/// True when `m` makes its triangles area lights: a non-black emission factor, and lit.
+pub fn is_emitter(m: &Material) -> bool {
     !m.unlit && !m.emission.is_black() && m.emission.is_finite() && m.emission.max_component() > 0.0
 }
 

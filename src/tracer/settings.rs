@@ -27,6 +27,11 @@ pub struct RenderSettings {
     /// Bilinear on level 0, or trilinear at the level of each ray's cone (see
     /// [`crate::RayCone`]; `WhittedTracer::new`).
     pub texture_filter: TextureFilter,
+    /// `N` for N×N stratified area-light samples per shading point (over all emissive triangles
+    /// together; `--light-samples`).
+    pub light_samples: u32,
+    /// `N` for N×N stratified environment samples per shading point (`--env-samples`).
+    pub env_samples: u32,
 }
 
 impl Default for RenderSettings {
@@ -41,6 +46,8 @@ impl Default for RenderSettings {
             min_throughput: 1e-3,
             adaptive: None,
             texture_filter: TextureFilter::Trilinear,
+            light_samples: 2,
+            env_samples: 2,
         }
     }
 }

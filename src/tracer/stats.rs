@@ -29,6 +29,21 @@ pub struct RayCounts {
     pub blend_continued: u64,
     /// Shadow rays continued through an alpha-blended surface.
     pub shadow_blend_continued: u64,
+    /// Shadow rays towards area-light samples (emissive triangles).
+    pub area_shadow: u64,
+    /// Area-light samples without a shadow ray: the sampled point faces away from the shading
+    /// point (or emits nothing there), lies below its shading or geometric horizon, or the BRDF is
+    /// black for it; and every sample of a point that the whole light set lies below.
+    pub area_skipped: u64,
+    /// Area-light shadow rays that found a blocker.
+    pub area_occluded: u64,
+    /// Shadow rays towards environment samples.
+    pub env_shadow: u64,
+    /// Environment samples without a shadow ray: below the shading or geometric horizon, zero
+    /// density or radiance, or a black BRDF.
+    pub env_skipped: u64,
+    /// Environment shadow rays that found a blocker.
+    pub env_occluded: u64,
 }
 
 impl RayCounts {
@@ -40,6 +55,8 @@ impl RayCounts {
             + self.refraction
             + self.blend_continued
             + self.shadow_blend_continued
+            + self.area_shadow
+            + self.env_shadow
     }
 }
 
@@ -58,6 +75,12 @@ impl Add for RayCounts {
             texture_lookups: self.texture_lookups + o.texture_lookups,
             blend_continued: self.blend_continued + o.blend_continued,
             shadow_blend_continued: self.shadow_blend_continued + o.shadow_blend_continued,
+            area_shadow: self.area_shadow + o.area_shadow,
+            area_skipped: self.area_skipped + o.area_skipped,
+            area_occluded: self.area_occluded + o.area_occluded,
+            env_shadow: self.env_shadow + o.env_shadow,
+            env_skipped: self.env_skipped + o.env_skipped,
+            env_occluded: self.env_occluded + o.env_occluded,
         }
     }
 }
@@ -131,6 +154,21 @@ impl std::fmt::Display for RenderStats {
             self.build_ms,
             self.threads
         )?;
+        let r = &self.rays;
+        if r.area_shadow + r.area_skipped > 0 {
+            write!(
+                f,
+                "; area lights: {} shadow rays, {} occluded, {} samples skipped",
+                r.area_shadow, r.area_occluded, r.area_skipped
+            )?;
+        }
+        if r.env_shadow + r.env_skipped > 0 {
+            write!(
+                f,
+                "; environment: {} shadow rays, {} occluded, {} samples skipped",
+                r.env_shadow, r.env_occluded, r.env_skipped
+            )?;
+        }
         if self.rays.blend_continued + self.rays.shadow_blend_continued > 0 {
             write!(
                 f,

@@ -260,6 +260,93 @@ impl<I: TriangleIntersector> WideBvh<I> {
         }
     }
 
+    /// Any-hit answers of up to [`PACKET`] valid rays that share their origin (the shadow rays of
+    /// one shading point): the top [`PACKET_LEVELS`] levels walked once for all of them with the
+    /// interval test of [`PacketRay`], then every ray still unanswered alone ([`traverse::traverse_any`])
+    /// from each reached subtree; a ray stops at its first hit. Rays that are not a packet go one by
+    /// one through [`Self::occluded_with`] (with its shadow cache). Each answer is the ray's own:
+    /// every subtree that holds a hit of a ray is visited for it while it has none (the interval
+    /// test is conservative for each ray), and any hit found is a hit of that ray.
+    #[inline(always)]
+    fn occluded_packet_with<const W: usize, T: simd::BoxTest<W>>(
+        &self,
+        nodes: &[WideNode<W>],
+        rays: &[Ray],
+        occluded: &mut [bool],
+    ) {
+        let n = rays.len();
+        debug_assert!((1..=PACKET).contains(&n) && occluded.len() == n);
+        let mut nr = [NodeRay::new(&rays[0], self.magnitude); PACKET];
+        let (o, t_min) = (rays[0].origin, rays[0].t_min);
+        let packet = if n > 1 && rays.iter().all(|r| r.origin == o && r.t_min == t_min) {
+            for (k, r) in rays.iter().enumerate().skip(1) {
+                nr[k] = NodeRay::new(r, self.magnitude);
+            }
+            PacketRay::new(&nr[..n])
+        } else {
+            None
+        };
+        let Some(packet) = packet else {
+            for (h, r) in occluded.iter_mut().zip(rays) {
+                *h = self.occluded_with::<W, T>(nodes, r);
+            }
+            return;
+        };
+        occluded.fill(false);
+        if nodes.is_empty() {
+            return;
+        }
+        let t_max_all = rays.iter().fold(f32::NEG_INFINITY, |m, r| m.max(r.t_max));
+        let mut rd: [Option<I::RayData>; PACKET] = [None; PACKET];
+        let mut open = n;
+        // (subtree, level); depth-first, each level pops one entry and pushes at most W.
+        let mut stack = [(ChildRef(0), 0u8); PACKET_LEVELS as usize * 8 + 1];
+        let mut sp = 1;
+        let mut t_lo = [0f32; W];
+        while sp > 0 && open > 0 {
+            sp -= 1;
+            let (c, level) = stack[sp];
+            if c.is_leaf() || level == PACKET_LEVELS {
+                for k in 0..n {
+                    if occluded[k] {
+                        continue;
+                    }
+                    let ray = &rays[k];
+                    let rdk = rd[k].get_or_insert_with(|| I::prepare_ray(ray));
+                    let hit = traverse::traverse_any::<W, T>(
+                        nodes,
+                        c,
+                        &nr[k],
+                        ray.t_max,
+                        #[inline(always)]
+                        |first, count, _| self.leaves.any(first, count.div_ceil(BLOCK_LANES as u32), ray, rdk),
+                        #[inline(always)]
+                        |ch| self.prefetch(nodes, ch),
+                    );
+                    if hit {
+                        occluded[k] = true;
+                        open -= 1;
+                    }
+                }
+                continue;
+            }
+            let node = &nodes[c.0 as usize];
+            let mut m = packet.test(node, t_max_all, &mut t_lo);
+            while m != 0 {
+                let i = m.trailing_zeros() as usize;
+                m &= m - 1;
+                stack[sp] = (ChildRef(node.child[i]), level + 1);
+                sp += 1;
+            }
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn occluded_packet_avx(&self, nodes: &[WideNode<8>], rays: &[Ray], occluded: &mut [bool]) {
+        self.occluded_packet_with::<8, simd::Avx>(nodes, rays, occluded)
+    }
+
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
     fn closest_packet_avx(&self, nodes: &[WideNode<8>], rays: &[Ray], hits: &mut [Option<Hit>]) {
@@ -318,6 +405,30 @@ impl<I: TriangleIntersector> RayAccelerator for WideBvh<I> {
                 (Tree::W8(n), WideIsa::Avx8) => unsafe { self.closest_packet_avx(n, rays, hits) },
                 (Tree::W4(n), _) => self.closest_packet_with::<4, Scalar>(n, rays, hits),
                 (Tree::W8(n), _) => self.closest_packet_with::<8, Scalar>(n, rays, hits),
+            }
+        }
+    }
+
+    fn occluded_many(&self, rays: &[Ray], occluded: &mut [bool]) {
+        assert_eq!(rays.len(), occluded.len());
+        // PRT_NO_PACKETS (for benchmarking): every ray alone.
+        static ONE_BY_ONE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        let np = *ONE_BY_ONE.get_or_init(|| std::env::var_os("PRT_NO_PACKETS").is_some());
+        for (rays, occluded) in rays.chunks(PACKET).zip(occluded.chunks_mut(PACKET)) {
+            if np || !rays.iter().all(traceable) {
+                for (o, r) in occluded.iter_mut().zip(rays) {
+                    *o = self.occluded(r);
+                }
+                continue;
+            }
+            match (&self.tree, self.isa) {
+                #[cfg(target_arch = "x86_64")]
+                (Tree::W4(n), WideIsa::Sse4) => self.occluded_packet_with::<4, simd::Sse>(n, rays, occluded),
+                // SAFETY: as in `closest_hit`.
+                #[cfg(target_arch = "x86_64")]
+                (Tree::W8(n), WideIsa::Avx8) => unsafe { self.occluded_packet_avx(n, rays, occluded) },
+                (Tree::W4(n), _) => self.occluded_packet_with::<4, Scalar>(n, rays, occluded),
+                (Tree::W8(n), _) => self.occluded_packet_with::<8, Scalar>(n, rays, occluded),
             }
         }
     }
@@ -406,6 +517,44 @@ mod tests {
             }
             let occluded = want.iter().filter(|&&w| w).count();
             assert!(occluded > rays.len() / 10 && occluded < rays.len() * 9 / 10, "{occluded} of {}", rays.len());
+        }
+    }
+
+    /// Batched any-hit answers equal the list's one by one: shadow rays from each of a raster of
+    /// ground points towards the 16 corners of a grid over an area light (one packet per point,
+    /// sharing the origin), for two intersectors and every instruction set; and rays of
+    /// different origins in one batch.
+    #[test]
+    fn occluded_many_equals_the_list_answers() {
+        let (geometry, rays) = shadow_scene();
+        let list = ListAccelerator::<Watertight>::build(&geometry);
+        let mut batches = Vec::new();
+        for j in 0..12 {
+            for i in 0..12 {
+                let p = Vec3A::new(i as f32 * 3.3 - 19.7, 1e-3, j as f32 * 3.3 - 19.7);
+                let batch: Vec<Ray> = (0..16)
+                    .map(|k| {
+                        let q = Vec3A::new(-4.0 + (k % 4) as f32 * 2.5, 30.0, -4.0 + (k / 4) as f32 * 2.5);
+                        let d = q - p;
+                        Ray::with_range(p, d.normalize(), 0.0, d.length())
+                    })
+                    .collect();
+                batches.push(batch);
+            }
+        }
+        batches.push(rays[..100].to_vec());
+        for isa in WideIsa::ALL {
+            let wide = WideBvh::<Watertight>::build(&geometry, BvhQuality::Fast, LeafCluster::Off, isa).unwrap();
+            let (mut some, mut all) = (0, 0);
+            for b in &batches {
+                let want: Vec<bool> = b.iter().map(|r| list.occluded(r)).collect();
+                let mut got = vec![false; b.len()];
+                wide.occluded_many(b, &mut got);
+                assert_eq!(got, want, "{isa:?}");
+                some += want.iter().any(|&w| w) as usize;
+                all += want.iter().all(|&w| w) as usize;
+            }
+            assert!(some > all && some > 10, "the batches must mix occluded and free rays ({some}, {all})");
         }
     }
 
