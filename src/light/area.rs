@@ -16,6 +16,17 @@
 //! both chooses and places: `u.x` chooses the triangle and is remapped within its share of the
 //! CDF, so `N × N` stratified samples of the unit square stay stratified over the whole light
 //! set. `L_e` is read at `q`'s own texture coordinates.
+//!
+//! **Selection.** A scene with at most [`LOCAL_SELECTION_MAX`] emissive triangles chooses among
+//! them by each one's importance at the shading point (pbrt-v4's `LightBounds::Importance`,
+//! evaluated for every light as its `ExhaustiveLightSampler` does; Conty Estevez & Kulla 2018):
+//! `Φ·cos θ'_l·cos θ'_i / d²`, with `d` the distance to the triangle's centre, and `θ'_l`, `θ'_i`
+//! the angles at the light and at the point reduced by the half-angle `θ_b` the triangle's
+//! bounding sphere subtends — an upper bound of how much of the triangle can face the point, which
+//! is 0 exactly when no point of it can (a one-sided emitter facing away, or one below the point's
+//! geometric horizon): such a triangle takes no samples, and a point that no triangle can light
+//! takes none at all. Larger sets choose by power alone, and a sample on a triangle that faces
+//! away is skipped after it is drawn.
 
 use super::punctual::LightSample;
 use crate::color::Color;
@@ -35,6 +46,11 @@ struct Emitter {
     normal: Vec3A,
     /// Area.
     area: f32,
+    /// Centre of the bounding sphere (the centroid) and its radius.
+    centre: Vec3A,
+    radius: f32,
+    /// Selection power `π·A·Y(L̄_e)` (× 2 when two-sided).
+    power: f32,
     /// Emits from both faces.
     two_sided: bool,
     /// The material's emission factor (× strength), times its constant coverage for BLEND.
@@ -50,6 +66,7 @@ struct Emitter {
 #[derive(Clone, Debug)]
 pub struct AreaLights {
     emitters: Vec<Emitter>,
+    /// By power, for sets larger than [`LOCAL_SELECTION_MAX`].
     select: Distribution1D,
     bounds: Bounds,
     all_one_sided: bool,
@@ -65,6 +82,26 @@ pub enum AreaLightSample {
     /// The sampled point faces away from the shading point (one-sided emitter seen from behind,
     /// or seen edge-on), or emits nothing there: no shadow ray.
     Facing,
+}
+
+/// Light sets of at most this many triangles choose by importance at each shading point
+/// ([`AreaLights::select_at`]); larger ones by power.
+pub const LOCAL_SELECTION_MAX: usize = 64;
+
+/// How the triangles of a light set are chosen at one shading point ([`AreaLights::select_at`]).
+#[derive(Clone, Copy, Debug)]
+pub enum Selection {
+    /// No triangle can light the point: no samples.
+    Unreachable,
+    /// By power (the set's own distribution).
+    Power,
+    /// By importance at the point: the CDF over the set's triangles.
+    Local {
+        /// `cdf[k]` = probability of triangles `0..k`, `cdf[len] = 1`.
+        cdf: [f32; LOCAL_SELECTION_MAX + 1],
+        /// Triangles.
+        len: usize,
+    },
 }
 
 /// Points per axis of the grid the mean emission of a textured triangle is measured on.
@@ -109,12 +146,17 @@ impl AreaLights {
                         idx.map(|k| set[k as usize])
                     }
                 };
-                let e = Emitter {
+                let centre = (p0 + p1 + p2) / 3.0;
+                let radius = (p0 - centre).length().max((p1 - centre).length()).max((p2 - centre).length());
+                let mut e = Emitter {
                     p0,
                     e1,
                     e2,
                     normal: cross.normalize(),
                     area,
+                    centre,
+                    radius,
+                    power: 0.0,
                     two_sided: m.double_sided,
                     le,
                     textured: textured.then_some(mesh.material),
@@ -128,7 +170,8 @@ impl AreaLights {
                 if !(y > 0.0) || !(area > 0.0) || !area.is_finite() {
                     continue;
                 }
-                power.push(std::f32::consts::PI * area * y * if e.two_sided { 2.0 } else { 1.0 });
+                e.power = std::f32::consts::PI * area * y * if e.two_sided { 2.0 } else { 1.0 };
+                power.push(e.power);
                 emitters.push(e);
             }
         }
@@ -181,12 +224,66 @@ impl AreaLights {
         self.all_one_sided
     }
 
-    /// A direction from `p` towards the light set for `u` in [0, 1)² (see the module's
-    /// estimator), reading textured emission through `materials`.
+    /// How to choose triangles at a point `p` of unit geometric normal `ng` (on the side light
+    /// arrives from): by importance for small sets, else by power; [`Selection::Unreachable`]
+    /// when nothing can light the point (see the module).
     #[inline]
-    pub fn sample(&self, materials: &[Material], p: Vec3A, u: Vec2) -> AreaLightSample {
-        let (k, rest) = self.select.sample_discrete(u.x);
-        let pmf = self.select.pmf(k);
+    pub fn select_at(&self, p: Vec3A, ng: Vec3A) -> Selection {
+        let n = self.emitters.len();
+        if n > LOCAL_SELECTION_MAX {
+            return if self.below_horizon(p, ng) { Selection::Unreachable } else { Selection::Power };
+        }
+        let mut cdf = [0f32; LOCAL_SELECTION_MAX + 1];
+        let mut sum = 0f32;
+        for (k, e) in self.emitters.iter().enumerate() {
+            sum += e.importance(p, ng);
+            cdf[k + 1] = sum;
+        }
+        if !(sum > 0.0) || !sum.is_finite() {
+            return Selection::Unreachable;
+        }
+        let inv = 1.0 / sum;
+        for c in &mut cdf[1..=n] {
+            *c *= inv;
+        }
+        cdf[n] = 1.0;
+        Selection::Local { cdf, len: n }
+    }
+
+    /// The triangle `u` in [0, 1) chooses under `sel`, its probability, and `u` remapped to [0, 1)
+    /// within its share.
+    #[inline]
+    fn choose(&self, sel: &Selection, u: f32) -> Option<(usize, f32, f32)> {
+        match sel {
+            Selection::Unreachable => None,
+            Selection::Power => {
+                let (k, rest) = self.select.sample_discrete(u);
+                Some((k, self.select.pmf(k), rest))
+            }
+            Selection::Local { cdf, len } => {
+                let k = cdf[1..*len].partition_point(|&c| c <= u);
+                let (lo, hi) = (cdf[k], cdf[k + 1]);
+                let rest = ((u - lo) / (hi - lo)).clamp(0.0, 1.0 - f32::EPSILON / 2.0);
+                (hi > lo).then_some((k, hi - lo, rest))
+            }
+        }
+    }
+
+    /// The probability `sel` chooses triangle `k` with.
+    pub fn selection_pmf(&self, sel: &Selection, k: usize) -> f32 {
+        match sel {
+            Selection::Unreachable => 0.0,
+            Selection::Power => self.select.pmf(k),
+            Selection::Local { cdf, .. } => cdf[k + 1] - cdf[k],
+        }
+    }
+
+    /// A direction from `p` towards the light set for `u` in [0, 1)², choosing the triangle by
+    /// `sel` (from [`Self::select_at`] at `p`; see the module's estimator), reading textured
+    /// emission through `materials`.
+    #[inline]
+    pub fn sample(&self, materials: &[Material], sel: &Selection, p: Vec3A, u: Vec2) -> AreaLightSample {
+        let Some((k, pmf, rest)) = self.choose(sel, u.x) else { return AreaLightSample::Facing };
         let e = &self.emitters[k];
         let [_, b1, b2] = uniform_triangle(Vec2::new(rest, u.y));
         let q = e.p0 + e.e1 * b1 + e.e2 * b2;
@@ -214,16 +311,59 @@ impl AreaLights {
     }
 
     /// The solid-angle density with which [`Self::sample`] picks the point `q` of emitter `k` from
-    /// `p` (for tests and diagnostics): `P_k · |q − p|² / (A_k·|cos θ_l|)`.
-    pub fn pdf(&self, k: usize, p: Vec3A, q: Vec3A) -> f32 {
+    /// `p` under `sel` (for tests and diagnostics): `P_k · |q − p|² / (A_k·|cos θ_l|)`.
+    pub fn pdf(&self, sel: &Selection, k: usize, p: Vec3A, q: Vec3A) -> f32 {
         let e = &self.emitters[k];
         let d = q - p;
         let cos = -d.normalize().dot(e.normal);
-        self.select.pmf(k) * area_to_solid_angle_pdf(e.area, d.length_squared(), cos)
+        self.selection_pmf(sel, k) * area_to_solid_angle_pdf(e.area, d.length_squared(), cos)
+    }
+}
+
+/// `cos(max(0, θa − θb))` from the cosines (and sines) of `θa` and `θb` in [0, π].
+#[inline]
+fn cos_sub_clamped(cos_a: f32, sin_a: f32, cos_b: f32, sin_b: f32) -> f32 {
+    if cos_a >= cos_b {
+        1.0
+    } else {
+        cos_a * cos_b + sin_a * sin_b
     }
 }
 
 impl Emitter {
+    /// pbrt-v4's `LightBounds::Importance` for this triangle at `p` of unit geometric normal `ng`
+    /// (see the module): 0 exactly when no point of the triangle can both face `p` and lie above
+    /// `p`'s horizon.
+    #[inline]
+    fn importance(&self, p: Vec3A, ng: Vec3A) -> f32 {
+        let d = self.centre - p;
+        let d2 = d.length_squared();
+        let r2 = self.radius * self.radius;
+        if !(d2 > r2) {
+            // p is inside the bounding sphere: every direction may reach the triangle.
+            return self.power / r2.max(f32::MIN_POSITIVE);
+        }
+        let dist = d2.sqrt();
+        let w = d / dist;
+        let sin_b = self.radius / dist;
+        let cos_b = (1.0 - sin_b * sin_b).max(0.0).sqrt();
+        // At the light: the angle between its front normal and the direction back to p.
+        let mut cos_l = -w.dot(self.normal);
+        if self.two_sided {
+            cos_l = cos_l.abs();
+        }
+        let sin_l = (1.0 - cos_l * cos_l).max(0.0).sqrt();
+        let cos_l = cos_sub_clamped(cos_l, sin_l, cos_b, sin_b);
+        // At the point: the angle between its normal and the direction to the light.
+        let cos_i = w.dot(ng);
+        let sin_i = (1.0 - cos_i * cos_i).max(0.0).sqrt();
+        let cos_i = cos_sub_clamped(cos_i, sin_i, cos_b, sin_b);
+        if cos_l <= 0.0 || cos_i <= 0.0 {
+            return 0.0;
+        }
+        self.power * cos_l * cos_i / d2
+    }
+
     /// The texture point at barycentrics `(1 − b1 − b2, b1, b2)`.
     #[inline]
     fn point(&self, b1: f32, b2: f32) -> SurfacePoint {
@@ -345,18 +485,22 @@ mod tests {
         let meshes = [quad(1.0, 0.5, true)];
         let l = AreaLights::gather(&meshes, &[emissive(2.0, false)]).unwrap();
         let want = 1.504_549f32;
-        let n = 200;
-        let mut sum = 0f64;
-        for j in 0..n {
-            for i in 0..n {
-                let u = Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
-                if let AreaLightSample::Light(s) = l.sample(&[emissive(2.0, false)], Vec3A::ZERO, u) {
-                    sum += (s.irradiance.r * s.wi.y) as f64;
+        let local = l.select_at(Vec3A::ZERO, Vec3A::Y);
+        assert!(matches!(local, Selection::Local { len: 2, .. }));
+        for sel in [Selection::Power, local] {
+            let n = 200;
+            let mut sum = 0f64;
+            for j in 0..n {
+                for i in 0..n {
+                    let u = Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
+                    if let AreaLightSample::Light(s) = l.sample(&[emissive(2.0, false)], &sel, Vec3A::ZERO, u) {
+                        sum += (s.irradiance.r * s.wi.y) as f64;
+                    }
                 }
             }
+            let got = (sum / (n * n) as f64) as f32;
+            assert!((got - want).abs() < 1e-3 * want, "{sel:?}: {got} vs {want}");
         }
-        let got = (sum / (n * n) as f64) as f32;
-        assert!((got - want).abs() < 1e-3 * want, "{got} vs {want}");
     }
 
     #[test]
@@ -365,12 +509,18 @@ mod tests {
         let mats = [emissive(2.0, false)];
         let l = AreaLights::gather(&meshes, &mats).unwrap();
         let above = Vec3A::new(0.0, 2.0, 0.0);
-        assert_eq!(l.sample(&mats, above, Vec2::new(0.3, 0.6)), AreaLightSample::Facing);
-        assert!(matches!(l.sample(&mats, Vec3A::ZERO, Vec2::new(0.3, 0.6)), AreaLightSample::Light(_)));
+        let p = Selection::Power;
+        assert_eq!(l.sample(&mats, &p, above, Vec2::new(0.3, 0.6)), AreaLightSample::Facing);
+        assert!(matches!(l.sample(&mats, &p, Vec3A::ZERO, Vec2::new(0.3, 0.6)), AreaLightSample::Light(_)));
+        // By importance the point above (a ceiling facing down at the light's back) is not lit at
+        // all: no sample; the point below is.
+        assert!(matches!(l.select_at(above, -Vec3A::Y), Selection::Unreachable));
+        assert!(matches!(l.select_at(Vec3A::ZERO, Vec3A::Y), Selection::Local { .. }));
         // Two-sided: lit from above too.
         let mats2 = [emissive(2.0, true)];
         let l2 = AreaLights::gather(&meshes, &mats2).unwrap();
-        assert!(matches!(l2.sample(&mats2, above, Vec2::new(0.3, 0.6)), AreaLightSample::Light(_)));
+        assert!(matches!(l2.sample(&mats2, &p, above, Vec2::new(0.3, 0.6)), AreaLightSample::Light(_)));
+        assert!(matches!(l2.select_at(above, -Vec3A::Y), Selection::Local { .. }));
         // The horizon test: a floor at y = 3 facing up sees nothing of a light at y = 1.
         assert!(l.below_horizon(Vec3A::new(0.0, 3.0, 0.0), Vec3A::Y));
         assert!(!l.below_horizon(Vec3A::ZERO, Vec3A::Y));
@@ -395,6 +545,39 @@ mod tests {
         assert!((l.select.pmf(0) - 0.125).abs() < 1e-6 && (l.select.pmf(2) - 0.375).abs() < 1e-6);
         // Straight up from the origin to the centre of the bright quad's first triangle's edge:
         // q = (0, 2, 0), r² = 4, cos θ_l = 1, A = 1/2: pdf = 0.375·4/0.5 = 3.
-        assert!((l.pdf(2, Vec3A::ZERO, Vec3A::new(0.0, 2.0, 0.0)) - 3.0).abs() < 1e-5);
+        assert!((l.pdf(&Selection::Power, 2, Vec3A::ZERO, Vec3A::new(0.0, 2.0, 0.0)) - 3.0).abs() < 1e-5);
+    }
+
+    /// An equilateral triangle of circumradius 1 centred on the y axis at height `h`, facing down.
+    fn triangle_at(h: f32, material: u32) -> Mesh {
+        let mut m = Mesh::new("tri", material);
+        let s = 0.75f32.sqrt();
+        // (b − a) × (c − a) for a = (0, h, 1), b = (−s, h, −½), c = (s, h, −½): (0, −3s, 0).
+        m.push_triangle(Vec3::new(0.0, h, 1.0), Vec3::new(-s, h, -0.5), Vec3::new(s, h, -0.5));
+        m
+    }
+
+    /// Importance at a point by hand: two equal triangles straight above it at heights 2 and 4
+    /// (the directions to their centres are their normals and the point's, so both cosines are
+    /// 1): Φ/2² against Φ/4², chosen 4/5 and 1/5. A third triangle facing up at height 6 (its back
+    /// to the point) and a fourth below the point's floor (at −2: 180° below the normal, less the
+    /// 30° its bounding sphere subtends) take no samples; seen from a point on a ceiling above
+    /// them all, facing down, only the one facing up can be chosen.
+    #[test]
+    fn importance_selection_by_hand() {
+        let mut up = triangle_at(6.0, 0);
+        up.indices[0].swap(1, 2);
+        let meshes = [triangle_at(2.0, 0), triangle_at(4.0, 0), up, triangle_at(-2.0, 0)];
+        let mats = [emissive(1.0, false)];
+        let l = AreaLights::gather(&meshes, &mats).unwrap();
+        let sel = l.select_at(Vec3A::ZERO, Vec3A::Y);
+        let pmf: Vec<f32> = (0..4).map(|k| l.selection_pmf(&sel, k)).collect();
+        assert!((pmf[0] - 0.8).abs() < 1e-6 && (pmf[1] - 0.2).abs() < 1e-6, "{pmf:?}");
+        assert_eq!((pmf[2], pmf[3]), (0.0, 0.0));
+        let ceiling = l.select_at(Vec3A::new(0.0, 8.0, 0.0), -Vec3A::Y);
+        let pmf: Vec<f32> = (0..4).map(|k| l.selection_pmf(&ceiling, k)).collect();
+        assert_eq!(pmf, [0.0, 0.0, 1.0, 0.0]);
+        // u = 0.9 falls in the second triangle's share [0.8, 1): remapped to 0.5.
+        assert_eq!(l.choose(&sel, 0.9).map(|(k, _, rest)| (k, (rest * 1e4).round())), Some((1, 5e3)));
     }
 }

@@ -2,6 +2,7 @@
 
 mod adaptive;
 mod aov;
+mod direct;
 mod film;
 mod sampler;
 mod settings;

@@ -1,6 +1,7 @@
 //! Whitted-style recursive ray tracing (Whitted 1980, "An Improved Illumination Model for Shaded
-//! Display"): direct light from point lights with shadow rays, perfect mirror reflection and
-//! refraction, recursively up to a maximum depth.
+//! Display"): direct light from point lights with shadow rays — and, by stratified sampling, from
+//! area lights and the environment (`direct.rs`) — perfect mirror reflection and refraction,
+//! recursively up to a maximum depth.
 
 use super::film::Film;
 use super::sampler::StratifiedSampler;
@@ -10,6 +11,7 @@ use crate::accel::PACKET;
 use crate::camera::Camera;
 use crate::color::Color;
 use crate::intersection::Intersection;
+use crate::light::{AreaLights, Environment};
 use crate::material::ext::{specular_fresnel, transmittance};
 use crate::material::{fresnel_schlick, AlphaMode, SurfaceSample};
 use crate::ray::{Hit, Ray, RayCone};
@@ -42,12 +44,16 @@ struct Path {
 
 /// The Whitted tracer over a prepared scene: `compute_image → trace_pixel → trace`.
 pub struct WhittedTracer<'s> {
-    scene: &'s PreparedScene,
+    pub(super) scene: &'s PreparedScene,
     camera: Camera,
-    settings: RenderSettings,
+    pub(super) settings: RenderSettings,
     /// The cone of every camera ray ([`RayCone::NONE`] for bilinear filtering or a scene
     /// without textures).
     camera_cone: RayCone,
+    /// The area lights to sample (`None`: no emissive triangle, or `--no-area-lights`).
+    pub(super) area_lights: Option<&'s AreaLights>,
+    /// The environment to sample as a light (`None`: none, or black).
+    pub(super) env_light: Option<&'s Environment>,
 }
 
 impl<'s> WhittedTracer<'s> {
@@ -65,7 +71,9 @@ impl<'s> WhittedTracer<'s> {
         } else {
             RayCone::NONE
         };
-        WhittedTracer { scene, camera, settings, camera_cone }
+        let area_lights = scene.area_lights.as_ref();
+        let env_light = scene.scene.environment.as_deref().filter(|_| scene.features.environment);
+        WhittedTracer { scene, camera, settings, camera_cone, area_lights, env_light }
     }
 
     /// The cone camera rays start with.
@@ -241,7 +249,7 @@ impl<'s> WhittedTracer<'s> {
             Some(m) => c * transmittance(m.sigma, at.map_or(f32::INFINITY, |p| (p - m.entry).length())),
         };
         let Some(mut is) = hit.map(|h| self.scene.intersection(ray, h)) else {
-            return attenuated(self.scene.scene.background, None);
+            return attenuated(self.scene.escaped(ray.dir), None);
         };
         is.cone_width = cone.width_at(is.t);
         // The cone of the rays leaving this hit.
@@ -269,7 +277,7 @@ impl<'s> WhittedTracer<'s> {
             counts.blend_continued += 1;
             ray = Ray { origin: is.spawn_origin(ray.dir), ..ray };
             let Some(hit) = self.scene.closest_hit(&ray) else {
-                return sum + attenuated(self.scene.scene.background, None) * weight;
+                return sum + attenuated(self.scene.escaped(ray.dir), None) * weight;
             };
             is = self.scene.intersection(&ray, &hit);
             is.cone_width = cone.width_at(is.t);
@@ -290,6 +298,12 @@ impl<'s> WhittedTracer<'s> {
         let w_direct = m.direct_weight(s);
         if w_direct > 0.0 && self.scene.features.lights {
             radiance += self.direct_light(is, s, counts) * w_direct;
+        }
+        if w_direct > 0.0 && self.area_lights.is_some() {
+            radiance += self.area_light(is, s, counts) * w_direct;
+        }
+        if w_direct > 0.0 && self.env_light.is_some() {
+            radiance += self.environment_light(is, s, counts) * w_direct;
         }
         let features = &self.scene.features;
         let opaque = 1.0 - s.transmission;
@@ -403,7 +417,7 @@ impl<'s> WhittedTracer<'s> {
     /// the other, through at most [`MAX_BLEND_LAYERS`] surfaces. Shadow rays never cull back
     /// faces: a single-sided surface casts its shadow both ways, so that light does not leak
     /// into a room modelled with walls that face inwards.
-    fn visibility(&self, ray: &Ray, counts: &mut RayCounts) -> f32 {
+    pub(super) fn visibility(&self, ray: &Ray, counts: &mut RayCounts) -> f32 {
         if !self.scene.features.blend {
             // Any-hit query: the accelerator stops at the first blocker it finds.
             return if self.scene.occluded(ray) { 0.0 } else { 1.0 };

@@ -1,0 +1,207 @@
+//! Direct light from the area lights (emissive triangles) and the environment, by stratified
+//! light sampling: distribution ray tracing (Cook, Porter, Carpenter 1984) for the one bounce of
+//! direct light of a Whitted tracer.
+//!
+//! At a shading point `x` with BRDF `f_r`, each light's reflected radiance
+//! `L = ∫ L_e(ω)·f_r(ω → v)·cos θ·V(ω) dω` is estimated from `N × N` jittered strata of the unit
+//! square warped to directions by the light's own sampling (`AreaLights::sample`,
+//! `Environment::sample`), `L ≈ (1/N²) Σ L_e·f_r·cos θ·V / pdf` — light sampling only, without
+//! multiple importance sampling: exact in expectation for every BRDF, and of low variance for
+//! diffuse and moderately glossy ones; a sharp glossy lobe under a large light is noisier than
+//! BRDF sampling would make it (the perfect mirror part is traced as a reflection ray, which sees
+//! the emitters and the environment directly, so nothing is counted twice).
+//!
+//! The shadow rays of one point go to the accelerator together ([`PreparedScene::occluded_many`]:
+//! the wide BVH walks the top of its tree once for rays that share an origin). Samples that cannot
+//! contribute take no shadow ray and are counted as skipped: a point facing away from the light,
+//! a sampled point of a one-sided emitter seen from behind, directions below the shading or the
+//! geometric horizon, a black BRDF. A point that no emitter can light (all below its horizon or
+//! facing away, `AreaLights::select_at`) takes no sample at all.
+//!
+//! **Random numbers.** Each shading point's samples come from a stream seeded by the render seed
+//! and the bits of the point and the view direction that reached it: the image does not depend on
+//! the thread count, the tiling, or the order in which pixels and samples are drawn (adaptive
+//! refinement included).
+
+use super::stats::RayCounts;
+use super::whitted::WhittedTracer;
+use crate::color::Color;
+use crate::intersection::Intersection;
+use crate::light::area::Selection;
+use crate::light::{AreaLightSample, LightSample};
+use crate::material::SurfaceSample;
+use crate::ray::Ray;
+use crate::rng::{splitmix64, Rng};
+use glam::{Vec2, Vec3A};
+
+/// Shadow rays of one shading point traced together (the N×N samples of `--light-samples 4`).
+const BATCH: usize = 16;
+
+/// Seed offsets of the two sampling streams of a point.
+const AREA_STREAM: u64 = 0xA5EA_11C4_7000_0001;
+const ENV_STREAM: u64 = 0xE4B1_2044_0000_0002;
+
+/// Shadow rays waiting to be traced with the radiance each brings if unoccluded.
+struct Batch {
+    rays: [Ray; BATCH],
+    radiance: [Color; BATCH],
+    len: usize,
+}
+
+/// What a batch found.
+#[derive(Default)]
+struct Traced {
+    radiance: Color,
+    rays: u64,
+    occluded: u64,
+}
+
+impl Batch {
+    #[inline]
+    fn new() -> Self {
+        Batch { rays: [Ray::new(Vec3A::ZERO, Vec3A::Z); BATCH], radiance: [Color::BLACK; BATCH], len: 0 }
+    }
+}
+
+impl WhittedTracer<'_> {
+    /// The stream of the samples of light `stream` at the shading point `is`.
+    #[inline]
+    fn shading_rng(&self, is: &Intersection<'_>, stream: u64) -> Rng {
+        let mut h = self.settings.seed ^ stream;
+        let (p, v) = (is.position, is.view);
+        for bits in [p.x, p.y, p.z, v.x, v.y, v.z].map(f32::to_bits) {
+            let mut s = h ^ bits as u64;
+            h = splitmix64(&mut s);
+        }
+        Rng::new(h)
+    }
+
+    /// The `(i, j)` stratum's jittered point of an `n × n` grid.
+    #[inline]
+    fn stratum(i: u32, j: u32, inv: f32, rng: &mut Rng) -> Vec2 {
+        let (a, b) = (rng.f32(), rng.f32());
+        // min(): (i + ξ)/n can round up to 1.0 for ξ just below 1.
+        Vec2::new(
+            ((i as f32 + a) * inv).min(1.0 - f32::EPSILON / 2.0),
+            ((j as f32 + b) * inv).min(1.0 - f32::EPSILON / 2.0),
+        )
+    }
+
+    /// Traces the batch's shadow rays; empties it.
+    #[inline]
+    fn trace_batch(&self, batch: &mut Batch, out: &mut Traced, counts: &mut RayCounts) {
+        let n = batch.len;
+        if n == 0 {
+            return;
+        }
+        out.rays += n as u64;
+        if !self.scene.features.blend {
+            let mut occluded = [false; BATCH];
+            self.scene.occluded_many(&batch.rays[..n], &mut occluded[..n]);
+            for k in 0..n {
+                if occluded[k] {
+                    out.occluded += 1;
+                } else {
+                    out.radiance += batch.radiance[k];
+                }
+            }
+        } else {
+            for k in 0..n {
+                let v = self.visibility(&batch.rays[k], counts);
+                if v == 0.0 {
+                    out.occluded += 1;
+                } else {
+                    out.radiance += batch.radiance[k] * v;
+                }
+            }
+        }
+        batch.len = 0;
+    }
+
+    /// Queues a light sample `s` (its `irradiance` the estimate `L/pdf`) at `is`, or returns false
+    /// when it cannot contribute (below the shading or geometric horizon, black BRDF).
+    #[inline]
+    fn queue(&self, is: &Intersection<'_>, sample: &SurfaceSample, s: &LightSample, batch: &mut Batch) -> bool {
+        let cos = is.shading_normal.dot(s.wi);
+        if cos <= 0.0 || is.geometric_normal.dot(s.wi) <= 0.0 {
+            return false;
+        }
+        let f = is.eval_brdf(sample, s.wi);
+        if f.is_black() {
+            return false;
+        }
+        batch.rays[batch.len] = is.shadow_ray_towards(s);
+        batch.radiance[batch.len] = s.irradiance * f * cos;
+        batch.len += 1;
+        true
+    }
+
+    /// The reflected radiance at `is` from every area light: `--light-samples` N × N stratified
+    /// samples over the emissive triangles together.
+    pub(super) fn area_light(&self, is: &Intersection<'_>, sample: &SurfaceSample, counts: &mut RayCounts) -> Color {
+        let Some(lights) = self.area_lights else { return Color::BLACK };
+        let n = self.settings.light_samples.max(1);
+        let sel = lights.select_at(is.position, is.geometric_normal);
+        if matches!(sel, Selection::Unreachable) {
+            counts.area_skipped += (n * n) as u64;
+            return Color::BLACK;
+        }
+        let materials = &self.scene.scene.materials;
+        let mut rng = self.shading_rng(is, AREA_STREAM);
+        let (mut batch, mut out) = (Batch::new(), Traced::default());
+        let inv = 1.0 / n as f32;
+        for j in 0..n {
+            for i in 0..n {
+                let u = Self::stratum(i, j, inv, &mut rng);
+                let queued = match lights.sample(materials, &sel, is.position, u) {
+                    AreaLightSample::Light(s) => self.queue(is, sample, &s, &mut batch),
+                    AreaLightSample::Facing => false,
+                };
+                counts.area_skipped += !queued as u64;
+                if batch.len == BATCH {
+                    self.trace_batch(&mut batch, &mut out, counts);
+                }
+            }
+        }
+        self.trace_batch(&mut batch, &mut out, counts);
+        counts.area_shadow += out.rays;
+        counts.area_occluded += out.occluded;
+        out.radiance / (n * n) as f32
+    }
+
+    /// The reflected radiance at `is` from the environment: `--env-samples` N × N stratified
+    /// samples, times the material's ambient occlusion (glTF `occlusionTexture`, which scales the
+    /// environment's contribution only).
+    pub(super) fn environment_light(
+        &self,
+        is: &Intersection<'_>,
+        sample: &SurfaceSample,
+        counts: &mut RayCounts,
+    ) -> Color {
+        let Some(env) = self.env_light else { return Color::BLACK };
+        let n = self.settings.env_samples.max(1);
+        let mut rng = self.shading_rng(is, ENV_STREAM);
+        let (mut batch, mut out) = (Batch::new(), Traced::default());
+        let inv = 1.0 / n as f32;
+        for j in 0..n {
+            for i in 0..n {
+                let u = Self::stratum(i, j, inv, &mut rng);
+                let queued = match env.sample(is.shading_normal, u) {
+                    Some(e) if e.pdf > 0.0 && !e.radiance.is_black() => {
+                        let s = LightSample { wi: e.wi, distance: f32::INFINITY, irradiance: e.radiance / e.pdf };
+                        self.queue(is, sample, &s, &mut batch)
+                    }
+                    _ => false,
+                };
+                counts.env_skipped += !queued as u64;
+                if batch.len == BATCH {
+                    self.trace_batch(&mut batch, &mut out, counts);
+                }
+            }
+        }
+        self.trace_batch(&mut batch, &mut out, counts);
+        counts.env_shadow += out.rays;
+        counts.env_occluded += out.occluded;
+        out.radiance * (sample.occlusion / (n * n) as f32)
+    }
+}
