@@ -181,16 +181,18 @@ fn soft_shadow_error_falls_faster_than_one_over_n() {
     let (scene, want) = penumbra_scene();
     let from = Vec3::new(0.2, 0.4, 5.0);
     let at = Vec3::new(0.2, 0.0, 0.0);
-    let mut points = Vec::new();
+    let (mut points, mut mean16) = (Vec::new(), 0.0);
     for n in [1u32, 2, 4, 8, 16] {
         let seeds = 400;
-        let mut se = 0.0;
+        let (mut se, mut sum) = (0.0, 0.0);
         for seed in 0..seeds {
             let got = radiance(&scene, settings(n, seed), from, at).0.r as f64;
             se += (got - want) * (got - want);
+            sum += got;
         }
         let rmse = (se / seeds as f64).sqrt();
         points.push(((n as f64).ln(), rmse.ln()));
+        mean16 = sum / seeds as f64;
     }
     let m = points.len() as f64;
     let (sx, sy) = points.iter().fold((0.0, 0.0), |(a, b), (x, y)| (a + x, b + y));
@@ -201,9 +203,9 @@ fn soft_shadow_error_falls_faster_than_one_over_n() {
     assert!(slope < -1.1, "log-log slope {slope:.3} (points {points:?})");
     // One sample errs by about 2/3 of the value here; at slope −3/2, 16 × 16 samples by 1 %.
     assert!(rmse16 < 0.02 * want, "RMSE at 16 × 16: {rmse16} of {want}, slope {slope}, {points:?}");
-    // The mean of many renders is the value on paper (no bias).
-    let mean: f64 = (0..200).map(|seed| radiance(&scene, settings(4, seed), from, at).0.r as f64).sum::<f64>() / 200.0;
-    assert!(close(mean, want, 2e-3), "{mean} vs {want}");
+    // No bias: the mean of the 400 renders at 16 × 16 (each off by ~1 %, so their mean by
+    // ~0.05 %) is the value on paper within 0.3 %.
+    assert!(close(mean16, want, 3e-3), "{mean16} vs {want}");
 }
 
 /// The environment map's direction convention, seen directly and in a mirror. A camera at the
