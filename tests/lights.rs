@@ -80,7 +80,7 @@ fn lambert_under_a_uniform_map_converges_to_albedo_times_l() {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("uniform.exr");
     image::Rgb32FImage::from_raw(16, 8, vec![0.5; 16 * 8 * 3]).unwrap().save(&path).unwrap();
-    let env = Environment::load(&EnvSpec::File { path: path.clone(), scale: 4.0 }).unwrap();
+    let env = prtracer::load::load_environment(&EnvSpec::File { path: path.clone(), scale: 4.0 }).unwrap();
     let mut s = Scene::new("env");
     let floor = s.add_material(Material::diffuse("floor", Color::splat(0.5)));
     s.meshes.push(square(0.0, [-100.0, 100.0, -100.0, 100.0], false, floor));
@@ -230,7 +230,7 @@ fn the_environment_maps_convention_in_a_mirror() {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("patch.exr");
     image::Rgb32FImage::from_raw(w as u32, h as u32, data).unwrap().save(&path).unwrap();
-    let env = Environment::load(&EnvSpec::parse(&format!("{}:1", path.display())).unwrap()).unwrap();
+    let env = prtracer::load::load_environment(&EnvSpec::parse(&format!("{}:1", path.display())).unwrap()).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
     let mut s = Scene::new("mirror");
     let mirror = s.add_material(Material::mirror("mirror", Color::BLACK, 1.0));

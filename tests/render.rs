@@ -237,7 +237,7 @@ fn an_emissive_surface_seen_directly_has_its_emission() {
     // Two quads at z = −4 side by side: an emitter (x < 0) and a white Lambertian one (x > 0).
     // Pixels (0, 1) and (2, 1) of a 3×3 image look along (∓a, 0, −1), a = ⅔·tan 15°. Without a
     // light the emitter's pixel is its emission Le (L = Le + Σ_lights … = Le) and its neighbour is
-    // black (emission lights nothing, material/mod.rs). With a point light of intensity I at the
+    // black (the emitter is coplanar with it: its light arrives at 90°). With a point light of intensity I at the
     // eye, the emitter's base colour adds albedo/π·I·cosθ/r², r² = 16(1 + a²), cosθ = 1/√(1 + a²).
     let le = [1.5, 0.25, 3.0];
     let (albedo, intensity) = (0.3, 20.0);
@@ -259,7 +259,7 @@ fn an_emissive_surface_seen_directly_has_its_emission() {
         let direct = if lit { albedo / PI * intensity / (16.0 * (1.0 + a * a)) / (1.0 + a * a).sqrt() } else { 0.0 };
         assert_paper(film.get(0, 1), le.map(|e| e + direct), &format!("emitter, lit {lit}"));
         if !lit {
-            assert_eq!(film.get(2, 1), Color::BLACK, "emission lights nothing");
+            assert_eq!(film.get(2, 1), Color::BLACK, "a coplanar emitter lights nothing");
         }
     }
 }

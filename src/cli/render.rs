@@ -51,7 +51,7 @@ pub fn load(args: &SceneArgs, quiet: bool) -> Result<Scene> {
 pub fn apply_light_args(scene: &mut Scene, lights: &LightArgs) -> Result<()> {
     scene.no_area_lights = lights.no_area_lights;
     if let Some(spec) = &lights.env {
-        scene.environment = Some(std::sync::Arc::new(prtracer::light::Environment::load(spec)?));
+        scene.environment = Some(std::sync::Arc::new(prtracer::load::load_environment(spec)?));
     }
     Ok(())
 }

@@ -18,6 +18,7 @@
 mod accessor;
 mod gltf;
 // Wired into `Loader::material` once the core material loader lands.
+mod env;
 #[allow(dead_code)]
 mod gltf_ext;
 pub mod limits;
@@ -30,6 +31,7 @@ pub mod resolve;
 mod texture;
 mod triangulate;
 
+pub use env::load_environment;
 pub use material_map::{GltfMaterial, MaterialParams, MaterialSource, MtlMaterial, Surface, SurfaceLobe};
 pub use options::{Format, LoadOptions};
 pub use report::{LoadReport, Loaded};

@@ -91,7 +91,8 @@ pub struct Material {
     pub transparency: f32,
     /// Index of refraction of the inside (the side the geometric normal points away from).
     pub ior: f32,
-    /// Emitted radiance (seen directly and in reflections; does not light other surfaces).
+    /// Emitted radiance, W·m⁻²·sr⁻¹ (seen directly and in reflections; on triangles an area light,
+    /// `light::area`).
     pub emission: Color,
     /// The other texture inputs.
     pub maps: MaterialMaps,
