@@ -350,6 +350,15 @@ pub struct ConvergeArgs {
     /// Render nothing: redraw converge.csv and converge.png from a converge_runs.csv.
     #[arg(long, value_name = "FILE")]
     pub from_runs: Option<PathBuf>,
+    /// Another renderer's timed images of the same view, put beside the sweep (plot, converge.csv,
+    /// time to equal error): a CSV of `renderer,label,repeat,seed,samples_per_pixel,seconds,image`
+    /// rows, images relative to it (`tools/mitsuba/render.py --curve` writes one), each compared
+    /// with the same reference.
+    #[arg(long, value_name = "FILE.csv")]
+    pub compare: Option<PathBuf>,
+    /// Sweep uniform N×N sampling only, no adaptive settings.
+    #[arg(long)]
+    pub no_adaptive: bool,
 }
 
 /// `stress` options.

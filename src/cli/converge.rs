@@ -4,7 +4,8 @@ use super::args::ConvergeArgs;
 use super::output_check::{self, Format};
 use anyhow::{bail, Context, Result};
 use prtracer::output::{read_pfm, write_film};
-use prtracer::tools::converge::{self, Sampling, REFERENCE_SEED};
+use prtracer::tools::converge::{self, ExternalCurve, Sampling, REFERENCE_SEED};
+use prtracer::tools::metrics::image_error;
 use prtracer::{AccelConfig, AdaptiveSettings, Color, Film, RenderSettings};
 use std::path::Path;
 
@@ -19,13 +20,17 @@ pub fn run(args: &ConvergeArgs) -> Result<()> {
             }
             Ok(Sampling::Uniform(n))
         })
-        .chain(args.adaptive_max.iter().flat_map(|&max| args.thresholds.iter().map(move |&t| (max, t))).map(
-            |(max, threshold)| {
-                let a = AdaptiveSettings { base: args.adaptive_base, max, threshold };
-                a.validate().map_err(|e| anyhow::anyhow!("--adaptive-base/--adaptive-max: {e}"))?;
-                Ok(Sampling::Adaptive(a))
-            },
-        ))
+        .chain(
+            args.adaptive_max
+                .iter()
+                .filter(|_| !args.no_adaptive)
+                .flat_map(|&max| args.thresholds.iter().map(move |&t| (max, t)))
+                .map(|(max, threshold)| {
+                    let a = AdaptiveSettings { base: args.adaptive_base, max, threshold };
+                    a.validate().map_err(|e| anyhow::anyhow!("--adaptive-base/--adaptive-max: {e}"))?;
+                    Ok(Sampling::Adaptive(a))
+                }),
+        )
         .collect::<Result<_>>()?;
     std::fs::create_dir_all(&args.out_dir)
         .with_context(|| format!("{}: cannot create the output folder", args.out_dir.display()))?;
@@ -42,8 +47,15 @@ pub fn run(args: &ConvergeArgs) -> Result<()> {
     }
     if let Some(runs) = &args.from_runs {
         let points = converge::read_runs_csv(runs)?;
+        let external = match (&args.compare, &args.reference) {
+            (None, _) => None,
+            (Some(csv), Some(reference)) => {
+                Some(external_curve(csv, &read_image(reference, "reference", None)?, args)?)
+            }
+            (Some(_), None) => bail!("--compare with --from-runs needs the --reference the runs were measured against"),
+        };
         let title = args.title.clone().unwrap_or_else(|| "built-in".into());
-        return write_outputs(args, &title, &points);
+        return write_outputs(args, &title, &points, external.as_ref());
     }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads.unwrap_or(0) as usize)
@@ -60,7 +72,7 @@ fn converge_in_pool(args: &ConvergeArgs, sweep: &[Sampling]) -> Result<()> {
     let (width, height) = args.size;
     let base = RenderSettings { width, height, max_depth: args.max_depth, ..Default::default() };
     let reference = match &args.reference {
-        Some(path) => read_reference(path, width, height)?,
+        Some(path) => read_image(path, "reference", Some((width, height)))?,
         None => {
             let n = args.reference_samples;
             diag!("rendering the {n}x{n} reference ({width}x{height}) ...");
@@ -71,6 +83,8 @@ fn converge_in_pool(args: &ConvergeArgs, sweep: &[Sampling]) -> Result<()> {
             film
         }
     };
+    // Read before the sweep: a bad file fails now, not after minutes of rendering.
+    let external = args.compare.as_ref().map(|csv| external_curve(csv, &reference, args)).transpose()?;
     let points = converge::sweep(
         &prepared,
         camera,
@@ -102,15 +116,34 @@ fn converge_in_pool(args: &ConvergeArgs, sweep: &[Sampling]) -> Result<()> {
         prepared.accel.kind().name(),
         prepared.accel.intersector().name()
     );
-    write_outputs(args, &title, &points)
+    write_outputs(args, &title, &points, external.as_ref())
+}
+
+/// The external renderer's curve of `--compare`: every image it lists, compared with `reference`.
+fn external_curve(csv: &Path, reference: &Film, args: &ConvergeArgs) -> Result<ExternalCurve> {
+    let rows = converge::read_external_csv(csv)?;
+    let size = Some((reference.width, reference.height));
+    let curve = ExternalCurve::from_rows(&rows, |row| {
+        let image =
+            read_image(&row.image, "--compare image", size).map_err(|e| prtracer::Error::Scene(format!("{e:#}")))?;
+        image_error(&image, reference, !args.no_flip)
+            .map_err(|e| prtracer::Error::Scene(format!("{}: {e}", row.image.display())))
+    })?;
+    diag!("{}: {} setting(s), {} render(s) of {}", csv.display(), curve.points.len(), rows.len(), curve.renderer);
+    Ok(curve)
 }
 
 /// Writes converge.csv and converge.png and prints the comparisons.
-fn write_outputs(args: &ConvergeArgs, title: &str, points: &[converge::SweepPoint]) -> Result<()> {
+fn write_outputs(
+    args: &ConvergeArgs,
+    title: &str,
+    points: &[converge::SweepPoint],
+    external: Option<&ExternalCurve>,
+) -> Result<()> {
     let csv = args.out_dir.join("converge.csv");
-    converge::write_summary_csv(&csv, points)?;
+    converge::write_summary_csv(&csv, points, external)?;
     let png = args.out_dir.join("converge.png");
-    converge::write_plot(&png, title, points)?;
+    converge::write_plot(&png, title, points, external)?;
     out!("fastest adaptive setting at most as far from the reference as each uniform one:");
     for line in converge::match_lines(points) {
         out!("  {line}");
@@ -119,12 +152,18 @@ fn write_outputs(args: &ConvergeArgs, title: &str, points: &[converge::SweepPoin
     for line in converge::equal_error_lines(points) {
         out!("  {line}");
     }
+    if let Some(c) = external {
+        out!("time to equal error against {} (interpolated log-log):", c.renderer);
+        for line in converge::external_lines(points, c) {
+            out!("  {line}");
+        }
+    }
     out!("wrote {} and {}", csv.display(), png.display());
     Ok(())
 }
 
-/// Reads a linear reference image (PFM or EXR) of `width × height`.
-fn read_reference(path: &Path, width: u32, height: u32) -> Result<Film> {
+/// Reads a linear image (PFM or EXR), `what` naming it in errors, of the size `size` when given.
+fn read_image(path: &Path, what: &str, size: Option<(u32, u32)>) -> Result<Film> {
     let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
     let (w, h, pixels) = match ext.as_deref() {
         Some("pfm") => {
@@ -137,20 +176,22 @@ fn read_reference(path: &Path, width: u32, height: u32) -> Result<Film> {
         }
         Some("exr") => {
             let img = image::open(path)
-                .with_context(|| format!("{}: cannot read the reference image", path.display()))?
+                .with_context(|| format!("{}: cannot read the {what} image", path.display()))?
                 .into_rgb32f();
             let (w, h) = img.dimensions();
             (w, h, img.pixels().map(|p| Color::new(p.0[0], p.0[1], p.0[2])).collect())
         }
-        _ => bail!("{}: the reference must be a linear .pfm or .exr image", path.display()),
+        _ => bail!("{}: the {what} must be a linear .pfm or .exr image", path.display()),
     };
-    if (w, h) != (width, height) {
-        bail!("{}: the reference is {w}x{h} but --size is {width}x{height}", path.display());
+    if let Some((width, height)) = size {
+        if (w, h) != (width, height) {
+            bail!("{}: the {what} is {w}x{h} but the image size is {width}x{height}", path.display());
+        }
     }
     let film = Film { width: w, height: h, pixels };
     let bad = film.non_finite_count();
     if bad > 0 {
-        bail!("{}: {bad} reference pixel(s) are NaN or infinite", path.display());
+        bail!("{}: {bad} {what} pixel(s) are NaN or infinite", path.display());
     }
     Ok(film)
 }

@@ -1,5 +1,8 @@
 //! Render time against image error: sweeps of uniform N×N and adaptive sampling against a
-//! high-sample reference, repeated to get a median and a spread on a noisy machine.
+//! high-sample reference, repeated to get a median and a spread on a noisy machine; and another
+//! renderer's timed images of the same view ([`ExternalCurve`], e.g. Mitsuba 3's by
+//! `tools/mitsuba/render.py --curve`) measured against the same reference, for the time to equal
+//! error.
 
 use super::metrics::{image_error, ImageError};
 use super::plot::{write_loglog_png, PlotPanel, PlotPoint, PlotSeries};
@@ -8,7 +11,7 @@ use crate::error::{Error, Result};
 use crate::scene::PreparedScene;
 use crate::tracer::{AdaptiveSettings, Film, RayCounts, RenderSettings, WhittedTracer};
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// One sampling setting of a sweep.
@@ -119,6 +122,138 @@ impl SweepPoint {
     }
 }
 
+/// Another renderer's renders of the view, each timed by that renderer and compared here with
+/// the same reference as the sweep ([`ExternalCurve::from_rows`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExternalCurve {
+    /// The renderer (the CSV's `renderer` column), e.g. `Mitsuba 3 llvm_ad_rgb`.
+    pub renderer: String,
+    /// One point per setting (`label`), in the order of their first row.
+    pub points: Vec<ExternalPoint>,
+}
+
+/// One setting of an [`ExternalCurve`] and its repeats (their `rays` are zero: not known).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExternalPoint {
+    /// The setting, e.g. `64 spp`.
+    pub label: String,
+    /// Its renders.
+    pub runs: Vec<Run>,
+}
+
+impl ExternalPoint {
+    /// Spread of the render times.
+    pub fn seconds(&self) -> Spread {
+        Spread::of(self.runs.iter().map(|r| r.seconds))
+    }
+    /// Spread of the samples per pixel.
+    pub fn spp(&self) -> Spread {
+        Spread::of(self.runs.iter().map(|r| r.samples_per_pixel))
+    }
+    /// Spread of the RMSE.
+    pub fn rmse(&self) -> Spread {
+        Spread::of(self.runs.iter().map(|r| r.error.rmse))
+    }
+    /// Spread of the relative MSE.
+    pub fn rel_mse(&self) -> Spread {
+        Spread::of(self.runs.iter().map(|r| r.error.rel_mse))
+    }
+    /// Spread of the mean FLIP error, if it was computed.
+    pub fn flip(&self) -> Option<Spread> {
+        let v: Vec<f64> = self.runs.iter().filter_map(|r| r.error.flip).collect();
+        (!v.is_empty()).then(|| Spread::of(v))
+    }
+}
+
+/// One row of an external renderer's runs file ([`read_external_csv`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExternalRow {
+    /// Renderer name.
+    pub renderer: String,
+    /// Setting.
+    pub label: String,
+    /// Repetition.
+    pub repeat: u32,
+    /// Samples per pixel.
+    pub samples_per_pixel: f64,
+    /// Render time in seconds, as the renderer measured it.
+    pub seconds: f64,
+    /// The image (linear PFM or EXR), resolved against the CSV's folder.
+    pub image: PathBuf,
+}
+
+/// Reads an external renderer's runs file: a header, then rows
+/// `renderer,label,repeat,seed,samples_per_pixel,seconds,image` (the format
+/// `tools/mitsuba/render.py --curve` writes; `image` relative to the file's folder). One renderer
+/// per file.
+pub fn read_external_csv(path: &Path) -> Result<Vec<ExternalRow>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let bad = |line: usize, m: &str| Error::load(path, format!("line {line}: {m}"));
+    let folder = path.parent().unwrap_or(Path::new(""));
+    let mut rows: Vec<ExternalRow> = Vec::new();
+    for (i, line) in text.lines().enumerate().skip(1).filter(|(_, l)| !l.trim().is_empty()) {
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        if f.len() != 7 {
+            return Err(bad(
+                i + 1,
+                "expected 7 comma-separated fields: renderer,label,repeat,seed,samples_per_pixel,seconds,image",
+            ));
+        }
+        let num = |k: usize| f[k].parse::<f64>().map_err(|_| bad(i + 1, &format!("'{}' is not a number", f[k])));
+        let seconds = num(5)?;
+        if !(seconds.is_finite() && seconds >= 0.0) {
+            return Err(bad(i + 1, &format!("seconds '{}' is not a time", f[5])));
+        }
+        let row = ExternalRow {
+            renderer: f[0].to_string(),
+            label: f[1].to_string(),
+            repeat: f[2].parse().map_err(|_| bad(i + 1, &format!("repeat '{}' is not a count", f[2])))?,
+            samples_per_pixel: num(4)?,
+            seconds,
+            image: folder.join(f[6]),
+        };
+        if let Some(first) = rows.first() {
+            if first.renderer != row.renderer {
+                return Err(bad(
+                    i + 1,
+                    &format!("renderer '{}' after '{}': one renderer per file", row.renderer, first.renderer),
+                ));
+            }
+        }
+        rows.push(row);
+    }
+    if rows.is_empty() {
+        return Err(Error::load(path, "no runs"));
+    }
+    Ok(rows)
+}
+
+impl ExternalCurve {
+    /// The curve of `rows`, each image's error given by `error(row)` (read and compared with the
+    /// reference by the caller).
+    pub fn from_rows(rows: &[ExternalRow], mut error: impl FnMut(&ExternalRow) -> Result<ImageError>) -> Result<Self> {
+        let mut points: Vec<ExternalPoint> = Vec::new();
+        for row in rows {
+            let run = Run {
+                repeat: row.repeat,
+                seconds: row.seconds,
+                samples_per_pixel: row.samples_per_pixel,
+                error: error(row)?,
+                rays: RayCounts::default(),
+            };
+            match points.iter_mut().find(|p| p.label == row.label) {
+                Some(p) => p.runs.push(run),
+                None => points.push(ExternalPoint { label: row.label.clone(), runs: vec![run] }),
+            }
+        }
+        Ok(ExternalCurve { renderer: rows.first().map(|r| r.renderer.clone()).unwrap_or_default(), points })
+    }
+
+    fn time_error(&self) -> Vec<(f64, f64)> {
+        self.points.iter().map(|p| (p.rmse().median, p.seconds().median)).collect()
+    }
+}
+
 /// Renders `sampling` once with seed `seed`: the film, the tracing time and the ray counts.
 pub fn render(
     scene: &PreparedScene,
@@ -172,7 +307,9 @@ pub fn sweep(
 /// `method,label,base,max,threshold,repeats,samples_per_pixel,seconds,seconds_min,seconds_max,
 /// rmse,rmse_min,rmse_max,rel_mse,rel_mse_min,rel_mse_max[,flip,flip_min,flip_max]`
 /// (`base` is N for uniform N×N; FLIP columns only when FLIP was computed).
-pub fn write_summary_csv(path: &Path, points: &[SweepPoint]) -> Result<()> {
+/// An [`ExternalCurve`]'s settings follow as `external` rows, labelled `renderer: label`, with
+/// `base`, `max` and `threshold` empty.
+pub fn write_summary_csv(path: &Path, points: &[SweepPoint], external: Option<&ExternalCurve>) -> Result<()> {
     let with_flip = points.iter().any(|p| p.flip().is_some());
     let mut out = String::from(
         "method,label,base,max,threshold,repeats,samples_per_pixel,seconds,seconds_min,seconds_max,\
@@ -192,6 +329,32 @@ pub fn write_summary_csv(path: &Path, points: &[SweepPoint]) -> Result<()> {
             "{},{},{base},{max},{threshold},{},{:.3},{:.6},{:.6},{:.6},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e}",
             p.sampling.method(),
             p.sampling.label(),
+            p.runs.len(),
+            p.spp().median,
+            t.median,
+            t.min,
+            t.max,
+            e.median,
+            e.min,
+            e.max,
+            r.median,
+            r.min,
+            r.max
+        ));
+        if with_flip {
+            match p.flip() {
+                Some(f) => out.push_str(&format!(",{:.6e},{:.6e},{:.6e}", f.median, f.min, f.max)),
+                None => out.push_str(",,,"),
+            }
+        }
+        out.push('\n');
+    }
+    for p in external.map_or(&[][..], |c| &c.points) {
+        let (t, e, r) = (p.seconds(), p.rmse(), p.rel_mse());
+        out.push_str(&format!(
+            "external,{}: {},,,,{},{:.3},{:.6},{:.6},{:.6},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e}",
+            external.map_or("", |c| &c.renderer),
+            p.label,
             p.runs.len(),
             p.spp().median,
             t.median,
@@ -327,12 +490,18 @@ pub fn match_lines(points: &[SweepPoint]) -> Vec<String> {
 /// interpolation between the two measured uniform settings whose errors bracket it (`None`
 /// outside the measured range: no extrapolation).
 pub fn uniform_time_at(points: &[SweepPoint], rmse: f64) -> Option<f64> {
-    let mut u: Vec<(f64, f64)> = points
+    let u: Vec<(f64, f64)> = points
         .iter()
         .filter(|p| matches!(p.sampling, Sampling::Uniform(_)))
         .map(|p| (p.rmse().median, p.seconds().median))
-        .filter(|(e, t)| *e > 0.0 && *t > 0.0)
         .collect();
+    time_at(u, rmse)
+}
+
+/// The time at error `rmse` on a curve of `(rmse, seconds)` points: log-log interpolation
+/// between the two points whose errors bracket it, in order of falling error; `None` outside.
+fn time_at(mut u: Vec<(f64, f64)>, rmse: f64) -> Option<f64> {
+    u.retain(|(e, t)| *e > 0.0 && *t > 0.0);
     u.sort_by(|a, b| b.0.total_cmp(&a.0));
     u.windows(2).find(|w| w[0].0 >= rmse && rmse >= w[1].0).map(|w| {
         let ((e0, t0), (e1, t1)) = (w[0], w[1]);
@@ -364,10 +533,44 @@ pub fn equal_error_lines(points: &[SweepPoint]) -> Vec<String> {
         .collect()
 }
 
+/// Time to equal error against an external renderer: for each of prtracer's uniform settings,
+/// the external renderer's time for the same median RMSE (interpolated log-log between its
+/// settings) and the ratio prtracer / external; then for each external setting, prtracer's
+/// uniform time for its RMSE and the same ratio. Settings outside the other curve's error range
+/// are left out (no extrapolation).
+pub fn external_lines(points: &[SweepPoint], curve: &ExternalCurve) -> Vec<String> {
+    let mut out = Vec::new();
+    for u in points.iter().filter(|p| matches!(p.sampling, Sampling::Uniform(_))) {
+        let (e, t) = (u.rmse().median, u.seconds().median);
+        if let Some(tx) = time_at(curve.time_error(), e) {
+            out.push(format!(
+                "prtracer {}: rmse {e:.3e} in {t:.3} s; {}, interpolated: {tx:.3} s -> prtracer {:.2}x its time",
+                u.sampling.label(),
+                curve.renderer,
+                t / tx
+            ));
+        }
+    }
+    for x in &curve.points {
+        let (e, t) = (x.rmse().median, x.seconds().median);
+        if let Some(tu) = uniform_time_at(points, e) {
+            out.push(format!(
+                "{} {}: rmse {e:.3e} in {t:.3} s; prtracer uniform, interpolated: {tu:.3} s -> prtracer {:.2}x its time",
+                curve.renderer,
+                x.label,
+                tu / t
+            ));
+        }
+    }
+    out
+}
+
 /// Draws the time-versus-error plot (RMSE, relative MSE and, when computed, FLIP; log-log,
 /// median with min–max bars on both axes) to `path`: uniform N×N as one curve (labels N),
 /// adaptive sampling as one curve per threshold (labels: the maximum M of M×M).
-pub fn write_plot(path: &Path, title: &str, points: &[SweepPoint]) -> Result<()> {
+/// An [`ExternalCurve`] is drawn as one more curve (labels: samples per pixel), and the time to
+/// equal error against it ([`external_lines`]) goes into the caption.
+pub fn write_plot(path: &Path, title: &str, points: &[SweepPoint], external: Option<&ExternalCurve>) -> Result<()> {
     let mut thresholds: Vec<f32> = points
         .iter()
         .filter_map(|p| match p.sampling {
@@ -378,9 +581,17 @@ pub fn write_plot(path: &Path, title: &str, points: &[SweepPoint]) -> Result<()>
     thresholds.sort_by(|a, b| b.total_cmp(a));
     thresholds.dedup();
     const REDS: [(u8, u8, u8); 4] = [(214, 39, 40), (255, 127, 14), (148, 103, 189), (140, 86, 75)];
-    let series = |metric: &dyn Fn(&SweepPoint) -> Option<Spread>| -> Vec<PlotSeries> {
+    // A metric of a setting's runs.
+    type Metric = fn(&[Run]) -> Option<Spread>;
+    let rmse: Metric = |runs| Some(Spread::of(runs.iter().map(|r| r.error.rmse)));
+    let rel_mse: Metric = |runs| Some(Spread::of(runs.iter().map(|r| r.error.rel_mse)));
+    let flip: Metric = |runs| {
+        let v: Vec<f64> = runs.iter().filter_map(|r| r.error.flip).collect();
+        (!v.is_empty()).then(|| Spread::of(v))
+    };
+    let series = |metric: Metric| -> Vec<PlotSeries> {
         let to_point = |p: &SweepPoint, label: String| {
-            let (t, e) = (p.seconds(), metric(p)?);
+            let (t, e) = (p.seconds(), metric(&p.runs)?);
             Some(PlotPoint { x: t.median, x_lo: t.min, x_hi: t.max, y: e.median, y_lo: e.min, y_hi: e.max, label })
         };
         let mut out = vec![PlotSeries {
@@ -409,6 +620,29 @@ pub fn write_plot(path: &Path, title: &str, points: &[SweepPoint]) -> Result<()>
                 points: pts.into_iter().map(|(_, q)| q).collect(),
             });
         }
+        if let Some(c) = external {
+            out.push(PlotSeries {
+                name: format!("{} (spp)", c.renderer),
+                color: (44, 160, 44),
+                points: c
+                    .points
+                    .iter()
+                    .filter_map(|p| {
+                        let (t, e) = (p.seconds(), metric(&p.runs)?);
+                        let label = format!("{}", p.spp().median);
+                        Some(PlotPoint {
+                            x: t.median,
+                            x_lo: t.min,
+                            x_hi: t.max,
+                            y: e.median,
+                            y_lo: e.min,
+                            y_hi: e.max,
+                            label,
+                        })
+                    })
+                    .collect(),
+            });
+        }
         out
     };
     let mut panels = vec![
@@ -416,13 +650,13 @@ pub fn write_plot(path: &Path, title: &str, points: &[SweepPoint]) -> Result<()>
             title: format!("{title}: RMSE"),
             x_label: "render time (s)".into(),
             y_label: "RMSE".into(),
-            series: series(&|p| Some(p.rmse())),
+            series: series(rmse),
         },
         PlotPanel {
             title: "relative MSE".into(),
             x_label: "render time (s)".into(),
             y_label: "relMSE".into(),
-            series: series(&|p| Some(p.rel_mse())),
+            series: series(rel_mse),
         },
     ];
     if points.iter().any(|p| p.flip().is_some()) {
@@ -430,16 +664,32 @@ pub fn write_plot(path: &Path, title: &str, points: &[SweepPoint]) -> Result<()>
             title: "mean FLIP (8-bit sRGB)".into(),
             x_label: "render time (s)".into(),
             y_label: "FLIP".into(),
-            series: series(&|p| p.flip()),
+            series: series(flip),
         });
     }
     let mut caption = vec![
         "median of the repeats, bars: min..max. Adaptive 2-M: 2x2 everywhere, up to MxM where needed.".to_string(),
     ];
-    caption.push("At equal error (uniform time interpolated log-log between its measured settings):".into());
-    caption.extend(equal_error_lines(points).into_iter().map(|l| format!("  {l}")));
-    caption.push("Fastest adaptive setting at most as far from the reference as a measured uniform one:".into());
-    caption.extend(match_lines(points).into_iter().map(|l| format!("  {l}")));
+    let mut section = |heading: String, lines: Vec<String>| {
+        if !lines.is_empty() {
+            caption.push(heading);
+            caption.extend(lines.into_iter().map(|l| format!("  {l}")));
+        }
+    };
+    section(
+        "At equal error (uniform time interpolated log-log between its measured settings):".into(),
+        equal_error_lines(points),
+    );
+    section(
+        "Fastest adaptive setting at most as far from the reference as a measured uniform one:".into(),
+        match_lines(points),
+    );
+    if let Some(c) = external {
+        section(
+            format!("Time to equal error against {} (interpolated log-log):", c.renderer),
+            external_lines(points, c),
+        );
+    }
     write_loglog_png(path, &panels, (520, 420), &caption)
 }
 
@@ -495,5 +745,53 @@ mod tests {
         assert_eq!(back[1].sampling, a);
         assert_eq!(back[0].runs[0].seconds, 1.5);
         assert_eq!(back[1].runs[0].error.rmse, 0.02);
+    }
+
+    #[test]
+    fn external_runs_are_read_grouped_and_compared_at_equal_error() {
+        let dir = std::env::temp_dir().join(format!("prtracer-external-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let csv = dir.join("runs.csv");
+        std::fs::write(
+            &csv,
+            "renderer,label,repeat,seed,samples_per_pixel,seconds,image\n\
+             Other,4 spp,0,1000,4,0.5,a.pfm\n\
+             Other,16 spp,0,1000,16,2.0,b.pfm\n\
+             Other,4 spp,1,1001,4,0.7,c.pfm\n",
+        )
+        .unwrap();
+        let rows = read_external_csv(&csv).unwrap();
+        assert_eq!(rows.len(), 3);
+        assert_eq!(rows[2].image, dir.join("c.pfm"));
+        assert_eq!((rows[1].samples_per_pixel, rows[1].seconds, rows[2].repeat), (16.0, 2.0, 1));
+        // The errors: 0.04 for the 4-spp images, 0.01 for the 16-spp one.
+        let curve = ExternalCurve::from_rows(&rows, |r| {
+            let rmse = if r.label == "4 spp" { 0.04 } else { 0.01 };
+            Ok(ImageError { rmse, rel_mse: rmse, flip: None })
+        })
+        .unwrap();
+        assert_eq!(curve.renderer, "Other");
+        assert_eq!(curve.points.len(), 2);
+        assert_eq!(curve.points[0].runs.len(), 2);
+        assert_eq!(curve.points[0].seconds().median, 0.6);
+        // prtracer: 1x1 rmse 0.08 in 0.1 s, 4x4 rmse 0.02 in 0.4 s. Its 4x4 error 0.02 lies halfway
+        // (log) between the other's 0.04 (0.6 s) and 0.01 (2 s): √(0.6·2) s, and 0.4 s over it.
+        // The other's 0.04 lies halfway between prtracer's 0.08 (0.1 s) and 0.02 (0.4 s): 0.2 s,
+        // prtracer 0.2/0.6 of its time; its 0.01 is beyond prtracer's range: left out.
+        let pts = vec![point(Sampling::Uniform(1), 0.1, 0.08), point(Sampling::Uniform(4), 0.4, 0.02)];
+        let lines = external_lines(&pts, &curve);
+        assert_eq!(lines.len(), 2, "{lines:?}");
+        let t = (0.6f64 * 2.0).sqrt();
+        assert!(lines[0].contains(&format!("interpolated: {t:.3} s -> prtracer {:.2}x", 0.4 / t)), "{}", lines[0]);
+        assert!(lines[1].starts_with("Other 4 spp: rmse 4.000e-2 in 0.600 s"), "{}", lines[1]);
+        assert!(lines[1].contains(&format!("interpolated: 0.200 s -> prtracer {:.2}x", 0.2 / 0.6)), "{}", lines[1]);
+        // One renderer per file; seven fields per row.
+        std::fs::write(&csv, "h\nA,1 spp,0,0,1,0.1,a.pfm\nB,1 spp,0,0,1,0.1,b.pfm\n").unwrap();
+        let e = read_external_csv(&csv).unwrap_err().to_string();
+        assert!(e.contains("line 3") && e.contains("one renderer per file"), "{e}");
+        std::fs::write(&csv, "h\nA,1 spp,0,0,1,0.1\n").unwrap();
+        let e = read_external_csv(&csv).unwrap_err().to_string();
+        assert!(e.contains("line 2") && e.contains("7 comma-separated fields"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
     }
 }
