@@ -7,7 +7,7 @@
 //! `PRTRACER_MITSUBA_REQUIRED=1` (set by `.ci/run` once the setup succeeded) a missing Mitsuba fails.
 //!
 //! The noise: Mitsuba renders in passes of different seeds and writes the variance of their mean;
-//! prtracer renders `PRTRACER_SEEDS` times with different seeds. `z = (p − m)/√(var_p + var_m)`
+//! prtracer renders 4–6 times with different seeds. `z = (p − m)/√(var_p + var_m)`
 //! per pixel and channel; over the image and over each 8×8 tile the mean of `z²` must be near 1
 //! (a bias in a region — a shadow in the wrong place, a light too bright — shows up as a tile far
 //! above it), and few values may exceed 5.
@@ -142,6 +142,8 @@ fn mean_and_variance(images: &[Image]) -> (Image, Image) {
 struct Comparison {
     /// mean(prtracer) / mean(Mitsuba) over all pixels and channels.
     ratio: f64,
+    /// The standard deviation of `ratio` from the noise of both images.
+    ratio_sigma: f64,
     /// mean z² over the image's noisy pixel channels.
     z2: f64,
     /// The largest mean z² of an 8×8 tile, and the tile.
@@ -188,8 +190,11 @@ fn compare(p: &Image, vp: &Image, m: &Image, vm: &Image) -> Comparison {
     }
     // Over the noisy values only: noiseless ones (the background, full shadow) are checked exactly.
     let noisy: Vec<f64> = (0..z2.len()).filter(|&i| vp.data[i] + vm.data[i] > 0.0).map(|i| z2[i]).collect();
+    let n = p.data.len() as f64;
+    let var_of_mean = (0..p.data.len()).map(|i| vp.data[i] + vm.data[i]).sum::<f64>() / (n * n);
     Comparison {
         ratio: p.mean() / m.mean(),
+        ratio_sigma: var_of_mean.sqrt() / m.mean(),
         z2: noisy.iter().sum::<f64>() / noisy.len().max(1) as f64,
         worst_tile,
         beyond5: z2.iter().filter(|&&v| v > 25.0).count() as f64 / z2.len() as f64,
@@ -197,10 +202,12 @@ fn compare(p: &Image, vp: &Image, m: &Image, vm: &Image) -> Comparison {
     }
 }
 
-/// The assertions every case makes: mean ratio 1 ± `ratio_tol`, z² near 1 over the image and
-/// below 3 in every tile, at most 0.5 % of the values beyond 5σ, exact pixels exact.
+/// The assertions every case makes: mean ratio 1 ± `ratio_tol` (and the images quiet enough for
+/// that to mean something: the ratio's own noise below a third of it), z² near 1 over the image
+/// and below 3 in every tile, at most 0.5 % of the values beyond 5σ, exact pixels exact.
 fn assert_agrees(name: &str, c: &Comparison, ratio_tol: f64) {
     note!("  {name}: {c:?}");
+    assert!(c.ratio_sigma < ratio_tol / 3.0, "{name}: the mean ratio's noise {} is too large to test", c.ratio_sigma);
     assert!((c.ratio - 1.0).abs() <= ratio_tol, "{name}: mean ratio prtracer/Mitsuba {} not 1 ± {ratio_tol}", c.ratio);
     assert!(c.z2 < 1.6, "{name}: mean z² {} over the image: differences beyond the noise of both", c.z2);
     assert!(
@@ -300,9 +307,14 @@ fn v3(v: Vec3) -> String {
 }
 
 impl Setup {
-    /// A scratch folder with scene.obj, scene.mtl and scene.json.
+    /// A scratch folder with scene.obj, scene.mtl and scene.json: `$PRTRACER_MITSUBA_KEEP/<name>`
+    /// when that is set (to keep the scenes, e.g. for tools/mitsuba/time_to_error.py), else a
+    /// temporary folder.
     fn write(&self) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("prtracer-mitsuba-{}-{}", self.name, std::process::id()));
+        let dir = match std::env::var_os("PRTRACER_MITSUBA_KEEP") {
+            Some(keep) => PathBuf::from(keep).join(self.name),
+            None => std::env::temp_dir().join(format!("prtracer-mitsuba-{}-{}", self.name, std::process::id())),
+        };
         std::fs::create_dir_all(&dir).unwrap();
         let (mut obj, mut mtl) = (String::from("mtllib scene.mtl\n"), String::new());
         let (mut base, mut nbase) = (1, 1);
@@ -374,6 +386,13 @@ impl Setup {
             Some(Env::Map(file, scale)) => a.extend(["--env".into(), format!("{file}:{scale}")]),
         }
         a
+    }
+}
+
+/// Removes a passing case's scratch folder (kept with `PRTRACER_MITSUBA_KEEP`).
+fn finish(dir: &Path) {
+    if std::env::var_os("PRTRACER_MITSUBA_KEEP").is_none() {
+        let _ = std::fs::remove_dir_all(dir);
     }
 }
 
@@ -451,6 +470,7 @@ fn point_light_matches_mitsuba() {
         let got = img.at(x, y, 0);
         assert!((got / expected - 1.0).abs() < 2e-3, "{who}: ground pixel {got}, on paper {expected}");
     }
+    finish(&dir);
 }
 
 /// (b) Area light: the ground and sphere lit by one emissive 1×1 quad above them, facing down
@@ -475,10 +495,11 @@ fn area_light_matches_mitsuba() {
     };
     let dir = setup.write();
     let (m, vm, ms) = mitsuba.render(&dir, 1024, 16);
-    let (p, vp, ps) = prtracer(&dir, &setup, &["--samples", "4", "--light-samples", "8"], 8);
-    note!("  area light: Mitsuba {ms:.2} s, prtracer {ps:.2} s (8 renders incl. start-up)");
+    let (p, vp, ps) = prtracer(&dir, &setup, &["--samples", "4", "--light-samples", "8"], 6);
+    note!("  area light: Mitsuba {ms:.2} s, prtracer {ps:.2} s (6 renders incl. start-up)");
     let c = compare(&p, &vp, &m, &vm);
     assert_agrees("area light", &c, 3e-3);
+    finish(&dir);
 }
 
 /// (c) Constant environment of radiance 1: `--env 1,1,1` against Mitsuba's `constant` emitter.
@@ -499,11 +520,12 @@ fn constant_environment_matches_mitsuba() {
     };
     let dir = setup.write();
     let (m, vm, ms) = mitsuba.render(&dir, 1024, 16);
-    let (p, vp, ps) = prtracer(&dir, &setup, &["--samples", "4", "--env-samples", "8"], 8);
-    note!("  constant env: Mitsuba {ms:.2} s, prtracer {ps:.2} s (8 renders incl. start-up)");
+    let (p, vp, ps) = prtracer(&dir, &setup, &["--samples", "4", "--env-samples", "8"], 6);
+    note!("  constant env: Mitsuba {ms:.2} s, prtracer {ps:.2} s (6 renders incl. start-up)");
     assert_eq!(m.at(0, 0, 0), 1.0, "Mitsuba's background is the environment's radiance");
     let c = compare(&p, &vp, &m, &vm);
     assert_agrees("constant environment", &c, 3e-3);
+    finish(&dir);
 }
 
 /// The synthetic map of (d) and (e): 64×32, a dim blue-grey sky, a bright warm patch high in the
@@ -516,10 +538,8 @@ fn write_patch_map(mitsuba: &Mitsuba, dir: &Path) {
         "64x32",
         "--background",
         "0.15,0.2,0.3",
-        "--patch",
-        "0.5,0.7,-0.5:14:30,24,16",
-        "--patch",
-        "-0.2,0.08,-1:8:2,8,2",
+        "--patch=0.5,0.7,-0.5:14:30,24,16",
+        "--patch=-0.2,0.08,-1:8:2,8,2",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -547,15 +567,18 @@ fn environment_map_matches_mitsuba() {
     let dir = setup.write();
     write_patch_map(&mitsuba, &dir);
     let (m, vm, ms) = mitsuba.render(&dir, 1024, 16);
-    let (p, vp, ps) = prtracer(&dir, &setup, &["--samples", "4", "--env-samples", "8"], 8);
-    note!("  environment map: Mitsuba {ms:.2} s, prtracer {ps:.2} s (8 renders incl. start-up)");
+    let (p, vp, ps) = prtracer(&dir, &setup, &["--samples", "4", "--env-samples", "8"], 6);
+    note!("  environment map: Mitsuba {ms:.2} s, prtracer {ps:.2} s (6 renders incl. start-up)");
     let c = compare(&p, &vp, &m, &vm);
     assert_agrees("environment map", &c, 3e-3);
+    finish(&dir);
 }
 
-/// (e) The same map seen in a mirror: a smooth mirror sphere alone under it (Mitsuba's `direct`
-/// integrator follows one BSDF sample, so a mirror must see nothing but the environment). Checks
-/// the mapping through reflection rays, pixel by pixel.
+/// (e) The same map seen in a mirror: a smooth-shaded mirror sphere alone under it. Checks the
+/// mapping through reflection rays, and the interpolated normals, pixel by pixel. Mitsuba's
+/// `direct` integrator follows one BSDF sample: near the silhouette a reflection off the
+/// interpolated normal can run into the sphere again, which prtracer's recursion would follow,
+/// so prtracer stops after one bounce too (`--max-depth 1`).
 #[test]
 #[ignore = "needs --env FILE.exr (issue 20, lights branch)"]
 fn environment_map_in_a_mirror_matches_mitsuba() {
@@ -573,9 +596,94 @@ fn environment_map_in_a_mirror_matches_mitsuba() {
     };
     let dir = setup.write();
     write_patch_map(&mitsuba, &dir);
-    let (m, vm, ms) = mitsuba.render(&dir, 256, 16);
-    let (p, vp, ps) = prtracer(&dir, &setup, &["--samples", "8"], 4);
+    let (m, vm, ms) = mitsuba.render(&dir, 1024, 16);
+    let (p, vp, ps) = prtracer(&dir, &setup, &["--samples", "8", "--max-depth", "1"], 4);
     note!("  environment map in a mirror: Mitsuba {ms:.2} s, prtracer {ps:.2} s (4 renders incl. start-up)");
     let c = compare(&p, &vp, &m, &vm);
     assert_agrees("environment map in a mirror", &c, 3e-3);
+    finish(&dir);
+}
+
+/// `converge --compare`: another renderer's timed images (here prtracer's own, standing in for
+/// Mitsuba's) are measured against the same reference and put beside the sweep. Needs no Mitsuba.
+#[test]
+fn converge_puts_an_external_renderer_beside_the_sweep() {
+    let dir = std::env::temp_dir().join(format!("prtracer-mitsuba-compare-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("ext")).unwrap();
+    let run = |args: &[&str]| {
+        let o = Command::new(env!("CARGO_BIN_EXE_prtracer")).args(args).current_dir(&dir).output().unwrap();
+        (
+            o.status.success(),
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let (ok, _, err) = run(&["render", "--size", "32x24", "--samples", "6", "--quiet", "-o", "ref.pfm"]);
+    assert!(ok, "{err}");
+    for (n, file) in [("1", "ext/a.pfm"), ("3", "ext/b.pfm")] {
+        let (ok, _, err) = run(&["render", "--size", "32x24", "--samples", n, "--seed", "9", "--quiet", "-o", file]);
+        assert!(ok, "{err}");
+    }
+    std::fs::write(
+        dir.join("ext/runs.csv"),
+        "renderer,label,repeat,seed,samples_per_pixel,seconds,image\nFake,1 spp,0,9,1,0.5,a.pfm\nFake,9 spp,0,9,9,2,b.pfm\n",
+    )
+    .unwrap();
+    let (ok, out, err) = run(&[
+        "converge",
+        "--size",
+        "32x24",
+        "--reference",
+        "ref.pfm",
+        "--uniform",
+        "1,2",
+        "--no-adaptive",
+        "--repeats",
+        "1",
+        "--no-flip",
+        "--compare",
+        "ext/runs.csv",
+        "--out-dir",
+        "out",
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("time to equal error against Fake"), "{out}");
+    // The external rows of converge.csv carry the RMSE of each image against the reference,
+    // recomputed here from the files.
+    let reference = Image::read(&dir.join("ref.pfm"));
+    let csv = std::fs::read_to_string(dir.join("out/converge.csv")).unwrap();
+    assert!(!csv.contains("adaptive"), "--no-adaptive:\n{csv}");
+    for (label, file, seconds) in [("1 spp", "ext/a.pfm", 0.5), ("9 spp", "ext/b.pfm", 2.0)] {
+        let img = Image::read(&dir.join(file));
+        let rmse = (img.data.iter().zip(&reference.data).map(|(a, b)| (a - b).powi(2)).sum::<f64>()
+            / img.data.len() as f64)
+            .sqrt();
+        let row = csv.lines().find(|l| l.starts_with(&format!("external,Fake: {label},"))).unwrap_or_else(|| {
+            panic!("no external row for {label}:\n{csv}");
+        });
+        let f: Vec<&str> = row.split(',').collect();
+        let (t, e): (f64, f64) = (f[7].parse().unwrap(), f[10].parse().unwrap());
+        assert_eq!(t, seconds, "{row}");
+        assert!((e / rmse - 1.0).abs() < 1e-5, "{row}: rmse {e}, recomputed {rmse}");
+    }
+    // Errors: a missing image, and --from-runs without the reference.
+    std::fs::write(dir.join("ext/bad.csv"), "h\nFake,1 spp,0,9,1,0.5,missing.pfm\n").unwrap();
+    let (ok, _, err) = run(&["converge", "--size", "32x24", "--reference", "ref.pfm", "--compare", "ext/bad.csv"]);
+    assert!(!ok && err.contains("missing.pfm"), "{err}");
+    let runs = "out/converge_runs.csv";
+    let (ok, _, err) = run(&["converge", "--from-runs", runs, "--compare", "ext/runs.csv", "--out-dir", "out2"]);
+    assert!(!ok && err.contains("needs the --reference"), "{err}");
+    let (ok, out, err) = run(&[
+        "converge",
+        "--from-runs",
+        runs,
+        "--reference",
+        "ref.pfm",
+        "--compare",
+        "ext/runs.csv",
+        "--out-dir",
+        "out2",
+    ]);
+    assert!(ok && out.contains("against Fake"), "{out}{err}");
+    let _ = std::fs::remove_dir_all(&dir);
 }
