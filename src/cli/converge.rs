@@ -144,19 +144,27 @@ fn write_outputs(
     converge::write_summary_csv(&csv, points, external)?;
     let png = args.out_dir.join("converge.png");
     converge::write_plot(&png, title, points, external)?;
-    out!("fastest adaptive setting at most as far from the reference as each uniform one:");
-    for line in converge::match_lines(points) {
-        out!("  {line}");
-    }
-    out!("at equal error (uniform time interpolated log-log between measured settings):");
-    for line in converge::equal_error_lines(points) {
-        out!("  {line}");
-    }
-    if let Some(c) = external {
-        out!("time to equal error against {} (interpolated log-log):", c.renderer);
-        for line in converge::external_lines(points, c) {
-            out!("  {line}");
+    let section = |heading: String, lines: Vec<String>| {
+        if !lines.is_empty() {
+            out!("{heading}");
+            for line in lines {
+                out!("  {line}");
+            }
         }
+    };
+    section(
+        "fastest adaptive setting at most as far from the reference as each uniform one:".into(),
+        converge::match_lines(points),
+    );
+    section(
+        "at equal error (uniform time interpolated log-log between measured settings):".into(),
+        converge::equal_error_lines(points),
+    );
+    if let Some(c) = external {
+        section(
+            format!("time to equal error against {} (interpolated log-log):", c.renderer),
+            converge::external_lines(points, c),
+        );
     }
     out!("wrote {} and {}", csv.display(), png.display());
     Ok(())

@@ -301,7 +301,7 @@ def render_mean(mi, np, scene, spp, passes, seed):
     t0 = time.perf_counter()
     images = []
     for k in range(passes):
-        img = mi.render(scene, spp=per_pass, seed=seed * 1000003 + k)
+        img = mi.render(scene, spp=per_pass, seed=(seed * 1000003 + k) % 2**32)  # Mitsuba seeds are 32-bit
         images.append(np.array(img, dtype=np.float64)[:, :, :3])  # np.array forces the llvm evaluation
     seconds = time.perf_counter() - t0
     stack = np.stack(images)
