@@ -595,7 +595,7 @@ pub fn write_plot(path: &Path, title: &str, points: &[SweepPoint], external: Opt
             Some(PlotPoint { x: t.median, x_lo: t.min, x_hi: t.max, y: e.median, y_lo: e.min, y_hi: e.max, label })
         };
         let mut out = vec![PlotSeries {
-            name: "uniform NxN (N)".into(),
+            name: if external.is_some() { "prtracer uniform NxN (N)" } else { "uniform NxN (N)" }.into(),
             color: (31, 119, 180),
             points: points
                 .iter()
