@@ -158,18 +158,19 @@ struct Comparison {
 fn compare(p: &Image, vp: &Image, m: &Image, vm: &Image) -> Comparison {
     assert_eq!((p.width, p.height), (m.width, m.height));
     let (w, h) = (p.width, p.height);
-    let mut z2 = vec![0.0; w * h * 3];
     let mut exact_mismatches = 0;
-    for i in 0..z2.len() {
-        let d = p.data[i] - m.data[i];
-        // f32 rounding of both renderers: 1e-5 relative.
-        let floor = (1e-5 * m.data[i].abs()).powi(2) + 1e-14;
-        let v = vp.data[i] + vm.data[i];
-        if v == 0.0 && d.abs() > 1e-5 * m.data[i].abs() + 1e-7 {
-            exact_mismatches += 1;
-        }
-        z2[i] = d * d / (v + floor);
-    }
+    let z2: Vec<f64> = (0..w * h * 3)
+        .map(|i| {
+            let d = p.data[i] - m.data[i];
+            // f32 rounding of both renderers: 1e-5 relative.
+            let floor = (1e-5 * m.data[i].abs()).powi(2) + 1e-14;
+            let v = vp.data[i] + vm.data[i];
+            if v == 0.0 && d.abs() > 1e-5 * m.data[i].abs() + 1e-7 {
+                exact_mismatches += 1;
+            }
+            d * d / (v + floor)
+        })
+        .collect();
     let mut worst_tile = (0.0, 0, 0);
     for ty in 0..h.div_ceil(8) {
         for tx in 0..w.div_ceil(8) {
