@@ -124,10 +124,8 @@ fn external_curve(csv: &Path, reference: &Film, args: &ConvergeArgs) -> Result<E
     let rows = converge::read_external_csv(csv)?;
     let size = Some((reference.width, reference.height));
     let curve = ExternalCurve::from_rows(&rows, |row| {
-        let image =
-            read_image(&row.image, "--compare image", size).map_err(|e| prtracer::Error::Scene(format!("{e:#}")))?;
-        image_error(&image, reference, !args.no_flip)
-            .map_err(|e| prtracer::Error::Scene(format!("{}: {e}", row.image.display())))
+        let image = read_image(&row.image, "--compare image", size)?;
+        image_error(&image, reference, !args.no_flip).with_context(|| format!("{}", row.image.display()))
     })?;
     diag!("{}: {} setting(s), {} render(s) of {}", csv.display(), curve.points.len(), rows.len(), curve.renderer);
     Ok(curve)

@@ -231,7 +231,10 @@ pub fn read_external_csv(path: &Path) -> Result<Vec<ExternalRow>> {
 impl ExternalCurve {
     /// The curve of `rows`, each image's error given by `error(row)` (read and compared with the
     /// reference by the caller).
-    pub fn from_rows(rows: &[ExternalRow], mut error: impl FnMut(&ExternalRow) -> Result<ImageError>) -> Result<Self> {
+    pub fn from_rows<E>(
+        rows: &[ExternalRow],
+        mut error: impl FnMut(&ExternalRow) -> std::result::Result<ImageError, E>,
+    ) -> std::result::Result<Self, E> {
         let mut points: Vec<ExternalPoint> = Vec::new();
         for row in rows {
             let run = Run {
@@ -769,7 +772,7 @@ mod tests {
         // The errors: 0.04 for the 4-spp images, 0.01 for the 16-spp one.
         let curve = ExternalCurve::from_rows(&rows, |r| {
             let rmse = if r.label == "4 spp" { 0.04 } else { 0.01 };
-            Ok(ImageError { rmse, rel_mse: rmse, flip: None })
+            Ok::<_, Error>(ImageError { rmse, rel_mse: rmse, flip: None })
         })
         .unwrap();
         assert_eq!(curve.renderer, "Other");
