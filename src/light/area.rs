@@ -89,6 +89,8 @@ pub enum AreaLightSample {
 pub const LOCAL_SELECTION_MAX: usize = 64;
 
 /// How the triangles of a light set are chosen at one shading point ([`AreaLights::select_at`]).
+// One lives on the stack per shading point: boxing the large variant would allocate per ray.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug)]
 pub enum Selection {
     /// No triangle can light the point: no samples.

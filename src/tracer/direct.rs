@@ -98,11 +98,11 @@ impl WhittedTracer<'_> {
         if !self.scene.features.blend {
             let mut occluded = [false; BATCH];
             self.scene.occluded_many(&batch.rays[..n], &mut occluded[..n]);
-            for k in 0..n {
-                if occluded[k] {
+            for (&blocked, &radiance) in occluded[..n].iter().zip(&batch.radiance[..n]) {
+                if blocked {
                     out.occluded += 1;
                 } else {
-                    out.radiance += batch.radiance[k];
+                    out.radiance += radiance;
                 }
             }
         } else {
