@@ -657,59 +657,63 @@ impl PreparedScene {
     /// colour and, for a normal-mapped material, the normal map's frame. Attributes the mesh does
     /// not have are not interpolated, and the frame is only built where the material uses it.
     pub fn intersection(&self, ray: &Ray, hit: &Hit) -> Intersection<'_> {
-        let view = -ray.dir;
+        let n_tri = self.geometry.triangles.len() as u32;
+        if hit.prim < n_tri {
+            let (mi, ti) = self.triangle_source(hit.prim);
+            let mesh = &self.scene.meshes[mi];
+            let tri = self.geometry.triangles[hit.prim as usize];
+            return self.triangle_intersection(ray, hit, mesh, ti, tri, Flat);
+        }
         if hit.prim >= self.instance_base {
             return self.instance_intersection(ray, hit);
         }
-        let n_tri = self.geometry.triangles.len() as u32;
-        if hit.prim >= n_tri {
-            let s = &self.geometry.spheres[(hit.prim - n_tri) as usize];
-            let p = ray.at(hit.t);
-            // Re-project onto the surface (pbrt-v4 `Sphere::Intersect`): removes the error of o + t·d.
-            let outward = (p - s.center).normalize();
-            let position = s.center + outward * s.radius;
-            let front_face = outward.dot(ray.dir) < 0.0;
-            let n = if front_face { outward } else { -outward };
-            let uv = Vec2::new(
-                0.5 + outward.z.atan2(outward.x) * (0.5 * std::f32::consts::FRAC_1_PI),
-                0.5 + outward.y.clamp(-1.0, 1.0).asin() * std::f32::consts::FRAC_1_PI,
-            );
-            let tangent = Some(Vec3A::new(-outward.z, 0.0, outward.x)).filter(|t| t.length_squared() > 1e-12);
-            let material = &self.scene.materials[s.material as usize];
-            // uv = (θ/2π, φ/π) + ½ over dA = r²·cos φ dθ dφ: du·dv/dA = 1 / (2π²·r²·cos φ).
-            let mut uv_per_world_area = [0.0; 2];
-            if self.features.textures {
-                let cos_lat = (1.0 - outward.y * outward.y).max(0.0).sqrt();
-                let r = 1.0 / (2.0 * std::f32::consts::PI * std::f32::consts::PI * s.radius * s.radius * cos_lat);
-                uv_per_world_area = [r; 2];
-            }
-            // The longitude tangent with w = 1: the bitangent n × t points towards the north pole.
-            let normal_frame = match (material.uses_normal_frame(), tangent) {
-                (true, Some(t)) => frame(Vec3::from(outward), Vec4::from((Vec3::from(t), 1.0))),
-                _ => None,
-            };
-            return Intersection {
-                position,
-                geometric_normal: n,
-                shading_normal: n,
-                view,
-                uv: [uv; 2],
-                color: Vec4::ONE,
-                normal_frame,
-                tangent,
-                t: hit.t,
-                cone_width: 0.0,
-                uv_per_world_area,
-                prim: hit.prim,
-                material,
-                front_face,
-                offset_widening: 1.0,
-            };
+        self.sphere_intersection(ray, hit, &self.geometry.spheres[(hit.prim - n_tri) as usize])
+    }
+
+    /// [`Self::intersection`] of a hit on sphere `s`.
+    fn sphere_intersection(&self, ray: &Ray, hit: &Hit, s: &Sphere) -> Intersection<'_> {
+        let view = -ray.dir;
+        let p = ray.at(hit.t);
+        // Re-project onto the surface (pbrt-v4 `Sphere::Intersect`): removes the error of o + t·d.
+        let outward = (p - s.center).normalize();
+        let position = s.center + outward * s.radius;
+        let front_face = outward.dot(ray.dir) < 0.0;
+        let n = if front_face { outward } else { -outward };
+        let uv = Vec2::new(
+            0.5 + outward.z.atan2(outward.x) * (0.5 * std::f32::consts::FRAC_1_PI),
+            0.5 + outward.y.clamp(-1.0, 1.0).asin() * std::f32::consts::FRAC_1_PI,
+        );
+        let tangent = Some(Vec3A::new(-outward.z, 0.0, outward.x)).filter(|t| t.length_squared() > 1e-12);
+        let material = &self.scene.materials[s.material as usize];
+        // uv = (θ/2π, φ/π) + ½ over dA = r²·cos φ dθ dφ: du·dv/dA = 1 / (2π²·r²·cos φ).
+        let mut uv_per_world_area = [0.0; 2];
+        if self.features.textures {
+            let cos_lat = (1.0 - outward.y * outward.y).max(0.0).sqrt();
+            let r = 1.0 / (2.0 * std::f32::consts::PI * std::f32::consts::PI * s.radius * s.radius * cos_lat);
+            uv_per_world_area = [r; 2];
         }
-        let (mi, ti) = self.triangle_source(hit.prim);
-        let mesh = &self.scene.meshes[mi];
-        let tri = self.geometry.triangles[hit.prim as usize];
-        self.triangle_intersection(ray, hit, mesh, ti, tri, None)
+        // The longitude tangent with w = 1: the bitangent n × t points towards the north pole.
+        let normal_frame = match (material.uses_normal_frame(), tangent) {
+            (true, Some(t)) => frame(Vec3::from(outward), Vec4::from((Vec3::from(t), 1.0))),
+            _ => None,
+        };
+        Intersection {
+            position,
+            geometric_normal: n,
+            shading_normal: n,
+            view,
+            uv: [uv; 2],
+            color: Vec4::ONE,
+            normal_frame,
+            tangent,
+            t: hit.t,
+            cone_width: 0.0,
+            uv_per_world_area,
+            prim: hit.prim,
+            material,
+            front_face,
+            offset_widening: 1.0,
+        }
     }
 
     /// [`Self::intersection`] of a hit on an instance: its mesh's triangle taken to world space
@@ -727,45 +731,34 @@ impl PreparedScene {
         let ti = (local - first[part]) as usize;
         let p = |k: u32| Vec3A::from(inst.object_to_world.transform_point3(mesh.positions[k as usize]));
         let [a, b, c] = mesh.indices[ti];
-        self.triangle_intersection(ray, hit, mesh, ti, [p(a), p(b), p(c)], Some(inst))
+        self.triangle_intersection(ray, hit, mesh, ti, [p(a), p(b), p(c)], inst)
     }
 
     /// The shading record of `hit` on triangle `ti` of `mesh`, whose world-space vertices are
-    /// `[p0, p1, p2]`; `inst` takes the mesh's normals and tangents to world space.
+    /// `[p0, p1, p2]`; `placement` takes the mesh's normals and tangents to world space. Generic
+    /// so that the flat record ([`Flat`]) compiles without any of an instance's work.
     #[inline(always)]
-    fn triangle_intersection(
+    fn triangle_intersection<P: Placement>(
         &self,
         ray: &Ray,
         hit: &Hit,
         mesh: &Mesh,
         ti: usize,
         [p0, p1, p2]: [Vec3A; 3],
-        inst: Option<&PlacedInstance>,
+        placement: P,
     ) -> Intersection<'_> {
         let view = -ray.dir;
         let material = &self.scene.materials[mesh.material as usize];
         let idx = mesh.indices[ti];
-        let normal = |k: u32| match inst {
-            None => Vec3A::from(mesh.normals[k as usize]),
-            Some(i) => {
-                Vec3A::from(Vec3::from(i.normal_matrix * Vec3A::from(mesh.normals[k as usize])).normalize_or_zero())
-            }
-        };
-        let tangent4 = |k: u32| match inst {
-            None => mesh.tangents[k as usize],
-            Some(i) => {
-                let t = mesh.tangents[k as usize];
-                let v = Vec3::from(i.object_to_world.matrix3 * Vec3A::from(t.truncate())).normalize_or_zero();
-                v.extend(if i.mirrors { -t.w } else { t.w })
-            }
-        };
+        let normal = |k: u32| placement.normal(mesh.normals[k as usize]);
+        let tangent4 = |k: u32| placement.tangent(mesh.tangents[k as usize]);
         let (u, v) = (hit.u, hit.v);
         let w = 1.0 - u - v;
         let position = p0 * w + p1 * u + p2 * v;
         let cross = (p1 - p0).cross(p2 - p0);
         // A mirroring instance reverses the winding of its transformed vertices; a flattened
         // copy swaps two vertices instead, so its winding normal is this one negated.
-        let cross = if inst.is_some_and(|i| i.mirrors) { -cross } else { cross };
+        let cross = if placement.mirrors() { -cross } else { cross };
         let ng_out = cross.normalize();
         let front_face = ng_out.dot(ray.dir) < 0.0;
         let ng = if front_face { ng_out } else { -ng_out };
@@ -838,8 +831,65 @@ impl PreparedScene {
             prim: hit.prim,
             material,
             front_face,
-            offset_widening: inst.map_or(1.0, |i| i.condition.min(65536.0)),
+            offset_widening: placement.offset_widening(),
         }
+    }
+}
+
+/// Where a triangle's mesh sits in the world, for its shading record: [`Flat`] for the world's
+/// own meshes (the identity, at no cost), a [`PlacedInstance`] for an instance's.
+trait Placement: Copy {
+    /// A vertex normal in world space (as [`Mesh::bake_transform`] takes it: the inverse
+    /// transpose, normalised).
+    fn normal(self, n: Vec3) -> Vec3A;
+    /// A vertex tangent with its handedness in world space (handedness flipped by a mirror).
+    fn tangent(self, t: Vec4) -> Vec4;
+    /// The transform reverses the winding.
+    fn mirrors(self) -> bool;
+    /// [`Intersection::offset_widening`] for surfaces placed so.
+    fn offset_widening(self) -> f32;
+}
+
+/// The placement of the world's own meshes: already in world space.
+#[derive(Clone, Copy)]
+struct Flat;
+
+impl Placement for Flat {
+    #[inline(always)]
+    fn normal(self, n: Vec3) -> Vec3A {
+        Vec3A::from(n)
+    }
+    #[inline(always)]
+    fn tangent(self, t: Vec4) -> Vec4 {
+        t
+    }
+    #[inline(always)]
+    fn mirrors(self) -> bool {
+        false
+    }
+    #[inline(always)]
+    fn offset_widening(self) -> f32 {
+        1.0
+    }
+}
+
+impl Placement for &PlacedInstance {
+    #[inline]
+    fn normal(self, n: Vec3) -> Vec3A {
+        Vec3A::from(Vec3::from(self.normal_matrix * Vec3A::from(n)).normalize_or_zero())
+    }
+    #[inline]
+    fn tangent(self, t: Vec4) -> Vec4 {
+        let v = Vec3::from(self.object_to_world.matrix3 * Vec3A::from(t.truncate())).normalize_or_zero();
+        v.extend(if self.mirrors { -t.w } else { t.w })
+    }
+    #[inline]
+    fn mirrors(self) -> bool {
+        self.mirrors
+    }
+    #[inline]
+    fn offset_widening(self) -> f32 {
+        self.condition.min(65536.0)
     }
 }
 
