@@ -415,6 +415,15 @@ fn a_mesh_drawn_by_many_nodes_counts_every_instance_against_the_triangle_cap() {
     let stored = LoadOptions { limits: LoadLimits { max_triangles: 1, ..Default::default() }, ..Default::default() };
     let c = load(&file, &stored).unwrap().scene.counts();
     assert_eq!((c.triangles, c.unique_triangles, c.instances), (1000, 1, 1000));
+    // The instance cap counts every node that draws a mesh: 1000 pass a cap of 1000, not of 999.
+    let inst_cap =
+        |n| LoadOptions { limits: LoadLimits { max_instances: n, ..Default::default() }, ..Default::default() };
+    assert_eq!(load(&file, &inst_cap(1000)).unwrap().scene.counts().instances, 1000);
+    let e = error_of(&file, &inst_cap(999));
+    assert!(
+        e.contains("1000 mesh instances, more than the limit of 999 (--max-instances)") && e.contains("node 999"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -1393,6 +1393,16 @@ fn gpu_instancing_draws_the_mesh_once_per_instance_under_the_nodes_transform() {
     for (g, w) in got.iter().zip(want) {
         assert!((*g - w).length() < 1e-5, "{got:?} vs {want:?}");
     }
+    // The instance cap, checked before the transforms are made: 3 instances pass 3, not 2.
+    let cap = |n| LoadOptions {
+        limits: prtracer::load::limits::LoadLimits { max_instances: n, ..Default::default() },
+        ..Default::default()
+    };
+    assert_eq!(load(&p, &cap(3)).unwrap().scene.instances.len(), 3);
+    let Err(e) = load(&p, &cap(2)) else { panic!("3 instances over a cap of 2 must be refused") };
+    let e = e.to_string();
+    assert!(e.contains("node 0: EXT_mesh_gpu_instancing: 3 mesh instances, more than the limit of 2"), "{e}");
+    assert!(e.contains("instanced.gltf"), "the error names the file: {e}");
     // Attributes of different counts are an error naming the node and the extension.
     doc["accessors"][3]["count"] = Value::from(2);
     let e = load_err(&write_gltf(&dir, "mismatched.gltf", doc, &bin));

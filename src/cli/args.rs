@@ -86,6 +86,10 @@ pub struct SceneArgs {
     /// instances counts once).
     #[arg(long, value_name = "N")]
     pub max_triangles: Option<u64>,
+    /// Refuse scenes with more mesh instances than this (default 16777216 = 2^24; glTF nodes
+    /// drawing a mesh and EXT_mesh_gpu_instancing entries).
+    #[arg(long, value_name = "N")]
+    pub max_instances: Option<u64>,
     /// glTF: copy a mesh for every node (and EXT_mesh_gpu_instancing instance) that draws it,
     /// instead of storing it once and tracing it through a two-level BVH
     #[arg(long)]

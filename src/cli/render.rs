@@ -31,6 +31,9 @@ pub fn load_with_report(args: &SceneArgs) -> Result<(Scene, LoadReport)> {
             if let Some(n) = args.max_triangles {
                 limits.max_triangles = n;
             }
+            if let Some(n) = args.max_instances {
+                limits.max_instances = n;
+            }
             let opts = LoadOptions {
                 scene_index: args.scene_index,
                 limits,

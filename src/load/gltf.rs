@@ -97,6 +97,7 @@ pub(super) fn load_gltf(path: &Path, bytes: &[u8], options: &LoadOptions) -> Res
         counter: WarningCounter::default(),
         cameras: Vec::new(),
         instanced_triangles: 0,
+        declared_instances: 0,
     };
     for ext in gltf.extensions_used() {
         if !SUPPORTED_EXTENSIONS.contains(&ext) {
@@ -266,6 +267,9 @@ struct Loader<'a> {
     /// Triangles declared by the mesh instances read so far: a small file can draw one large mesh
     /// from thousands of nodes, so the triangle cap is checked per instance, before reading it.
     instanced_triangles: u64,
+    /// Mesh instances declared so far (nodes drawing a mesh, EXT_mesh_gpu_instancing entries),
+    /// checked against the cap before their transforms are allocated.
+    declared_instances: u64,
 }
 
 /// What a primitive needs to know of its material before its attributes are read.
@@ -344,6 +348,10 @@ impl Loader<'_> {
             let node_name = node.name().map_or_else(|| format!("node {i}"), |n| format!("node {i} '{n}'"));
             if let Some(mesh) = node.mesh() {
                 let instances = self.instance_transforms(&node)?;
+                if instances.is_none() {
+                    self.declared_instances += 1;
+                    self.limits.check_instances(self.declared_instances).map_err(|e| format!("{node_name}: {e}"))?;
+                }
                 uses[mesh.index()] += instances.as_ref().map_or(1, |v| v.len().max(1) as u64);
                 draws.push((mesh, world, node_name.clone(), instances));
             }
@@ -479,6 +487,8 @@ impl Loader<'_> {
         for other in attributes.keys().filter(|a| !["TRANSLATION", "ROTATION", "SCALE"].contains(&a.as_str())) {
             self.counter.add("EXT_mesh_gpu_instancing attributes other than TRS ignored", || format!("{what}.{other}"));
         }
+        self.declared_instances += n as u64;
+        self.limits.check_instances(self.declared_instances).map_err(|e| format!("{what}: {e}"))?;
         let mut out = Vec::with_capacity(n);
         for i in 0..n {
             let tr = t.as_ref().map_or(Vec3::ZERO, |v| Vec3::from_slice(&v[3 * i..]));

@@ -5,7 +5,7 @@
 //! and with these caps, and refused with a clear error instead of an out-of-memory kill.
 
 /// The caps (see README, "Untrusted assets"). All are overridable by library users; the command line
-/// exposes `--max-texture-pixels` and `--max-triangles`.
+/// exposes `--max-texture-pixels`, `--max-triangles` and `--max-instances`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct LoadLimits {
     /// Largest texture, in pixels (width × height). Default 64 Mpx (8192 × 8192): decoded to
@@ -15,18 +15,32 @@ pub struct LoadLimits {
     pub max_triangles: u64,
     /// Largest memory the image decoder may allocate for one image, in bytes. Default 1 GiB.
     pub max_decode_bytes: u64,
+    /// Largest number of mesh instances (glTF nodes drawing a mesh, EXT_mesh_gpu_instancing
+    /// entries). Default 2²⁴ (≈ 16.8 M): each costs a few hundred bytes with its transforms and
+    /// the top-level tree, and a 200 MB buffer of translations declares that many.
+    pub max_instances: u64,
 }
 
 impl Default for LoadLimits {
     fn default() -> Self {
-        LoadLimits { max_texture_pixels: 8192 * 8192, max_triangles: 50_000_000, max_decode_bytes: 1 << 30 }
+        LoadLimits {
+            max_texture_pixels: 8192 * 8192,
+            max_triangles: 50_000_000,
+            max_decode_bytes: 1 << 30,
+            max_instances: 1 << 24,
+        }
     }
 }
 
 impl LoadLimits {
     /// No caps beyond what the machine has (for trusted assets).
     pub fn unlimited() -> Self {
-        LoadLimits { max_texture_pixels: u64::MAX, max_triangles: u64::MAX, max_decode_bytes: u64::MAX }
+        LoadLimits {
+            max_texture_pixels: u64::MAX,
+            max_triangles: u64::MAX,
+            max_decode_bytes: u64::MAX,
+            max_instances: u64::MAX,
+        }
     }
 
     /// Checks a texture's declared size.
@@ -50,6 +64,17 @@ impl LoadLimits {
             return Err(format!(
                 "{triangles} triangles, more than the limit of {} (--max-triangles)",
                 self.max_triangles
+            ));
+        }
+        Ok(())
+    }
+
+    /// Checks the number of mesh instances declared so far.
+    pub fn check_instances(&self, instances: u64) -> Result<(), String> {
+        if instances > self.max_instances {
+            return Err(format!(
+                "{instances} mesh instances, more than the limit of {} (--max-instances)",
+                self.max_instances
             ));
         }
         Ok(())
