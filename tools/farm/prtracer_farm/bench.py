@@ -13,7 +13,6 @@ from pathlib import Path
 
 from . import common
 from .common import FarmError
-from .render import _short_error
 
 #: The options the sweep sets for each task.
 SWEPT = ("--accel", "--intersector", "--json")
@@ -109,25 +108,20 @@ def run(opts, extra: list[str]) -> int:
         num_cpus=opts.cpus_per_task, max_retries=opts.retries, retry_exceptions=common.RETRY_EXCEPTIONS
     )
     pending = {task.remote(job, i, a, x): (i, a, x) for (i, a, x) in todo}
-    failed = []
     out.parent.mkdir(parents=True, exist_ok=True)
+
+    def write_rows(k, rows):
+        # Whole lines appended at once: a run is in the file completely or not at all
+        # (up to a torn last line after a crash, which the next run reports).
+        text = "".join(json.dumps({**keys[k], **row}, sort_keys=True) + "\n" for row in rows)
+        with open(out, "a") as f:
+            f.write(text)
+
+    def describe(k):
+        return f"{models[k[0]] or 'built-in'} {k[1]} {k[2]}"
+
     with tqdm(total=len(keys), initial=len(done), unit="run", disable=opts.quiet) as bar:
-        while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
-            for ref in ready:
-                k = pending.pop(ref)
-                try:
-                    rows = ray.get(ref)
-                except Exception as e:
-                    failed.append((k, _short_error(e)))
-                    bar.write(f"{models[k[0]] or 'built-in'} {k[1]} {k[2]} failed: {_short_error(e)}")
-                    continue
-                # Whole lines appended at once: a run is in the file completely or not at all
-                # (up to a torn last line after a crash, which the next run reports).
-                text = "".join(json.dumps({**keys[k], **row}, sort_keys=True) + "\n" for row in rows)
-                with open(out, "a") as f:
-                    f.write(text)
-                bar.update(1)
+        failed = common.collect(ray, pending, bar, write_rows, describe)
     if failed:
         lines = "\n".join(f"  {models[i] or 'built-in'} --accel {a} --intersector {x}: {e}" for (i, a, x), e in failed)
         raise FarmError(f"{len(failed)} of {len(keys)} runs failed:\n{lines}")

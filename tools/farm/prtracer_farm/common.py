@@ -376,3 +376,42 @@ def without_option(args: list[str], name: str, takes_value: bool = True) -> list
             continue
         out.append(a)
     return out
+
+
+# --- collecting the tasks' results ------------------------------------------------------------
+
+
+def short_error(e: Exception) -> str:
+    """The line of a task's failure worth showing: prtracer's own message, or the exception's last line."""
+    cause = getattr(e, "cause", None)
+    if isinstance(cause, FarmError):
+        return str(cause)
+    return str(e).strip().splitlines()[-1] if str(e).strip() else type(e).__name__
+
+
+def collect(ray, pending: dict, bar, on_result, describe) -> list:
+    """Waits for the tasks of `pending` (object ref -> key) in the order they finish: each result
+    goes to `on_result(key, result)` and advances `bar` (tqdm); a task that failed after its
+    retries is reported on the bar as `describe(key)` and returned with its error as
+    `[(key, message), ...]`. On KeyboardInterrupt (or one raised by `on_result`) the tasks still
+    pending are cancelled and the interrupt is raised on, for the caller's "run again" message."""
+    failed = []
+    try:
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            for ref in ready:
+                key = pending.pop(ref)
+                try:
+                    result = ray.get(ref)
+                except Exception as e:  # the task failed after its retries
+                    failed.append((key, short_error(e)))
+                    bar.write(f"{describe(key)} failed: {short_error(e)}")
+                    continue
+                on_result(key, result)
+                bar.update(1)
+    except KeyboardInterrupt:
+        for ref in pending:
+            ray.cancel(ref, force=True)
+        bar.close()
+        raise
+    return failed

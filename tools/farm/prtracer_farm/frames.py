@@ -16,7 +16,7 @@ from pathlib import Path
 
 from . import common
 from .common import FarmError
-from .render import _short_error, _with_threads, pixel_args
+from .render import _with_threads, pixel_args
 
 #: `prtracer info` options that change what is loaded (the rest of the pass-through is render's).
 SCENE_OPTIONS = {
@@ -241,26 +241,13 @@ def run(opts, extra: list[str]) -> int:
         num_cpus=opts.cpus_per_task, max_retries=opts.retries, retry_exceptions=common.RETRY_EXCEPTIONS
     )
     pending = {task.remote(job, k): k for k in missing}
-    failed = []
     t0 = time.monotonic()
     bar = tqdm(total=n, initial=n - len(missing), unit="frame", disable=opts.quiet)
     try:
-        while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
-            for ref in ready:
-                k = pending.pop(ref)
-                try:
-                    res = ray.get(ref)
-                except Exception as e:
-                    failed.append((k, _short_error(e)))
-                    bar.write(f"frame {k} failed: {_short_error(e)}")
-                    continue
-                common.write_atomic(paths[k], res["bytes"])
-                bar.update(1)
+        failed = common.collect(
+            ray, pending, bar, lambda k, res: common.write_atomic(paths[k], res["bytes"]), lambda k: f"frame {k}"
+        )
     except KeyboardInterrupt:
-        for ref in pending:
-            ray.cancel(ref, force=True)
-        bar.close()
         raise FarmError("interrupted; run the same command again to render the missing frames") from None
     bar.close()
     print(

@@ -179,33 +179,23 @@ def _render_missing(opts, extra, exe, version, tdir: Path, missing: list[int], m
     stop_after = int(os.environ.get("PRTRACER_FARM_TEST_STOP_AFTER", "0"))  # the resume test
     pending = {task.remote(job, i): i for i in missing}
     n = opts.tiles
-    failed: list[tuple[int, str]] = []
     rendered: list[int] = []
     t0 = time.monotonic()
     bar = tqdm(total=n, initial=n - len(missing), unit="tile", desc=out.name, disable=opts.quiet)
+
+    def done(i: int, res: dict):
+        if res["stats"] is not None:  # before the tile: a tile that exists has its stats
+            common.write_atomic(tdir / stats_name(i, n), res["stats"])
+        common.write_atomic(tdir / tile_name(i, n), res["bytes"])
+        rendered.append(i)
+        _log(tdir, {"tile": i, "node": res["node"], "seconds": round(res["seconds"], 3)})
+        if stop_after and len(rendered) >= stop_after:
+            bar.update(1)
+            raise KeyboardInterrupt
+
     try:
-        while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
-            for ref in ready:
-                i = pending.pop(ref)
-                try:
-                    res = ray.get(ref)
-                except Exception as e:  # the task failed after its retries
-                    failed.append((i, _short_error(e)))
-                    bar.write(f"tile {i}/{n} failed: {_short_error(e)}")
-                    continue
-                if res["stats"] is not None:  # before the tile: a tile that exists has its stats
-                    common.write_atomic(tdir / stats_name(i, n), res["stats"])
-                common.write_atomic(tdir / tile_name(i, n), res["bytes"])
-                rendered.append(i)
-                _log(tdir, {"tile": i, "node": res["node"], "seconds": round(res["seconds"], 3)})
-                bar.update(1)
-                if stop_after and len(rendered) >= stop_after:
-                    raise KeyboardInterrupt
+        failed = common.collect(ray, pending, bar, done, lambda i: f"tile {i}/{n}")
     except KeyboardInterrupt:
-        for ref in pending:
-            ray.cancel(ref, force=True)
-        bar.close()
         have = sum((tdir / tile_name(i, n)).is_file() for i in range(n))
         raise FarmError(
             f"interrupted: {have} of {n} tiles are in {tdir}; run the same command again to render the rest"
@@ -228,13 +218,6 @@ def _with_threads(extra: list[str], cpus: int) -> list[str]:
     if common.option_value(extra, "--threads") is not None:
         return list(extra)
     return list(extra) + ["--threads", str(cpus)]
-
-
-def _short_error(e: Exception) -> str:
-    cause = getattr(e, "cause", None)
-    if isinstance(cause, FarmError):
-        return str(cause)
-    return str(e).strip().splitlines()[-1] if str(e).strip() else type(e).__name__
 
 
 def _log(tdir: Path, record: dict):
