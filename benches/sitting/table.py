@@ -8,12 +8,16 @@ import json,re,sys,collections,statistics
 MEDIAN="--median" in sys.argv[1:]
 sys.argv=[a for a in sys.argv if a!="--median"]
 rows=collections.defaultdict(list)   # (mesh,T,accel) -> list of dict per round
+meshes=[]                            # in the order the output names them
 emb={}
 emb_robust={}
 cur=None
 for line in open(sys.argv[1]):
     m=re.match(r"### round (\d+) mesh (\w+) T (\d+)",line)
-    if m: cur=(int(m.group(1)),m.group(2),int(m.group(3))); continue
+    if m:
+        cur=(int(m.group(1)),m.group(2),int(m.group(3)))
+        if cur[1] not in meshes: meshes.append(cur[1])
+        continue
     if line.startswith("RESULT") or line.startswith("ROBUST"):
         kv=dict(x.split("=") for x in line.split()[1:])
         e={"primary":float(kv["primary_mrays"]),"shadow":float(kv["shadow_mrays"]),"incoherent":float(kv["incoherent_mrays"]),"build":float(kv["build_ms"])}
@@ -45,7 +49,7 @@ def ratio(rs,ref,mesh,T,k):
     lo,hi=min(v),max(v)
     if MEDIAN: return "%.2f [%.2f, %.2f]"%(statistics.median(v),lo,hi)
     return ("%.2f"%lo) if abs(hi-lo)<0.005 else "%.2f–%.2f"%(lo,hi)
-for mesh in ["knot","bunny"]:
+for mesh in meshes:
     for T in [1,2]:
         for a in order:
             rs=rows.get((mesh,T,a))
@@ -57,14 +61,14 @@ for mesh in ["knot","bunny"]:
             cells=[fmt(k) for k in KEYS]
             rat=[ratio(rs,emb,mesh,T,k) for k in KEYS] if a!="Embree" else ["1"]*4
             label = "**%s**"%a if a=="bvh-wide avx8" else a
-            print("| %s | %d | %s | %s | %s |"%(mesh if mesh=="bunny" else "knot1m",T,label," | ".join(cells)," | ".join(rat)))
+            print("| %s | %d | %s | %s | %s |"%("knot1m" if mesh=="knot" else mesh,T,label," | ".join(cells)," | ".join(rat)))
 if emb_robust:
     print()
     print("| mesh | T | ours (bvh-wide avx8) against | primary | shadow | incoherent | build |")
     print("|---|---|---|---:|---:|---:|---:|")
-    for mesh in ["knot","bunny"]:
+    for mesh in meshes:
         for T in [1,2]:
             for a,ref,refname in [("bvh-wide avx8",emb_robust,"watertight × Embree robust (Pluecker)"),("bvh-wide avx8 moller",emb,"Möller × Embree default (Möller)")]:
                 rs=rows.get((mesh,T,a))
                 if not rs: continue
-                print("| %s | %d | %s | %s |"%(mesh if mesh=="bunny" else "knot1m",T,refname," | ".join(ratio(rs,ref,mesh,T,k) for k in KEYS)))
+                print("| %s | %d | %s | %s |"%("knot1m" if mesh=="knot" else mesh,T,refname," | ".join(ratio(rs,ref,mesh,T,k) for k in KEYS)))
