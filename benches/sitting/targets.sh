@@ -7,8 +7,9 @@
 # Then: python3 benches/sitting/targets_table.py OUT_DIR > OUT_DIR/table.md
 #
 # Usage: bash benches/sitting/targets.sh OUT_DIR
-#   EMBREE_REF  the embree_ref binary (../shared/tools/embree_ref/build.sh); unset: the Embree half
-#               is skipped, with a message
+#   EMBREE_REF  the embree_ref binary; unset: built from EMBREE_SRC (default ../shared/tools/embree_ref,
+#               its build.sh installs libembree-dev 3.13) into <target>/embree_ref/; without either
+#               the Embree half is skipped, with a message
 #   KNOT        knot1m.obj (default OUT_DIR/knot1m.obj, written by GEN_KNOT when missing)
 #   GEN_KNOT    default ../shared/tools/embree_ref/gen_knot.py
 #   SPONZA      default ../shared/models/sponza-dabrovic/sponza.obj
@@ -89,9 +90,14 @@ EOF
   done
 fi
 
+EMBREE_SRC=${EMBREE_SRC:-../shared/tools/embree_ref}
+if want embree && [ -z "${EMBREE_REF:-}" ] && [ -f "$EMBREE_SRC/build.sh" ]; then
+  EMBREE_REF_OUT=$(cd "$TARGET" && pwd)/embree_ref
+  EMBREE_REF_OUT=$EMBREE_REF_OUT bash "$EMBREE_SRC/build.sh" >/dev/null && EMBREE_REF=$EMBREE_REF_OUT/embree_ref
+fi
 if want embree; then
   if [ -z "${EMBREE_REF:-}" ]; then
-    echo "targets.sh: EMBREE_REF is not set: the Embree half is skipped" >&2
+    echo "targets.sh: no EMBREE_REF and no $EMBREE_SRC/build.sh: the Embree half is skipped" >&2
   else
     {
       for round in $(seq 1 "$ROUNDS"); do
