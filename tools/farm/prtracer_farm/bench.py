@@ -39,7 +39,7 @@ def _bench_task(job: dict, model_index: int, accel: str, intersector: str) -> li
             rows.append(json.loads(line))
     if not rows:
         raise FarmError(f"bench on {socket.gethostname()}: prtracer printed no JSON line:\n  {' '.join(cmd)}")
-    return [{"node": socket.gethostname(), "task_seconds": round(time.monotonic() - t0, 3), **row} for row in rows]
+    return [{"node": common.worker_node(), "task_seconds": round(time.monotonic() - t0, 3), **row} for row in rows]
 
 
 def run(opts, extra: list[str]) -> int:

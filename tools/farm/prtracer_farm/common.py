@@ -117,6 +117,14 @@ def connect(address: str | None, num_cpus: int | None = None, runtime_env: str |
     return ray
 
 
+def worker_node() -> str:
+    """Inside a task: the machine and the Ray node that ran it ("host/node-id"), for the run logs
+    (several Ray nodes may share one machine)."""
+    import ray
+
+    return f"{socket.gethostname()}/{ray.get_runtime_context().get_node_id()[:12]}"
+
+
 def cluster_is_remote(ray) -> bool:
     """Whether some alive node of the cluster is another machine than the driver's."""
     me = ray.util.get_node_ip_address()

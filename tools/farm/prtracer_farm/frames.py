@@ -7,7 +7,6 @@ import json
 import math
 import os
 import re
-import socket
 import subprocess
 import sys
 import tempfile
@@ -154,7 +153,7 @@ def _frame_task(job: dict, index: int) -> dict:
         cwd = job["cwd"] if scene is None or "path" in job["scene"] else str(Path(scene).parent)
         seconds = common.run_prtracer(cmd, f"frame {index}", job["faults"].get(index), cwd=cwd)
         data = Path(out).read_bytes()
-    return {"index": index, "bytes": data, "seconds": seconds, "node": socket.gethostname()}
+    return {"index": index, "bytes": data, "seconds": seconds, "node": common.worker_node()}
 
 
 def run(opts, extra: list[str]) -> int:

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import os
-import socket
 import subprocess
 import sys
 import tempfile
@@ -54,7 +53,7 @@ def _tile_task(job: dict, index: int) -> dict:
         seconds = common.run_prtracer(cmd, f"tile {index}/{n}", job["faults"].get(index), cwd=cwd)
         data = Path(out).read_bytes()
         stats = Path(stats).read_bytes() if job["stats"] else None
-    return {"index": index, "bytes": data, "stats": stats, "seconds": seconds, "node": socket.gethostname()}
+    return {"index": index, "bytes": data, "stats": stats, "seconds": seconds, "node": common.worker_node()}
 
 
 def stats_name(i: int, n: int) -> str:
