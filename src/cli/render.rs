@@ -277,7 +277,10 @@ fn available_memory() -> Option<u64> {
 }
 
 fn render(args: &RenderArgs, threads: usize, crop: Option<Rect>) -> Result<()> {
+    let load_start = Instant::now();
     let mut scene = load(&args.scene, args.quiet)?;
+    let load_ms = load_start.elapsed().as_secs_f64() * 1e3;
+    let prepare_start = Instant::now();
     if let Some(brdf) = &args.brdf {
         // One model on every material; base colours and textures stay.
         for m in &mut scene.materials {
@@ -307,6 +310,7 @@ fn render(args: &RenderArgs, threads: usize, crop: Option<Rect>) -> Result<()> {
     let config =
         AccelConfig { kind: args.accel, intersector: args.intersector, bvh: args.bvh.options_for(args.accel)? };
     let prepared = scene.prepare(&config)?;
+    let prepare_ms = prepare_start.elapsed().as_secs_f64() * 1e3;
     let c = prepared.counts;
     if !args.quiet {
         diag!("{}", summary_line(&prepared.scene.name, &c, &prepared.bounds()));
@@ -403,6 +407,8 @@ fn render(args: &RenderArgs, threads: usize, crop: Option<Rect>) -> Result<()> {
         accel: prepared.accel.kind().name().to_string(),
         intersector: prepared.accel.intersector().name().to_string(),
         build_ms: prepared.build_time.as_secs_f64() * 1e3,
+        load_ms,
+        prepare_ms,
         triangles: c.triangles,
         threads,
         texture_filter: args.texture_filter.name().to_string(),

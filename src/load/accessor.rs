@@ -9,6 +9,7 @@
 //! covers KHR_mesh_quantization.
 
 use gltf::accessor::{sparse::IndexType, Accessor, DataType, Dimensions};
+use rayon::prelude::*;
 
 /// An accessor without a buffer view is all zeros (plus sparse values): refuse absurd counts
 /// before allocating them.
@@ -63,21 +64,25 @@ fn fits(count: usize, elem: usize, offset: usize, stride: usize, len: usize) -> 
         .is_some_and(|end| end <= len)
 }
 
-/// Reads `count × n` components with `decode` (which receives at least one component's bytes),
-/// applying sparse substitution.
-fn read_with<T: Copy>(
+/// Elements one parallel task decodes: smaller accessors are decoded on the calling thread.
+const PAR_CHUNK: usize = 1 << 14;
+
+/// Reads the accessor's `count` elements with `decode` (which receives one element's bytes:
+/// its components, `n × component size`), applying sparse substitution (glTF 2.0 §3.6.2.3).
+/// Elements without a bufferView are the decode of zero bytes. Large accessors are decoded in
+/// parallel chunks; every element is decoded on its own, so the result does not depend on the
+/// number of threads.
+fn read_elements<U: Send>(
     acc: &Accessor<'_>,
     buffers: &[Vec<u8>],
     what: &str,
-    zero: T,
-    decode: &dyn Fn(&[u8]) -> T,
-) -> Result<Vec<T>, String> {
+    decode: &(dyn Fn(&[u8]) -> U + Sync),
+) -> Result<Vec<U>, String> {
     let i = acc.index();
     let n = acc.dimensions().multiplicity();
-    let cs = component_size(acc.data_type());
-    let elem = cs * n;
+    let elem = component_size(acc.data_type()) * n;
     let count = acc.count();
-    let mut out = match acc.view() {
+    let mut out: Vec<U> = match acc.view() {
         Some(view) => {
             let bytes = view_bytes(&view, buffers).map_err(|e| format!("accessor {i} ({what}): {e}"))?;
             let stride = view.stride().unwrap_or(elem);
@@ -95,20 +100,22 @@ fn read_with<T: Copy>(
                     bytes.len()
                 ));
             }
-            let mut out = Vec::with_capacity(count * n);
-            for k in 0..count {
+            let element = |k: usize| {
                 let base = offset + k * stride;
-                for c in 0..n {
-                    out.push(decode(&bytes[base + c * cs..base + (c + 1) * cs]));
-                }
+                decode(&bytes[base..base + elem])
+            };
+            if count > PAR_CHUNK {
+                (0..count).into_par_iter().with_min_len(PAR_CHUNK).map(element).collect()
+            } else {
+                (0..count).map(element).collect()
             }
-            out
         }
         None => {
             if count > MAX_ZERO_FILLED {
                 return Err(format!("accessor {i} ({what}): {count} elements without a bufferView is too many"));
             }
-            vec![zero; count * n]
+            let zeros = vec![0u8; elem];
+            (0..count).map(|_| decode(&zeros)).collect()
         }
     };
     if let Some(sparse) = acc.sparse() {
@@ -137,9 +144,7 @@ fn read_with<T: Copy>(
                 return Err(format!("accessor {i} ({what}): sparse index {target} out of range ({count} elements)"));
             }
             let base = values.offset() + s * elem;
-            for c in 0..n {
-                out[target * n + c] = decode(&vbytes[base + c * cs..base + (c + 1) * cs]);
-            }
+            out[target] = decode(&vbytes[base..base + elem]);
         }
     }
     Ok(out)
@@ -169,15 +174,8 @@ fn decode_float(t: DataType, normalized: bool) -> impl Fn(&[u8]) -> f32 {
     }
 }
 
-/// Reads a vertex attribute of dimensions `dims` as `count × dims` floats. `allowed` lists the
-/// component types the attribute may have (core glTF plus KHR_mesh_quantization).
-pub(super) fn read_floats(
-    acc: &Accessor<'_>,
-    buffers: &[Vec<u8>],
-    what: &str,
-    dims: Dimensions,
-    allowed: &[DataType],
-) -> Result<Vec<f32>, String> {
+/// Checks that `acc` has dimensions `dims` and one of the component types `allowed`.
+fn check_attribute(acc: &Accessor<'_>, what: &str, dims: Dimensions, allowed: &[DataType]) -> Result<(), String> {
     if acc.dimensions() != dims {
         return Err(format!("accessor {} ({what}) is {:?}, expected {dims:?}", acc.index(), acc.dimensions()));
     }
@@ -189,7 +187,52 @@ pub(super) fn read_floats(
             type_name(t)
         ));
     }
-    read_with(acc, buffers, what, 0.0, &decode_float(t, acc.normalized()))
+    Ok(())
+}
+
+/// Reads a vertex attribute of `N` components per element (dimensions `dims`), each element's
+/// floats (integers decoded per glTF 2.0 §3.11) passed through `map`. `allowed` lists the
+/// component types the attribute may have (core glTF plus KHR_mesh_quantization).
+pub(super) fn read_vectors<const N: usize, U: Send>(
+    acc: &Accessor<'_>,
+    buffers: &[Vec<u8>],
+    what: &str,
+    dims: Dimensions,
+    allowed: &[DataType],
+    map: impl Fn([f32; N]) -> U + Sync,
+) -> Result<Vec<U>, String> {
+    check_attribute(acc, what, dims, allowed)?;
+    if dims.multiplicity() != N {
+        return Err(format!("accessor {} ({what}): {dims:?} read as {N} components", acc.index()));
+    }
+    let t = acc.data_type();
+    let cs = component_size(t);
+    let component = decode_float(t, acc.normalized());
+    read_elements(acc, buffers, what, &|b: &[u8]| map(std::array::from_fn(|c| component(&b[c * cs..(c + 1) * cs]))))
+}
+
+/// Reads a vertex attribute of dimensions `dims` as `count × dims` floats. `allowed` lists the
+/// component types the attribute may have (core glTF plus KHR_mesh_quantization).
+pub(super) fn read_floats(
+    acc: &Accessor<'_>,
+    buffers: &[Vec<u8>],
+    what: &str,
+    dims: Dimensions,
+    allowed: &[DataType],
+) -> Result<Vec<f32>, String> {
+    fn flat<const N: usize>(v: Vec<[f32; N]>) -> Vec<f32> {
+        v.into_iter().flatten().collect()
+    }
+    match dims.multiplicity() {
+        1 => read_vectors(acc, buffers, what, dims, allowed, |a: [f32; 1]| a).map(flat),
+        2 => read_vectors(acc, buffers, what, dims, allowed, |a: [f32; 2]| a).map(flat),
+        3 => read_vectors(acc, buffers, what, dims, allowed, |a: [f32; 3]| a).map(flat),
+        4 => read_vectors(acc, buffers, what, dims, allowed, |a: [f32; 4]| a).map(flat),
+        _ => {
+            check_attribute(acc, what, dims, allowed)?;
+            Err(format!("accessor {} ({what}): {dims:?} is not a vertex attribute's type", acc.index()))
+        }
+    }
 }
 
 /// Reads an index accessor (scalar u8/u16/u32), checking every index against `vertex_count`.
@@ -204,8 +247,15 @@ pub(super) fn read_indices(acc: &Accessor<'_>, buffers: &[Vec<u8>], vertex_count
             type_name(acc.data_type())
         ));
     }
-    let indices = read_with(acc, buffers, "indices", 0u32, &read_uint)?;
-    if let Some((k, &bad)) = indices.iter().enumerate().find(|(_, &v)| v as usize >= vertex_count) {
+    let indices = read_elements(acc, buffers, "indices", &read_uint)?;
+    let out_of_range = |v: &u32| *v as usize >= vertex_count;
+    let first_bad = if indices.len() > PAR_CHUNK {
+        indices.par_iter().with_min_len(PAR_CHUNK).position_first(out_of_range)
+    } else {
+        indices.iter().position(out_of_range)
+    };
+    if let Some(k) = first_bad {
+        let bad = indices[k];
         return Err(format!("index accessor {i}: index {k} is {bad}, but the primitive has {vertex_count} vertices"));
     }
     Ok(indices)
@@ -226,10 +276,12 @@ pub(super) fn read_colors(acc: &Accessor<'_>, buffers: &[Vec<u8>]) -> Result<Vec
             type_name(acc.data_type())
         ));
     }
-    let v = read_floats(acc, buffers, what, dims, &[DataType::F32, DataType::U8, DataType::U16])?;
-    let n = dims.multiplicity();
+    let allowed = &[DataType::F32, DataType::U8, DataType::U16];
     let fix = |c: f32| if c.is_finite() { c } else { 1.0 };
-    Ok(v.chunks_exact(n)
-        .map(|c| glam::Vec4::new(fix(c[0]), fix(c[1]), fix(c[2]), if n == 4 { fix(c[3]) } else { 1.0 }))
-        .collect())
+    match dims {
+        Dimensions::Vec3 => read_vectors(acc, buffers, what, dims, allowed, |c: [f32; 3]| {
+            glam::Vec4::new(fix(c[0]), fix(c[1]), fix(c[2]), 1.0)
+        }),
+        _ => read_vectors(acc, buffers, what, dims, allowed, |c: [f32; 4]| glam::Vec4::from_array(c.map(fix))),
+    }
 }

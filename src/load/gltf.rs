@@ -20,7 +20,7 @@
 //! left, so `v` is flipped on load (`v' = 1 − v`); each slot's KHR_texture_transform is applied
 //! per hit in the flipped convention ([`UvTransform::gltf`]).
 
-use super::accessor::{read_colors, read_floats, read_indices, view_bytes};
+use super::accessor::{read_colors, read_floats, read_indices, read_vectors, view_bytes};
 use super::gltf_ext::{read_extensions, TextureRef};
 use super::limits::LoadLimits;
 use super::material_map::{
@@ -44,6 +44,7 @@ use ::gltf::mesh::{Mode, Semantic};
 use ::gltf::Gltf;
 use glam::{Affine3A, Mat4, Quat, Vec2, Vec3, Vec3A, Vec4};
 use image::DynamicImage;
+use rayon::prelude::*;
 use std::collections::HashMap;
 use std::path::Path;
 use std::sync::Arc;
@@ -89,6 +90,8 @@ pub(super) fn load_gltf(path: &Path, bytes: &[u8], options: &LoadOptions) -> Res
         buffers,
         images: HashMap::new(),
         textures: HashMap::new(),
+        prefetched: HashMap::new(),
+        collecting: None,
         materials: HashMap::new(),
         scene_materials: SceneMaterials::default(),
         default_material: None,
@@ -253,7 +256,12 @@ struct Loader<'a> {
     limits: LoadLimits,
     buffers: Vec<Vec<u8>>,
     images: HashMap<usize, Arc<DynamicImage>>,
-    textures: HashMap<(usize, u8, u8, TexelSpace), Arc<Texture>>,
+    textures: HashMap<TextureKey, Arc<Texture>>,
+    /// The textures [`Loader::prefetch_textures`] made (or the error reading their image),
+    /// taken by [`Loader::texture`] when a material asks for them.
+    prefetched: HashMap<TextureKey, Result<Arc<Texture>, String>>,
+    /// While [`Loader::prefetch_textures`] walks the materials: the textures and images they use.
+    collecting: Option<TextureUse>,
     /// Each glTF material's data (textures loaded), made once whatever its primitives have.
     materials: HashMap<usize, (FileMaterial, GltfMaterialUse)>,
     /// Scene materials per (glTF material, what its primitive lacks of what it uses).
@@ -270,6 +278,19 @@ struct Loader<'a> {
     /// Mesh instances declared so far (nodes drawing a mesh, EXT_mesh_gpu_instancing entries),
     /// checked against the cap before their transforms are allocated.
     declared_instances: u64,
+}
+
+/// A texture as the scene uses it: the glTF image, its sampler's wrap modes (as `u8`) and how
+/// its texels are read.
+type TextureKey = (usize, u8, u8, TexelSpace);
+
+/// The textures the scene's materials use, found before any image is read.
+#[derive(Default)]
+struct TextureUse {
+    /// The textures the materials' slots make, in order of first use (repeats included).
+    keys: Vec<TextureKey>,
+    /// Every image a texture of the materials refers to, whether its slot is read or dropped.
+    images: std::collections::HashSet<usize>,
 }
 
 /// What a primitive needs to know of its material before its attributes are read.
@@ -370,6 +391,15 @@ impl Loader<'_> {
                 stack.push((c, world));
             }
         }
+        let mut used = std::collections::HashSet::new();
+        let materials: Vec<::gltf::Material> = draws
+            .iter()
+            .flat_map(|d| d.0.primitives())
+            .filter(|p| is_drawn(p))
+            .map(|p| p.material())
+            .filter(|m| m.index().is_some_and(|i| used.insert(i)))
+            .collect();
+        self.prefetch_textures(&materials);
         let mut prototypes: HashMap<usize, Option<u32>> = HashMap::new();
         for (mesh, world, node_name, instances) in draws {
             if options.flatten_instances || uses[mesh.index()] < 2 {
@@ -537,116 +567,125 @@ impl Loader<'_> {
         }
     }
 
+    /// Reads the triangle primitives of `mesh` drawn at `world` into scene meshes. What needs the
+    /// loader (skips, the triangle cap, the material) is settled per primitive in file order, the
+    /// attributes of all primitives are then decoded in parallel ([`decode_primitive`]), and the
+    /// meshes are added in file order with their warnings in the order a serial read gives them.
     fn add_mesh(&mut self, mesh: &::gltf::Mesh, world: Mat4, node_name: &str) -> Result<(), String> {
         let transform = Affine3A::from_mat4(world);
         let n_prims = mesh.primitives().len();
         let mesh_name = mesh.name().map_or_else(|| format!("mesh {}", mesh.index()), str::to_string);
+        let mut steps = Vec::with_capacity(n_prims);
         for prim in mesh.primitives() {
-            let name = if n_prims > 1 { format!("{mesh_name}/{}", prim.index()) } else { mesh_name.clone() };
             let what = format!("{node_name}, mesh {} primitive {}", mesh.index(), prim.index());
-            let mode = prim.mode();
-            if matches!(mode, Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip) {
-                self.counter.add("point and line primitives skipped", || what.clone());
+            if !is_triangles(prim.mode()) {
+                steps.push(Step::Skip("point and line primitives skipped", what));
                 continue;
             }
-            let Some(pos_acc) = prim.get(&Semantic::Positions) else {
-                self.counter.add("primitives without POSITION skipped", || what.clone());
+            if prim.get(&Semantic::Positions).is_none() {
+                steps.push(Step::Skip("primitives without POSITION skipped", what));
                 continue;
-            };
+            }
             self.instanced_triangles = self.instanced_triangles.saturating_add(declared_triangles(&prim));
-            self.limits
-                .check_triangles(self.instanced_triangles)
-                .map_err(|e| format!("{what}: {e} (counting every node that draws a mesh)"))?;
-            let material = prim.material();
-            let usage = self.material(&material)?;
-            let err = |e: String| format!("{what}: {e}");
-            let positions =
-                read_floats(&pos_acc, &self.buffers, "POSITION", Dimensions::Vec3, POSITION_TYPES).map_err(err)?;
-            let positions: Vec<Vec3> = positions.chunks_exact(3).map(Vec3::from_slice).collect();
-            let n = positions.len();
-            let same_count = |k: usize, attr: &str| -> Result<(), String> {
-                if k != n {
-                    return Err(format!("{what}: {attr} has {k} elements but POSITION has {n}"));
+            if let Err(e) = self.limits.check_triangles(self.instanced_triangles) {
+                steps.push(Step::Fail(format!("{what}: {e} (counting every node that draws a mesh)")));
+                break;
+            }
+            // The material's warnings are kept apart and replayed before the primitive's own.
+            let outer = std::mem::take(&mut self.counter);
+            let usage = self.material(&prim.material());
+            let warnings = std::mem::replace(&mut self.counter, outer);
+            match usage {
+                Ok(usage) => {
+                    let name = if n_prims > 1 { format!("{mesh_name}/{}", prim.index()) } else { mesh_name.clone() };
+                    steps.push(Step::Draw(Box::new(PrimitiveJob { prim, name, what, usage, warnings })));
                 }
-                Ok(())
-            };
-            let mut out = Mesh::new(name, 0);
-            out.transform = transform;
-            if let Some(acc) = prim.get(&Semantic::Normals) {
-                let v = read_floats(&acc, &self.buffers, "NORMAL", Dimensions::Vec3, DIRECTION_TYPES).map_err(err)?;
-                same_count(v.len() / 3, "NORMAL")?;
-                out.normals = v
-                    .chunks_exact(3)
-                    .map(Vec3::from_slice)
-                    .map(|v| if v.is_finite() { v } else { Vec3::ZERO })
-                    .collect();
-            }
-            let uvs = |set: u32, loader: &Self| -> Result<Vec<Vec2>, String> {
-                let Some(acc) = prim.get(&Semantic::TexCoords(set)) else { return Ok(Vec::new()) };
-                let attr = format!("TEXCOORD_{set}");
-                let v = read_floats(&acc, &loader.buffers, &attr, Dimensions::Vec2, TEXCOORD_TYPES).map_err(err)?;
-                same_count(v.len() / 2, &attr)?;
-                Ok(v.chunks_exact(2)
-                    .map(Vec2::from_slice)
-                    .map(|uv| if uv.is_finite() { Vec2::new(uv.x, 1.0 - uv.y) } else { Vec2::ZERO })
-                    .collect())
-            };
-            out.uvs = uvs(0, self)?;
-            if usage.reads_set1 {
-                out.uvs1 = uvs(1, self)?;
-            }
-            if let Some(acc) = prim.get(&Semantic::Colors(0)) {
-                out.colors = read_colors(&acc, &self.buffers).map_err(err)?;
-                same_count(out.colors.len(), "COLOR_0")?;
-            }
-            if let Some(acc) = prim.get(&Semantic::Tangents) {
-                if out.normals.is_empty() {
-                    // glTF 2.0 §3.7.2.1: without normals, supplied tangents must be ignored.
-                    self.counter.add("TANGENT without NORMAL ignored (glTF 2.0 §3.7.2.1)", || what.clone());
-                } else {
-                    let v =
-                        read_floats(&acc, &self.buffers, "TANGENT", Dimensions::Vec4, DIRECTION_TYPES).map_err(err)?;
-                    same_count(v.len() / 4, "TANGENT")?;
-                    out.tangents = v
-                        .chunks_exact(4)
-                        .map(Vec4::from_slice)
-                        .map(|t| if t.is_finite() { t } else { Vec4::ZERO })
-                        .collect();
+                Err(e) => {
+                    steps.push(Step::Fail(e));
+                    break;
                 }
             }
-            let indices: Vec<u32> = match prim.indices() {
-                Some(acc) => read_indices(&acc, &self.buffers, n).map_err(err)?,
-                None => (0..n as u32).collect(),
-            };
-            out.positions = positions;
-            out.indices = match mode {
-                Mode::Triangles => {
-                    if indices.len() % 3 != 0 {
-                        self.counter
-                            .add("triangle lists whose length is not a multiple of 3 (tail ignored)", || what.clone());
-                    }
-                    indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect()
+        }
+        let buffers = &self.buffers;
+        let decoded: Vec<Option<Result<Decoded, String>>> = steps
+            .par_iter()
+            .map(|s| match s {
+                Step::Draw(job) => Some(decode_primitive(job, buffers, transform)),
+                _ => None,
+            })
+            .collect();
+        for (step, decoded) in steps.into_iter().zip(decoded) {
+            let job = match step {
+                Step::Skip(kind, what) => {
+                    self.counter.add(kind, || what);
+                    continue;
                 }
-                // glTF 2.0 §3.7.2.1: strip triangle i is (i, i+1+i%2, i+2−i%2), keeping the winding.
-                Mode::TriangleStrip => (0..indices.len().saturating_sub(2))
-                    .map(|i| [indices[i], indices[i + 1 + i % 2], indices[i + 2 - i % 2]])
-                    .collect(),
-                // Fan triangle i is (i+1, i+2, 0).
-                _ => {
-                    (0..indices.len().saturating_sub(2)).map(|i| [indices[i + 1], indices[i + 2], indices[0]]).collect()
-                }
+                Step::Fail(e) => return Err(e),
+                Step::Draw(job) => job,
             };
+            let PrimitiveJob { prim, what, warnings, .. } = *job;
+            self.counter.absorb(warnings);
+            let Some(decoded) = decoded else { continue };
+            let Decoded { mut mesh, tangents_ignored, tail_ignored } = decoded?;
+            if tangents_ignored {
+                self.counter.add("TANGENT without NORMAL ignored (glTF 2.0 §3.7.2.1)", || what.clone());
+            }
+            if tail_ignored {
+                self.counter.add("triangle lists whose length is not a multiple of 3 (tail ignored)", || what.clone());
+            }
             if prim.morph_targets().len() > 0 {
                 self.counter.add("morph targets ignored", || what.clone());
             }
-            if out.indices.is_empty() {
+            if mesh.indices.is_empty() {
                 continue;
             }
-            out.validate().map_err(err)?;
-            out.material = self.scene_material(material.index(), &mut out);
-            self.scene.meshes.push(out);
+            mesh.validate().map_err(|e| format!("{what}: {e}"))?;
+            mesh.material = self.scene_material(prim.material().index(), &mut mesh);
+            self.scene.meshes.push(mesh);
         }
         Ok(())
+    }
+
+    /// Reads, in parallel, the images of the textures that `materials` (those of the drawn
+    /// primitives) use and makes those textures, for [`Loader::texture`] to take. Which textures
+    /// those are is found by reading the materials with [`Loader::texture`] only recording what
+    /// is asked for (so a slot that is dropped, reading `TEXCOORD_2` say, reads no image). An
+    /// image that no texture of these materials refers to is not read, and is warned about.
+    fn prefetch_textures(&mut self, materials: &[::gltf::Material]) {
+        let outer = std::mem::take(&mut self.counter);
+        self.collecting = Some(TextureUse::default());
+        for m in materials {
+            // Errors are met again, in order, when the primitives are read.
+            let _ = self.material(m);
+        }
+        let usage = self.collecting.take().unwrap_or_default();
+        self.counter = outer;
+        for image in self.doc.images().filter(|im| !usage.images.contains(&im.index())) {
+            let json = &self.doc.as_json().images[image.index()];
+            self.counter
+                .add("images used by no material of the scene, not read", || image_description(&image, json, true));
+        }
+        let mut seen = std::collections::HashSet::new();
+        let keys: Vec<TextureKey> = usage.keys.into_iter().filter(|k| seen.insert(*k)).collect();
+        let mut seen = std::collections::HashSet::new();
+        let images: Vec<::gltf::Image> =
+            keys.iter().filter(|k| seen.insert(k.0)).filter_map(|k| self.doc.images().nth(k.0)).collect();
+        let (doc, buffers, resolver, limits) = (self.doc, &self.buffers, &self.resolver, &self.limits);
+        let decoded: HashMap<usize, Result<DynamicImage, String>> =
+            images.par_iter().map(|im| (im.index(), read_image(doc, im, buffers, resolver, limits))).collect();
+        let textures: Vec<(TextureKey, Result<Arc<Texture>, String>)> = keys
+            .par_iter()
+            .filter_map(|&key| {
+                let (image, result) = (doc.images().nth(key.0)?, decoded.get(&key.0)?);
+                let (wrap_u, wrap_v) = (wrap_from_u8(key.1), wrap_from_u8(key.2));
+                let t = match result {
+                    Ok(img) => Ok(Arc::new(make_texture(&image, img, wrap_u, wrap_v, key.3))),
+                    Err(e) => Err(e.clone()),
+                };
+                Some((key, t))
+            })
+            .collect();
+        self.prefetched.extend(textures);
     }
 
     fn image(&mut self, image: &::gltf::Image) -> Result<Arc<DynamicImage>, String> {
@@ -654,32 +693,7 @@ impl Loader<'_> {
         if let Some(img) = self.images.get(&i) {
             return Ok(img.clone());
         }
-        let mut what = image.name().map_or_else(|| format!("image {i}"), |n| format!("image {i} '{n}'"));
-        // gltf 1.4.1's `Image::source` unwraps the mimeType of an image in a bufferView, which
-        // glTF 2.0 (§5.16) requires but a damaged file may lack.
-        let json = &self.doc.as_json().images[i];
-        if json.buffer_view.is_some() && json.mime_type.is_none() {
-            return Err(format!(
-                "{what}: it is stored in a bufferView but has no mimeType (glTF 2.0 §5.16 requires one)"
-            ));
-        }
-        if json.buffer_view.is_none() && json.uri.is_none() {
-            return Err(format!("{what}: it has neither a uri nor a bufferView"));
-        }
-        if let ::gltf::image::Source::Uri { uri, .. } = image.source() {
-            if !uri.starts_with("data:") {
-                what += &format!(" ({})", uri.chars().take(200).collect::<String>());
-            }
-        }
-        let bytes: Vec<u8> = match image.source() {
-            ::gltf::image::Source::View { view, .. } => {
-                view_bytes(&view, &self.buffers).map_err(|e| format!("{what}: {e}"))?.to_vec()
-            }
-            ::gltf::image::Source::Uri { uri, .. } => {
-                read_uri(&self.resolver, uri, None).map_err(|e| format!("{what}: {e}"))?
-            }
-        };
-        let img = Arc::new(self.limits.decode_image(&bytes).map_err(|e| format!("{what}: {e}"))?);
+        let img = Arc::new(read_image(self.doc, image, &self.buffers, &self.resolver, &self.limits)?);
         self.images.insert(i, img.clone());
         Ok(img)
     }
@@ -695,14 +709,20 @@ impl Loader<'_> {
         let image = tex.source();
         let (wrap_u, wrap_v) = (wrap(sampler.wrap_s()), wrap(sampler.wrap_t()));
         let key = (image.index(), wrap_u as u8, wrap_v as u8, space);
+        if let Some(c) = &mut self.collecting {
+            c.keys.push(key);
+            return Ok(Arc::new(Texture::new("(collecting)", 1, 1, vec![Color::BLACK]).expect("1x1 texture")));
+        }
         if let Some(t) = self.textures.get(&key) {
             return Ok(t.clone());
         }
-        let img = self.image(&image)?;
-        let name = image.name().map_or_else(|| format!("image {}", image.index()), str::to_string);
-        let mut t = to_texture(&name, &img, space);
-        (t.wrap_u, t.wrap_v) = (wrap_u, wrap_v);
-        let t = Arc::new(t);
+        let t = match self.prefetched.remove(&key) {
+            Some(t) => t?,
+            None => {
+                let img = self.image(&image)?;
+                Arc::new(make_texture(&image, &img, wrap_u, wrap_v, space))
+            }
+        };
         self.textures.insert(key, t.clone());
         Ok(t)
     }
@@ -720,6 +740,9 @@ impl Loader<'_> {
         space: TexelSpace,
     ) -> Result<Option<TextureSlot>, String> {
         let set = transform.and_then(|t| t.3).unwrap_or(tex_coord);
+        if let Some(c) = &mut self.collecting {
+            c.images.insert(tex.source().index());
+        }
         if set > 1 {
             self.counter.add("texture slots reading TEXCOORD_2 or above ignored (only sets 0 and 1 are read)", || {
                 format!("{what} {property} (texCoord {set})")
@@ -847,7 +870,9 @@ impl Loader<'_> {
             MaterialSource::Mtl(_) => String::new(),
         };
         let file = FileMaterial { params, what, source };
-        self.materials.insert(index, (file, usage));
+        if self.collecting.is_none() {
+            self.materials.insert(index, (file, usage));
+        }
         Ok(usage)
     }
 
@@ -857,6 +882,9 @@ impl Loader<'_> {
     fn material_extensions(&mut self, m: &::gltf::Material, what: &str) -> Result<Option<Extensions>, String> {
         let doc = self.doc;
         let mut slot = |r: &TextureRef| -> Result<Option<TextureSlot>, String> {
+            if let (Some(c), Some(tex)) = (&mut self.collecting, doc.textures().nth(r.index)) {
+                c.images.insert(tex.source().index());
+            }
             if r.tex_coord > 1 {
                 self.counter
                     .add("texture slots reading TEXCOORD_2 or above ignored (only sets 0 and 1 are read)", || {
@@ -944,6 +972,202 @@ impl Loader<'_> {
             if units == "cd" { "W/sr" } else { "W/m²" }
         ));
     }
+}
+
+/// Whether a primitive of mode `mode` has triangles (lists, strips, fans).
+fn is_triangles(mode: Mode) -> bool {
+    !matches!(mode, Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip)
+}
+
+/// Whether [`Loader::add_mesh`] reads `prim` (and so its material): triangles with POSITION.
+fn is_drawn(prim: &::gltf::Primitive) -> bool {
+    is_triangles(prim.mode()) && prim.get(&Semantic::Positions).is_some()
+}
+
+/// An image for messages: its index and name, and with `uri` its file's URI.
+fn image_description(image: &::gltf::Image, json: &::gltf::json::Image, uri: bool) -> String {
+    let i = image.index();
+    let mut what = image.name().map_or_else(|| format!("image {i}"), |n| format!("image {i} '{n}'"));
+    if let Some(uri) = json.uri.as_deref().filter(|u| uri && !u.starts_with("data:")) {
+        what += &format!(" ({})", uri.chars().take(200).collect::<String>());
+    }
+    what
+}
+
+/// Reads and decodes `image` (from its bufferView or URI) under `limits`; errors name the image
+/// and its file.
+fn read_image(
+    doc: &::gltf::Document,
+    image: &::gltf::Image,
+    buffers: &[Vec<u8>],
+    resolver: &AssetResolver,
+    limits: &LoadLimits,
+) -> Result<DynamicImage, String> {
+    // gltf 1.4.1's `Image::source` unwraps the mimeType of an image in a bufferView, which
+    // glTF 2.0 (§5.16) requires but a damaged file may lack.
+    let json = &doc.as_json().images[image.index()];
+    let what = image_description(image, json, false);
+    if json.buffer_view.is_some() && json.mime_type.is_none() {
+        return Err(format!("{what}: it is stored in a bufferView but has no mimeType (glTF 2.0 §5.16 requires one)"));
+    }
+    if json.buffer_view.is_none() && json.uri.is_none() {
+        return Err(format!("{what}: it has neither a uri nor a bufferView"));
+    }
+    let what = image_description(image, json, true);
+    let bytes: Vec<u8> = match image.source() {
+        ::gltf::image::Source::View { view, .. } => {
+            view_bytes(&view, buffers).map_err(|e| format!("{what}: {e}"))?.to_vec()
+        }
+        ::gltf::image::Source::Uri { uri, .. } => read_uri(resolver, uri, None).map_err(|e| format!("{what}: {e}"))?,
+    };
+    limits.decode_image(&bytes).map_err(|e| format!("{what}: {e}"))
+}
+
+/// The texture of a decoded glTF image with its sampler's wrap modes, read as `space`.
+fn make_texture(
+    image: &::gltf::Image,
+    img: &DynamicImage,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+    space: TexelSpace,
+) -> Texture {
+    let name = image.name().map_or_else(|| format!("image {}", image.index()), str::to_string);
+    let mut t = to_texture(&name, img, space);
+    (t.wrap_u, t.wrap_v) = (wrap_u, wrap_v);
+    t
+}
+
+/// The wrap mode stored as `WrapMode as u8` in a [`TextureKey`].
+fn wrap_from_u8(m: u8) -> WrapMode {
+    [WrapMode::ClampToEdge, WrapMode::MirroredRepeat, WrapMode::Repeat]
+        .into_iter()
+        .find(|w| *w as u8 == m)
+        .unwrap_or(WrapMode::Repeat)
+}
+
+/// What [`Loader::add_mesh`] settles for a primitive before its attributes are read.
+enum Step<'a> {
+    /// Not drawn: the warning's kind and what it is about.
+    Skip(&'static str, String),
+    /// The load stops here with this error.
+    Fail(String),
+    /// Drawn: decoded by [`decode_primitive`].
+    Draw(Box<PrimitiveJob<'a>>),
+}
+
+/// A triangle primitive to decode, with its material's needs and the warnings reading the
+/// material gave.
+struct PrimitiveJob<'a> {
+    prim: ::gltf::Primitive<'a>,
+    /// The scene mesh's name.
+    name: String,
+    /// The primitive, for messages.
+    what: String,
+    usage: GltfMaterialUse,
+    warnings: WarningCounter,
+}
+
+/// A decoded primitive: the mesh (material not yet set) and what to warn about.
+struct Decoded {
+    mesh: Mesh,
+    /// TANGENT given without NORMAL, and not read.
+    tangents_ignored: bool,
+    /// A triangle list whose index count is not a multiple of 3.
+    tail_ignored: bool,
+}
+
+/// Decodes the attributes and indices of a triangle primitive (which has POSITION) into a mesh
+/// at `transform`: normals and tangents with non-finite values zeroed, uvs with `v` flipped,
+/// `TEXCOORD_1` only when the material reads it, strips and fans turned into lists. Needs only
+/// the buffers, so primitives are decoded in parallel; each accessor is too ([`read_vectors`]).
+fn decode_primitive(job: &PrimitiveJob, buffers: &[Vec<u8>], transform: Affine3A) -> Result<Decoded, String> {
+    let PrimitiveJob { prim, name, what, usage, .. } = job;
+    let err = |e: String| format!("{what}: {e}");
+    let pos_acc = prim.get(&Semantic::Positions).ok_or_else(|| format!("{what}: no POSITION"))?;
+    let positions =
+        read_vectors(&pos_acc, buffers, "POSITION", Dimensions::Vec3, POSITION_TYPES, Vec3::from_array).map_err(err)?;
+    let n = positions.len();
+    let same_count = |k: usize, attr: &str| -> Result<(), String> {
+        if k != n {
+            return Err(format!("{what}: {attr} has {k} elements but POSITION has {n}"));
+        }
+        Ok(())
+    };
+    let mut out = Mesh::new(name.clone(), 0);
+    out.transform = transform;
+    if let Some(acc) = prim.get(&Semantic::Normals) {
+        let finite = |v: [f32; 3]| {
+            let v = Vec3::from_array(v);
+            if v.is_finite() {
+                v
+            } else {
+                Vec3::ZERO
+            }
+        };
+        out.normals = read_vectors(&acc, buffers, "NORMAL", Dimensions::Vec3, DIRECTION_TYPES, finite).map_err(err)?;
+        same_count(out.normals.len(), "NORMAL")?;
+    }
+    let uvs = |set: u32| -> Result<Vec<Vec2>, String> {
+        let Some(acc) = prim.get(&Semantic::TexCoords(set)) else { return Ok(Vec::new()) };
+        let attr = format!("TEXCOORD_{set}");
+        let flip = |uv: [f32; 2]| {
+            let uv = Vec2::from_array(uv);
+            if uv.is_finite() {
+                Vec2::new(uv.x, 1.0 - uv.y)
+            } else {
+                Vec2::ZERO
+            }
+        };
+        let v = read_vectors(&acc, buffers, &attr, Dimensions::Vec2, TEXCOORD_TYPES, flip).map_err(err)?;
+        same_count(v.len(), &attr)?;
+        Ok(v)
+    };
+    out.uvs = uvs(0)?;
+    if usage.reads_set1 {
+        out.uvs1 = uvs(1)?;
+    }
+    if let Some(acc) = prim.get(&Semantic::Colors(0)) {
+        out.colors = read_colors(&acc, buffers).map_err(err)?;
+        same_count(out.colors.len(), "COLOR_0")?;
+    }
+    let mut tangents_ignored = false;
+    if let Some(acc) = prim.get(&Semantic::Tangents) {
+        if out.normals.is_empty() {
+            // glTF 2.0 §3.7.2.1: without normals, supplied tangents must be ignored.
+            tangents_ignored = true;
+        } else {
+            let finite = |t: [f32; 4]| {
+                let t = Vec4::from_array(t);
+                if t.is_finite() {
+                    t
+                } else {
+                    Vec4::ZERO
+                }
+            };
+            out.tangents =
+                read_vectors(&acc, buffers, "TANGENT", Dimensions::Vec4, DIRECTION_TYPES, finite).map_err(err)?;
+            same_count(out.tangents.len(), "TANGENT")?;
+        }
+    }
+    let indices: Vec<u32> = match prim.indices() {
+        Some(acc) => read_indices(&acc, buffers, n).map_err(err)?,
+        None => (0..n as u32).collect(),
+    };
+    out.positions = positions;
+    let mut tail_ignored = false;
+    out.indices = match prim.mode() {
+        Mode::Triangles => {
+            tail_ignored = indices.len() % 3 != 0;
+            indices.par_chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect()
+        }
+        // glTF 2.0 §3.7.2.1: strip triangle i is (i, i+1+i%2, i+2−i%2), keeping the winding.
+        Mode::TriangleStrip => (0..indices.len().saturating_sub(2))
+            .map(|i| [indices[i], indices[i + 1 + i % 2], indices[i + 2 - i % 2]])
+            .collect(),
+        // Fan triangle i is (i+1, i+2, 0).
+        _ => (0..indices.len().saturating_sub(2)).map(|i| [indices[i + 1], indices[i + 2], indices[0]]).collect(),
+    };
+    Ok(Decoded { mesh: out, tangents_ignored, tail_ignored })
 }
 
 fn describe(what: &str, g: &GltfMaterial) -> String {

@@ -43,6 +43,17 @@ impl WarningCounter {
         }
     }
 
+    /// Adds the warnings `other` counted, as if they had been added here one by one after
+    /// those already counted (kinds keep the order of their first occurrence).
+    pub(crate) fn absorb(&mut self, other: WarningCounter) {
+        for (kind, n, example) in other.kinds {
+            match self.kinds.iter_mut().find(|(k, _, _)| *k == kind) {
+                Some(e) => e.1 += n,
+                None => self.kinds.push((kind, n, example)),
+            }
+        }
+    }
+
     /// Appends one line per kind to `out`.
     pub(crate) fn flush_into(self, out: &mut Vec<String>) {
         for (kind, n, example) in self.kinds {

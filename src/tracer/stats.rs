@@ -111,6 +111,11 @@ pub struct RenderStats {
     pub intersector: String,
     /// Accelerator build time in milliseconds.
     pub build_ms: f64,
+    /// Time to read the scene file into a scene (parsing, decoding, textures), in milliseconds.
+    pub load_ms: f64,
+    /// Time from the loaded scene to the prepared one (the accelerator build, `build_ms`, included),
+    /// in milliseconds. `load_ms + prepare_ms + seconds` is the time to the written image.
+    pub prepare_ms: f64,
     /// Triangles in the scene.
     pub triangles: usize,
     /// Threads used.
