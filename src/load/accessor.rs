@@ -76,7 +76,7 @@ fn read_elements<U: Send>(
     acc: &Accessor<'_>,
     buffers: &[Vec<u8>],
     what: &str,
-    decode: &(dyn Fn(&[u8]) -> U + Sync),
+    decode: impl Fn(&[u8]) -> U + Sync,
 ) -> Result<Vec<U>, String> {
     let i = acc.index();
     let n = acc.dimensions().multiplicity();
@@ -206,9 +206,14 @@ pub(super) fn read_vectors<const N: usize, U: Send>(
         return Err(format!("accessor {} ({what}): {dims:?} read as {N} components", acc.index()));
     }
     let t = acc.data_type();
+    if t == DataType::F32 {
+        // The common case, without the per-component dispatch of `decode_float`.
+        let f = |b: &[u8], c: usize| f32::from_le_bytes([b[4 * c], b[4 * c + 1], b[4 * c + 2], b[4 * c + 3]]);
+        return read_elements(acc, buffers, what, |b: &[u8]| map(std::array::from_fn(|c| f(b, c))));
+    }
     let cs = component_size(t);
     let component = decode_float(t, acc.normalized());
-    read_elements(acc, buffers, what, &|b: &[u8]| map(std::array::from_fn(|c| component(&b[c * cs..(c + 1) * cs]))))
+    read_elements(acc, buffers, what, |b: &[u8]| map(std::array::from_fn(|c| component(&b[c * cs..(c + 1) * cs]))))
 }
 
 /// Reads a vertex attribute of dimensions `dims` as `count × dims` floats. `allowed` lists the
@@ -237,6 +242,94 @@ pub(super) fn read_floats(
 
 /// Reads an index accessor (scalar u8/u16/u32), checking every index against `vertex_count`.
 pub(super) fn read_indices(acc: &Accessor<'_>, buffers: &[Vec<u8>], vertex_count: usize) -> Result<Vec<u32>, String> {
+    check_index_accessor(acc)?;
+    let indices = match acc.data_type() {
+        DataType::U8 => read_elements(acc, buffers, "indices", |b: &[u8]| b[0] as u32)?,
+        DataType::U16 => read_elements(acc, buffers, "indices", |b: &[u8]| u16::from_le_bytes([b[0], b[1]]) as u32)?,
+        _ => read_elements(acc, buffers, "indices", |b: &[u8]| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))?,
+    };
+    check_index_range(acc, &indices, std::slice::from_ref, vertex_count)?;
+    Ok(indices)
+}
+
+/// Reads the index accessor of a triangle list as triangles (a tail of 1 or 2 indices is not
+/// read), checking every index against `vertex_count`: what [`read_indices`] and grouping by
+/// three give, without the flat copy, when the indices are packed in a bufferView and not
+/// sparse. `None` for other accessors (read them with [`read_indices`]).
+pub(super) fn read_triangle_list(
+    acc: &Accessor<'_>,
+    buffers: &[Vec<u8>],
+    vertex_count: usize,
+) -> Option<Result<Vec<[u32; 3]>, String>> {
+    let view = acc.view()?;
+    let cs = component_size(acc.data_type());
+    if acc.sparse().is_some() || view.stride().is_some_and(|s| s != cs) || check_index_accessor(acc).is_err() {
+        return None;
+    }
+    let bytes = view_bytes(&view, buffers).ok()?;
+    let (count, offset) = (acc.count(), acc.offset());
+    if !fits(count, cs, offset, cs, bytes.len()) {
+        return None;
+    }
+    let data = &bytes[offset..offset + count * cs];
+    fn triangles<const S: usize>(data: &[u8], read: impl Fn(&[u8]) -> u32 + Sync) -> Vec<[u32; 3]> {
+        let t = |b: &[u8]| [read(&b[..S]), read(&b[S..2 * S]), read(&b[2 * S..])];
+        if data.len() / (3 * S) > PAR_CHUNK {
+            data.par_chunks_exact(3 * S).with_min_len(PAR_CHUNK).map(t).collect()
+        } else {
+            data.chunks_exact(3 * S).map(t).collect()
+        }
+    }
+    let tris = match cs {
+        1 => triangles::<1>(data, |b| b[0] as u32),
+        2 => triangles::<2>(data, |b| u16::from_le_bytes([b[0], b[1]]) as u32),
+        _ => triangles::<4>(data, |b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])),
+    };
+    // The tail (not read) is checked as `read_indices` checks it.
+    let tail: Vec<u32> = data[tris.len() * 3 * cs..].chunks_exact(cs).map(read_uint).collect();
+    let checked = check_index_range(acc, &tris, |t| t.as_slice(), vertex_count).and_then(|()| {
+        check_index_range(acc, &tail, std::slice::from_ref, vertex_count)
+            .map_err(|_| tail_error(acc, &tail, tris.len() * 3, vertex_count))
+    });
+    Some(checked.map(|()| tris))
+}
+
+/// The error for the first of `indices` that is not below `vertex_count`, if any (searched in
+/// parallel, the first in order reported).
+fn check_index_range<T: Sync>(
+    acc: &Accessor<'_>,
+    indices: &[T],
+    flat: impl Fn(&T) -> &[u32] + Sync,
+    vertex_count: usize,
+) -> Result<(), String> {
+    let bad = |t: &T| flat(t).iter().any(|&v| v as usize >= vertex_count);
+    let first = if indices.len() > PAR_CHUNK {
+        indices.par_iter().with_min_len(PAR_CHUNK).position_first(bad)
+    } else {
+        indices.iter().position(bad)
+    };
+    let Some(e) = first else { return Ok(()) };
+    let per = flat(&indices[e]).len();
+    let (j, v) = flat(&indices[e])
+        .iter()
+        .enumerate()
+        .find(|(_, &v)| v as usize >= vertex_count)
+        .map_or((0, 0), |(j, &v)| (j, v));
+    Err(format!(
+        "index accessor {}: index {} is {v}, but the primitive has {vertex_count} vertices",
+        acc.index(),
+        e * per + j
+    ))
+}
+
+/// The error for an index of a triangle list's tail (which starts at index `first`).
+fn tail_error(acc: &Accessor<'_>, tail: &[u32], first: usize, vertex_count: usize) -> String {
+    let (j, v) = tail.iter().enumerate().find(|(_, &v)| v as usize >= vertex_count).map_or((0, 0), |(j, &v)| (j, v));
+    format!("index accessor {}: index {} is {v}, but the primitive has {vertex_count} vertices", acc.index(), first + j)
+}
+
+/// Checks that `acc` is a scalar of u8, u16 or u32, not normalized (glTF 2.0 §3.7.2.1).
+fn check_index_accessor(acc: &Accessor<'_>) -> Result<(), String> {
     let i = acc.index();
     if acc.dimensions() != Dimensions::Scalar {
         return Err(format!("index accessor {i} is {:?}, expected Scalar", acc.dimensions()));
@@ -247,18 +340,7 @@ pub(super) fn read_indices(acc: &Accessor<'_>, buffers: &[Vec<u8>], vertex_count
             type_name(acc.data_type())
         ));
     }
-    let indices = read_elements(acc, buffers, "indices", &read_uint)?;
-    let out_of_range = |v: &u32| *v as usize >= vertex_count;
-    let first_bad = if indices.len() > PAR_CHUNK {
-        indices.par_iter().with_min_len(PAR_CHUNK).position_first(out_of_range)
-    } else {
-        indices.iter().position(out_of_range)
-    };
-    if let Some(k) = first_bad {
-        let bad = indices[k];
-        return Err(format!("index accessor {i}: index {k} is {bad}, but the primitive has {vertex_count} vertices"));
-    }
-    Ok(indices)
+    Ok(())
 }
 
 /// Reads a `COLOR_n` accessor as linear RGBA: VEC3 (alpha 1) or VEC4 of float or normalized

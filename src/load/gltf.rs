@@ -20,7 +20,7 @@
 //! left, so `v` is flipped on load (`v' = 1 − v`); each slot's KHR_texture_transform is applied
 //! per hit in the flipped convention ([`UvTransform::gltf`]).
 
-use super::accessor::{read_colors, read_floats, read_indices, read_vectors, view_bytes};
+use super::accessor::{read_colors, read_floats, read_indices, read_triangle_list, read_vectors, view_bytes};
 use super::gltf_ext::{read_extensions, TextureRef};
 use super::limits::LoadLimits;
 use super::material_map::{
@@ -671,6 +671,7 @@ impl Loader<'_> {
         let images: Vec<::gltf::Image> =
             keys.iter().filter(|k| seen.insert(k.0)).filter_map(|k| self.doc.images().nth(k.0)).collect();
         let (doc, buffers, resolver, limits) = (self.doc, &self.buffers, &self.resolver, &self.limits);
+        self.report.images_decoded += images.len();
         let decoded: HashMap<usize, Result<DynamicImage, String>> =
             images.par_iter().map(|im| (im.index(), read_image(doc, im, buffers, resolver, limits))).collect();
         let textures: Vec<(TextureKey, Result<Arc<Texture>, String>)> = keys
@@ -693,6 +694,7 @@ impl Loader<'_> {
         if let Some(img) = self.images.get(&i) {
             return Ok(img.clone());
         }
+        self.report.images_decoded += 1;
         let img = Arc::new(read_image(self.doc, image, &self.buffers, &self.resolver, &self.limits)?);
         self.images.insert(i, img.clone());
         Ok(img)
@@ -1149,12 +1151,19 @@ fn decode_primitive(job: &PrimitiveJob, buffers: &[Vec<u8>], transform: Affine3A
             same_count(out.tangents.len(), "TANGENT")?;
         }
     }
+    out.positions = positions;
+    let mut tail_ignored = false;
+    if let (Mode::Triangles, Some(acc)) = (prim.mode(), prim.indices()) {
+        if let Some(triangles) = read_triangle_list(&acc, buffers, n) {
+            out.indices = triangles.map_err(err)?;
+            tail_ignored = acc.count() % 3 != 0;
+            return Ok(Decoded { mesh: out, tangents_ignored, tail_ignored });
+        }
+    }
     let indices: Vec<u32> = match prim.indices() {
         Some(acc) => read_indices(&acc, buffers, n).map_err(err)?,
         None => (0..n as u32).collect(),
     };
-    out.positions = positions;
-    let mut tail_ignored = false;
     out.indices = match prim.mode() {
         Mode::Triangles => {
             tail_ignored = indices.len() % 3 != 0;

@@ -25,13 +25,14 @@ use super::options::LoadOptions;
 use super::report::{LoadReport, Loaded, WarningCounter};
 use super::resolve::{read_referenced_file, AssetResolver};
 use super::texture::{to_texture, TexelSpace};
-use super::triangulate::{triangulate_polygon, PolygonKind};
+use super::triangulate::{triangulate_polygon_into, PolygonKind};
 use crate::color::Color;
 use crate::error::{Error, Result};
 use crate::geometry::Mesh;
 use crate::material::{Channel, Material, NormalMap, ScalarMap, Texture, TextureSlot, UvTransform, WrapMode};
 use crate::scene::Scene;
 use glam::{Vec2, Vec3, Vec4};
+use rayon::prelude::*;
 use std::cell::RefCell;
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -125,7 +126,11 @@ pub(super) fn load_obj(path: &Path, bytes: &[u8], options: &LoadOptions) -> Resu
     Ok(Loaded { scene, report })
 }
 
-/// Converts one tobj model to a mesh (None when it has no faces).
+/// Faces one parallel task triangulates in [`build_mesh`].
+const FACES_PER_TASK: usize = 1 << 13;
+
+/// Converts one tobj model to a mesh (None when it has no faces). Large arrays are converted and
+/// polygons triangulated in parallel, in chunks whose results are joined in file order.
 fn build_mesh(model: &tobj::Model, w: &mut WarningCounter) -> Result<Option<Mesh>, Error> {
     let m = &model.mesh;
     let n = m.positions.len() / 3;
@@ -133,11 +138,11 @@ fn build_mesh(model: &tobj::Model, w: &mut WarningCounter) -> Result<Option<Mesh
         return Ok(None);
     }
     let mut mesh = Mesh::new(model.name.clone(), 0);
-    mesh.positions = m.positions.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])).collect();
+    mesh.positions = m.positions.par_chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])).collect();
     if m.normals.len() == 3 * n {
         mesh.normals = m
             .normals
-            .chunks_exact(3)
+            .par_chunks_exact(3)
             .map(|p| Vec3::new(p[0], p[1], p[2]))
             .map(|v| if v.is_finite() { v } else { Vec3::ZERO })
             .collect();
@@ -147,7 +152,7 @@ fn build_mesh(model: &tobj::Model, w: &mut WarningCounter) -> Result<Option<Mesh
     if m.texcoords.len() == 2 * n {
         mesh.uvs = m
             .texcoords
-            .chunks_exact(2)
+            .par_chunks_exact(2)
             .map(|p| Vec2::new(p[0], p[1]))
             .map(|v| if v.is_finite() { v } else { Vec2::ZERO })
             .collect();
@@ -157,7 +162,7 @@ fn build_mesh(model: &tobj::Model, w: &mut WarningCounter) -> Result<Option<Mesh
     if m.vertex_color.len() == 3 * n {
         mesh.colors = m
             .vertex_color
-            .chunks_exact(3)
+            .par_chunks_exact(3)
             .map(|c| Vec4::new(c[0], c[1], c[2], 1.0))
             .map(|c| if c.is_finite() { c } else { Vec4::ONE })
             .collect();
@@ -165,33 +170,52 @@ fn build_mesh(model: &tobj::Model, w: &mut WarningCounter) -> Result<Option<Mesh
         w.add("vertex colours on only some vertices (dropped)", || format!("object '{}'", model.name));
     }
     if m.face_arities.is_empty() {
-        mesh.indices = m.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
+        mesh.indices = m.indices.par_chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
     } else {
-        let mut start = 0usize;
-        let mut corners = Vec::new();
+        // Where each face's corners start; a face list shorter than its arities is refused
+        // before any face is triangulated.
+        let mut starts = Vec::with_capacity(m.face_arities.len());
+        let mut end = 0usize;
         for &arity in &m.face_arities {
-            let end = start + arity as usize;
-            let Some(face) = m.indices.get(start..end) else {
-                return Err(Error::Scene(format!("object '{}': face list shorter than its arities", model.name)));
-            };
-            start = end;
-            if face.len() == 3 {
-                mesh.indices.push([face[0], face[1], face[2]]);
-                continue;
+            starts.push(end);
+            end += arity as usize;
+        }
+        if end > m.indices.len() {
+            return Err(Error::Scene(format!("object '{}': face list shorter than its arities", model.name)));
+        }
+        let positions = &mesh.positions;
+        let chunks: Vec<Triangulated> = starts
+            .par_chunks(FACES_PER_TASK)
+            .zip(m.face_arities.par_chunks(FACES_PER_TASK))
+            .map(|(starts, arities)| triangulate_faces(&m.indices, starts, arities, positions))
+            .collect();
+        mesh.indices = Vec::with_capacity(chunks.iter().map(|c| c.triangles.len()).sum());
+        let (mut concave, mut invalid): (Option<(usize, usize)>, Option<(usize, usize, usize)>) = (None, None);
+        for (k, c) in chunks.iter().enumerate() {
+            mesh.indices.extend_from_slice(&c.triangles);
+            if let Some((first, _)) = c.concave {
+                let (at, count) = concave.unwrap_or((k * FACES_PER_TASK + first, 0));
+                concave = Some((at, count + c.concave.map_or(0, |x| x.1)));
             }
-            corners.clear();
-            corners.extend(face.iter().map(|&k| mesh.positions.get(k as usize).copied().unwrap_or(Vec3::NAN)));
-            let (tris, kind) = triangulate_polygon(&corners);
-            match kind {
-                PolygonKind::Concave => {
-                    w.add("concave polygons triangulated by ear clipping", || format!("object '{}'", model.name))
-                }
-                PolygonKind::Invalid => w.add("self-intersecting or huge concave polygons fan-triangulated", || {
-                    format!("object '{}', {} vertices", model.name, face.len())
+            if let Some((first, _, vertices)) = c.invalid {
+                let (at, count, v) = invalid.unwrap_or((k * FACES_PER_TASK + first, 0, vertices));
+                invalid = Some((at, count + c.invalid.map_or(0, |x| x.1), v));
+            }
+        }
+        // The warnings in the order of their first face, as one face after another gives them.
+        let concave_warning = concave.map(|(at, count)| (at, count, None));
+        let invalid_warning = invalid.map(|(at, count, v)| (at, count, Some(v)));
+        let mut warnings: Vec<_> = [concave_warning, invalid_warning].into_iter().flatten().collect();
+        warnings.sort_by_key(|w| w.0);
+        for (_, count, vertices) in warnings {
+            match vertices {
+                None => w.add_n("concave polygons triangulated by ear clipping", count, || {
+                    format!("object '{}'", model.name)
                 }),
-                PolygonKind::Convex | PolygonKind::Degenerate => {}
+                Some(v) => w.add_n("self-intersecting or huge concave polygons fan-triangulated", count, || {
+                    format!("object '{}', {v} vertices", model.name)
+                }),
             }
-            mesh.indices.extend(tris.iter().map(|t| t.map(|i| face[i])));
         }
     }
     if mesh.indices.is_empty() {
@@ -199,6 +223,46 @@ fn build_mesh(model: &tobj::Model, w: &mut WarningCounter) -> Result<Option<Mesh
     }
     mesh.validate().map_err(Error::Scene)?;
     Ok(Some(mesh))
+}
+
+/// The triangles of a run of faces, with the concave and invalid polygons among them.
+struct Triangulated {
+    triangles: Vec<[u32; 3]>,
+    /// The first concave face (index in the run) and how many there are.
+    concave: Option<(usize, usize)>,
+    /// The first invalid face, how many there are, and the first one's vertex count.
+    invalid: Option<(usize, usize, usize)>,
+}
+
+/// Triangulates the faces whose corners start at `starts` with `arities` corners
+/// ([`triangulate_polygon`]: triangles as they are, fans of convex polygons, ear clipping).
+fn triangulate_faces(indices: &[u32], starts: &[usize], arities: &[u32], positions: &[Vec3]) -> Triangulated {
+    let mut out = Triangulated { triangles: Vec::with_capacity(starts.len() * 2), concave: None, invalid: None };
+    let (mut corners, mut local) = (Vec::new(), Vec::new());
+    for (f, (&start, &arity)) in starts.iter().zip(arities).enumerate() {
+        let face = &indices[start..start + arity as usize];
+        if face.len() == 3 {
+            out.triangles.push([face[0], face[1], face[2]]);
+            continue;
+        }
+        corners.clear();
+        corners.extend(face.iter().map(|&k| positions.get(k as usize).copied().unwrap_or(Vec3::NAN)));
+        let first = local.len();
+        let kind = triangulate_polygon_into(&corners, &mut local);
+        match kind {
+            PolygonKind::Concave => {
+                let (first, n) = out.concave.unwrap_or((f, 0));
+                out.concave = Some((first, n + 1));
+            }
+            PolygonKind::Invalid => {
+                let (first, n, v) = out.invalid.unwrap_or((f, 0, face.len()));
+                out.invalid = Some((first, n + 1, v));
+            }
+            PolygonKind::Convex | PolygonKind::Degenerate => {}
+        }
+        out.triangles.extend(local.drain(first..).map(|t| t.map(|i| face[i])));
+    }
+    out
 }
 
 /// Builds scene materials from MTL materials on first use, one per MTL material and what its
@@ -404,6 +468,7 @@ impl MaterialBuilder<'_> {
         if let Some(t) = self.textures.get(&key) {
             return Ok(Some(t.clone()));
         }
+        ctx.report.images_decoded += 1;
         let bytes = read_referenced_file(&file, None).map_err(|e| Error::load(obj, format!("{statement}: {e}")))?;
         let img = self
             .limits

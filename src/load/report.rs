@@ -17,6 +17,8 @@ pub struct LoadReport {
     pub camera_sources: Vec<String>,
     /// One line per scene light: the glTF light and node it came from, with its file units.
     pub light_sources: Vec<String>,
+    /// Texture images read and decoded (or tried): only those the scene's materials use.
+    pub images_decoded: usize,
 }
 
 /// A loaded scene with its report.
@@ -40,6 +42,17 @@ impl WarningCounter {
         match self.kinds.iter_mut().find(|(k, _, _)| k == kind) {
             Some(e) => e.1 += 1,
             None => self.kinds.push((kind.to_string(), 1, Some(example()))),
+        }
+    }
+
+    /// Counts `n` occurrences of `kind` (none when `n` is 0); `example` describes the first.
+    pub(crate) fn add_n(&mut self, kind: &str, n: usize, example: impl FnOnce() -> String) {
+        if n == 0 {
+            return;
+        }
+        match self.kinds.iter_mut().find(|(k, _, _)| k == kind) {
+            Some(e) => e.1 += n,
+            None => self.kinds.push((kind.to_string(), n, Some(example()))),
         }
     }
 

@@ -29,17 +29,40 @@ pub const MAX_EAR_CLIP_VERTICES: usize = 512;
 /// Triangulates the polygon `points` (in order, either winding) into `n − 2` triangles of local
 /// vertex indices with the polygon's own winding. Fewer than 3 points give no triangles.
 pub fn triangulate_polygon(points: &[Vec3]) -> (Vec<[usize; 3]>, PolygonKind) {
+    let mut out = Vec::new();
+    let kind = triangulate_polygon_into(points, &mut out);
+    (out, kind)
+}
+
+/// Polygons of up to this many vertices are triangulated without allocating.
+const SMALL: usize = 8;
+
+/// [`triangulate_polygon`], appending the triangles to `out` (which is not cleared); polygons of
+/// up to [`SMALL`] vertices that need no ear clipping allocate nothing.
+pub fn triangulate_polygon_into(points: &[Vec3], out: &mut Vec<[usize; 3]>) -> PolygonKind {
     let n = points.len();
     if n < 3 {
-        return (Vec::new(), PolygonKind::Degenerate);
+        return PolygonKind::Degenerate;
     }
-    let fan = || (1..n - 1).map(|i| [0, i, i + 1]).collect::<Vec<_>>();
+    let mut fan = |kind| {
+        out.extend((1..n - 1).map(|i| [0, i, i + 1]));
+        kind
+    };
     if n == 3 {
-        return (fan(), PolygonKind::Convex);
+        return fan(PolygonKind::Convex);
     }
-    let p: Vec<DVec3> = points.iter().map(|v| v.as_dvec3()).collect();
+    let (mut p_small, mut p_large) = ([DVec3::ZERO; SMALL], Vec::new());
+    let p: &[DVec3] = if n <= SMALL {
+        for (d, v) in p_small.iter_mut().zip(points) {
+            *d = v.as_dvec3();
+        }
+        &p_small[..n]
+    } else {
+        p_large.extend(points.iter().map(|v| v.as_dvec3()));
+        &p_large
+    };
     if !p.iter().all(|v| v.is_finite()) {
-        return (fan(), PolygonKind::Degenerate);
+        return fan(PolygonKind::Degenerate);
     }
     // Newell's normal: robust for non-planar polygons, its length is twice the area.
     let mut normal = DVec3::ZERO;
@@ -49,7 +72,7 @@ pub fn triangulate_polygon(points: &[Vec3]) -> (Vec<[usize; 3]>, PolygonKind) {
     }
     let abs = normal.abs();
     if abs.max_element().is_nan() || abs.max_element() <= 0.0 {
-        return (fan(), PolygonKind::Degenerate);
+        return fan(PolygonKind::Degenerate);
     }
     // Project by dropping the dominant axis; order the remaining two so that the projected
     // polygon is counter-clockwise exactly when the 3D normal's dominant component is positive.
@@ -60,10 +83,19 @@ pub fn triangulate_polygon(points: &[Vec3]) -> (Vec<[usize; 3]>, PolygonKind) {
     } else {
         |v| DVec2::new(v.x, v.y)
     };
-    let q: Vec<DVec2> = p.iter().map(|&v| project(v)).collect();
+    let (mut q_small, mut q_large) = ([DVec2::ZERO; SMALL], Vec::new());
+    let q: &[DVec2] = if n <= SMALL {
+        for (d, &v) in q_small.iter_mut().zip(p) {
+            *d = project(v);
+        }
+        &q_small[..n]
+    } else {
+        q_large.extend(p.iter().map(|&v| project(v)));
+        &q_large
+    };
     let area2: f64 = (0..n).map(|i| q[i].perp_dot(q[(i + 1) % n])).sum();
     if area2 == 0.0 {
-        return (fan(), PolygonKind::Degenerate);
+        return fan(PolygonKind::Degenerate);
     }
     let s = area2.signum();
     let turn = |a: DVec2, b: DVec2, c: DVec2| (b - a).perp_dot(c - b) * s;
@@ -71,12 +103,14 @@ pub fn triangulate_polygon(points: &[Vec3]) -> (Vec<[usize; 3]>, PolygonKind) {
     let eps = area2.abs() * 1e-12;
     let convex = (0..n).all(|i| turn(q[(i + n - 1) % n], q[i], q[(i + 1) % n]) >= -eps);
     if convex {
-        return (fan(), PolygonKind::Convex);
+        return fan(PolygonKind::Convex);
     }
     if n > MAX_EAR_CLIP_VERTICES {
-        return (fan(), PolygonKind::Invalid);
+        return fan(PolygonKind::Invalid);
     }
-    ear_clip(&q, s)
+    let (tris, kind) = ear_clip(q, s);
+    out.extend(tris);
+    kind
 }
 
 fn ear_clip(q: &[DVec2], s: f64) -> (Vec<[usize; 3]>, PolygonKind) {
