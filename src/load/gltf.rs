@@ -606,11 +606,20 @@ impl Loader<'_> {
                 }
             }
         }
-        let buffers = &self.buffers;
+        let (buffers, materials) = (&self.buffers, &self.materials);
         let decoded: Vec<Option<Result<Decoded, String>>> = steps
             .par_iter()
             .map(|s| match s {
-                Step::Draw(job) => Some(decode_primitive(job, buffers, transform)),
+                Step::Draw(job) => Some(decode_primitive(job, buffers, transform).map(|mut d| {
+                    // MikkTSpace tangents, when the material's normal map needs them, here in
+                    // parallel rather than when the scene material is made (where the mesh
+                    // then has them): only for a mesh that is added.
+                    let file = job.prim.material().index().and_then(|i| materials.get(&i)).map(|m| &m.0);
+                    if let Some(file) = file.filter(|_| !d.mesh.indices.is_empty() && d.mesh.validate().is_ok()) {
+                        d.tangent_note = d.mesh.prepare_for(&file.params).map(|note| format!("{}: {note}", file.what));
+                    }
+                    d
+                })),
                 _ => None,
             })
             .collect();
@@ -626,7 +635,7 @@ impl Loader<'_> {
             let PrimitiveJob { prim, what, warnings, .. } = *job;
             self.counter.absorb(warnings);
             let Some(decoded) = decoded else { continue };
-            let Decoded { mut mesh, tangents_ignored, tail_ignored } = decoded?;
+            let Decoded { mut mesh, tangents_ignored, tail_ignored, tangent_note } = decoded?;
             if tangents_ignored {
                 self.counter.add("TANGENT without NORMAL ignored (glTF 2.0 §3.7.2.1)", || what.clone());
             }
@@ -640,6 +649,7 @@ impl Loader<'_> {
                 continue;
             }
             mesh.validate().map_err(|e| format!("{what}: {e}"))?;
+            self.report.warnings.extend(tangent_note);
             mesh.material = self.scene_material(prim.material().index(), &mut mesh);
             self.scene.meshes.push(mesh);
         }
@@ -1076,6 +1086,8 @@ struct Decoded {
     tangents_ignored: bool,
     /// A triangle list whose index count is not a multiple of 3.
     tail_ignored: bool,
+    /// The warning generating tangents gave (see `Mesh::prepare_for`).
+    tangent_note: Option<String>,
 }
 
 /// Decodes the attributes and indices of a triangle primitive (which has POSITION) into a mesh
@@ -1157,7 +1169,7 @@ fn decode_primitive(job: &PrimitiveJob, buffers: &[Vec<u8>], transform: Affine3A
         if let Some(triangles) = read_triangle_list(&acc, buffers, n) {
             out.indices = triangles.map_err(err)?;
             tail_ignored = acc.count() % 3 != 0;
-            return Ok(Decoded { mesh: out, tangents_ignored, tail_ignored });
+            return Ok(Decoded { mesh: out, tangents_ignored, tail_ignored, tangent_note: None });
         }
     }
     let indices: Vec<u32> = match prim.indices() {
@@ -1176,7 +1188,7 @@ fn decode_primitive(job: &PrimitiveJob, buffers: &[Vec<u8>], transform: Affine3A
         // Fan triangle i is (i+1, i+2, 0).
         _ => (0..indices.len().saturating_sub(2)).map(|i| [indices[i + 1], indices[i + 2], indices[0]]).collect(),
     };
-    Ok(Decoded { mesh: out, tangents_ignored, tail_ignored })
+    Ok(Decoded { mesh: out, tangents_ignored, tail_ignored, tangent_note: None })
 }
 
 fn describe(what: &str, g: &GltfMaterial) -> String {
