@@ -190,16 +190,18 @@ fn build_mesh(model: &tobj::Model, w: &mut WarningCounter) -> Result<Option<Mesh
             .map(|(starts, arities)| triangulate_faces(&m.indices, starts, arities, positions))
             .collect();
         mesh.indices = Vec::with_capacity(chunks.iter().map(|c| c.triangles.len()).sum());
-        let (mut concave, mut invalid): (Option<(usize, usize)>, Option<(usize, usize, usize)>) = (None, None);
+        // Over the whole model: the first concave face and their count; the first invalid face,
+        // their count and the first one's vertex count.
+        let mut concave: Option<(usize, usize)> = None;
+        let mut invalid: Option<(usize, usize, usize)> = None;
         for (k, c) in chunks.iter().enumerate() {
             mesh.indices.extend_from_slice(&c.triangles);
-            if let Some((first, _)) = c.concave {
-                let (at, count) = concave.unwrap_or((k * FACES_PER_TASK + first, 0));
-                concave = Some((at, count + c.concave.map_or(0, |x| x.1)));
+            let base = k * FACES_PER_TASK;
+            if let Some((first, n)) = c.concave {
+                concave = Some(concave.map_or((base + first, n), |(at, total)| (at, total + n)));
             }
-            if let Some((first, _, vertices)) = c.invalid {
-                let (at, count, v) = invalid.unwrap_or((k * FACES_PER_TASK + first, 0, vertices));
-                invalid = Some((at, count + c.invalid.map_or(0, |x| x.1), v));
+            if let Some((first, n, v)) = c.invalid {
+                invalid = Some(invalid.map_or((base + first, n, v), |(at, total, v0)| (at, total + n, v0)));
             }
         }
         // The warnings in the order of their first face, as one face after another gives them.
