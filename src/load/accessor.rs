@@ -9,6 +9,7 @@
 //! covers KHR_mesh_quantization.
 
 use gltf::accessor::{sparse::IndexType, Accessor, DataType, Dimensions};
+use rayon::prelude::*;
 
 /// An accessor without a buffer view is all zeros (plus sparse values): refuse absurd counts
 /// before allocating them.
@@ -63,21 +64,25 @@ fn fits(count: usize, elem: usize, offset: usize, stride: usize, len: usize) -> 
         .is_some_and(|end| end <= len)
 }
 
-/// Reads `count × n` components with `decode` (which receives at least one component's bytes),
-/// applying sparse substitution.
-fn read_with<T: Copy>(
+/// Elements one parallel task decodes: smaller accessors are decoded on the calling thread.
+const PAR_CHUNK: usize = 1 << 14;
+
+/// Reads the accessor's `count` elements with `decode` (which receives one element's bytes:
+/// its components, `n × component size`), applying sparse substitution (glTF 2.0 §3.6.2.3).
+/// Elements without a bufferView are the decode of zero bytes. Large accessors are decoded in
+/// parallel chunks; every element is decoded on its own, so the result does not depend on the
+/// number of threads.
+fn read_elements<U: Send>(
     acc: &Accessor<'_>,
     buffers: &[Vec<u8>],
     what: &str,
-    zero: T,
-    decode: &dyn Fn(&[u8]) -> T,
-) -> Result<Vec<T>, String> {
+    decode: impl Fn(&[u8]) -> U + Sync,
+) -> Result<Vec<U>, String> {
     let i = acc.index();
     let n = acc.dimensions().multiplicity();
-    let cs = component_size(acc.data_type());
-    let elem = cs * n;
+    let elem = component_size(acc.data_type()) * n;
     let count = acc.count();
-    let mut out = match acc.view() {
+    let mut out: Vec<U> = match acc.view() {
         Some(view) => {
             let bytes = view_bytes(&view, buffers).map_err(|e| format!("accessor {i} ({what}): {e}"))?;
             let stride = view.stride().unwrap_or(elem);
@@ -95,20 +100,22 @@ fn read_with<T: Copy>(
                     bytes.len()
                 ));
             }
-            let mut out = Vec::with_capacity(count * n);
-            for k in 0..count {
+            let element = |k: usize| {
                 let base = offset + k * stride;
-                for c in 0..n {
-                    out.push(decode(&bytes[base + c * cs..base + (c + 1) * cs]));
-                }
+                decode(&bytes[base..base + elem])
+            };
+            if count > PAR_CHUNK {
+                (0..count).into_par_iter().with_min_len(PAR_CHUNK).map(element).collect()
+            } else {
+                (0..count).map(element).collect()
             }
-            out
         }
         None => {
             if count > MAX_ZERO_FILLED {
                 return Err(format!("accessor {i} ({what}): {count} elements without a bufferView is too many"));
             }
-            vec![zero; count * n]
+            let zeros = vec![0u8; elem];
+            (0..count).map(|_| decode(&zeros)).collect()
         }
     };
     if let Some(sparse) = acc.sparse() {
@@ -137,9 +144,7 @@ fn read_with<T: Copy>(
                 return Err(format!("accessor {i} ({what}): sparse index {target} out of range ({count} elements)"));
             }
             let base = values.offset() + s * elem;
-            for c in 0..n {
-                out[target * n + c] = decode(&vbytes[base + c * cs..base + (c + 1) * cs]);
-            }
+            out[target] = decode(&vbytes[base..base + elem]);
         }
     }
     Ok(out)
@@ -169,15 +174,8 @@ fn decode_float(t: DataType, normalized: bool) -> impl Fn(&[u8]) -> f32 {
     }
 }
 
-/// Reads a vertex attribute of dimensions `dims` as `count × dims` floats. `allowed` lists the
-/// component types the attribute may have (core glTF plus KHR_mesh_quantization).
-pub(super) fn read_floats(
-    acc: &Accessor<'_>,
-    buffers: &[Vec<u8>],
-    what: &str,
-    dims: Dimensions,
-    allowed: &[DataType],
-) -> Result<Vec<f32>, String> {
+/// Checks that `acc` has dimensions `dims` and one of the component types `allowed`.
+fn check_attribute(acc: &Accessor<'_>, what: &str, dims: Dimensions, allowed: &[DataType]) -> Result<(), String> {
     if acc.dimensions() != dims {
         return Err(format!("accessor {} ({what}) is {:?}, expected {dims:?}", acc.index(), acc.dimensions()));
     }
@@ -189,11 +187,149 @@ pub(super) fn read_floats(
             type_name(t)
         ));
     }
-    read_with(acc, buffers, what, 0.0, &decode_float(t, acc.normalized()))
+    Ok(())
+}
+
+/// Reads a vertex attribute of `N` components per element (dimensions `dims`), each element's
+/// floats (integers decoded per glTF 2.0 §3.11) passed through `map`. `allowed` lists the
+/// component types the attribute may have (core glTF plus KHR_mesh_quantization).
+pub(super) fn read_vectors<const N: usize, U: Send>(
+    acc: &Accessor<'_>,
+    buffers: &[Vec<u8>],
+    what: &str,
+    dims: Dimensions,
+    allowed: &[DataType],
+    map: impl Fn([f32; N]) -> U + Sync,
+) -> Result<Vec<U>, String> {
+    check_attribute(acc, what, dims, allowed)?;
+    if dims.multiplicity() != N {
+        return Err(format!("accessor {} ({what}): {dims:?} read as {N} components", acc.index()));
+    }
+    let t = acc.data_type();
+    if t == DataType::F32 {
+        // The common case, without the per-component dispatch of `decode_float`.
+        let f = |b: &[u8], c: usize| f32::from_le_bytes([b[4 * c], b[4 * c + 1], b[4 * c + 2], b[4 * c + 3]]);
+        return read_elements(acc, buffers, what, |b: &[u8]| map(std::array::from_fn(|c| f(b, c))));
+    }
+    let cs = component_size(t);
+    let component = decode_float(t, acc.normalized());
+    read_elements(acc, buffers, what, |b: &[u8]| map(std::array::from_fn(|c| component(&b[c * cs..(c + 1) * cs]))))
+}
+
+/// Reads a vertex attribute of dimensions `dims` as `count × dims` floats. `allowed` lists the
+/// component types the attribute may have (core glTF plus KHR_mesh_quantization).
+pub(super) fn read_floats(
+    acc: &Accessor<'_>,
+    buffers: &[Vec<u8>],
+    what: &str,
+    dims: Dimensions,
+    allowed: &[DataType],
+) -> Result<Vec<f32>, String> {
+    fn flat<const N: usize>(v: Vec<[f32; N]>) -> Vec<f32> {
+        v.into_iter().flatten().collect()
+    }
+    match dims.multiplicity() {
+        1 => read_vectors(acc, buffers, what, dims, allowed, |a: [f32; 1]| a).map(flat),
+        2 => read_vectors(acc, buffers, what, dims, allowed, |a: [f32; 2]| a).map(flat),
+        3 => read_vectors(acc, buffers, what, dims, allowed, |a: [f32; 3]| a).map(flat),
+        4 => read_vectors(acc, buffers, what, dims, allowed, |a: [f32; 4]| a).map(flat),
+        _ => {
+            check_attribute(acc, what, dims, allowed)?;
+            Err(format!("accessor {} ({what}): {dims:?} is not a vertex attribute's type", acc.index()))
+        }
+    }
 }
 
 /// Reads an index accessor (scalar u8/u16/u32), checking every index against `vertex_count`.
 pub(super) fn read_indices(acc: &Accessor<'_>, buffers: &[Vec<u8>], vertex_count: usize) -> Result<Vec<u32>, String> {
+    check_index_accessor(acc)?;
+    let indices = match acc.data_type() {
+        DataType::U8 => read_elements(acc, buffers, "indices", |b: &[u8]| b[0] as u32)?,
+        DataType::U16 => read_elements(acc, buffers, "indices", |b: &[u8]| u16::from_le_bytes([b[0], b[1]]) as u32)?,
+        _ => read_elements(acc, buffers, "indices", |b: &[u8]| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))?,
+    };
+    check_index_range(acc, &indices, std::slice::from_ref, vertex_count)?;
+    Ok(indices)
+}
+
+/// Reads the index accessor of a triangle list as triangles (a tail of 1 or 2 indices is not
+/// read), checking every index against `vertex_count`: what [`read_indices`] and grouping by
+/// three give, without the flat copy, when the indices are packed in a bufferView and not
+/// sparse. `None` for other accessors (read them with [`read_indices`]).
+pub(super) fn read_triangle_list(
+    acc: &Accessor<'_>,
+    buffers: &[Vec<u8>],
+    vertex_count: usize,
+) -> Option<Result<Vec<[u32; 3]>, String>> {
+    let view = acc.view()?;
+    let cs = component_size(acc.data_type());
+    if acc.sparse().is_some() || view.stride().is_some_and(|s| s != cs) || check_index_accessor(acc).is_err() {
+        return None;
+    }
+    let bytes = view_bytes(&view, buffers).ok()?;
+    let (count, offset) = (acc.count(), acc.offset());
+    if !fits(count, cs, offset, cs, bytes.len()) {
+        return None;
+    }
+    let data = &bytes[offset..offset + count * cs];
+    fn triangles<const S: usize>(data: &[u8], read: impl Fn(&[u8]) -> u32 + Sync) -> Vec<[u32; 3]> {
+        let t = |b: &[u8]| [read(&b[..S]), read(&b[S..2 * S]), read(&b[2 * S..])];
+        if data.len() / (3 * S) > PAR_CHUNK {
+            data.par_chunks_exact(3 * S).with_min_len(PAR_CHUNK).map(t).collect()
+        } else {
+            data.chunks_exact(3 * S).map(t).collect()
+        }
+    }
+    let tris = match cs {
+        1 => triangles::<1>(data, |b| b[0] as u32),
+        2 => triangles::<2>(data, |b| u16::from_le_bytes([b[0], b[1]]) as u32),
+        _ => triangles::<4>(data, |b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])),
+    };
+    // The tail (not read) is checked as `read_indices` checks it.
+    let tail: Vec<u32> = data[tris.len() * 3 * cs..].chunks_exact(cs).map(read_uint).collect();
+    let checked = check_index_range(acc, &tris, |t| t.as_slice(), vertex_count).and_then(|()| {
+        check_index_range(acc, &tail, std::slice::from_ref, vertex_count)
+            .map_err(|_| tail_error(acc, &tail, tris.len() * 3, vertex_count))
+    });
+    Some(checked.map(|()| tris))
+}
+
+/// The error for the first of `indices` that is not below `vertex_count`, if any (searched in
+/// parallel, the first in order reported).
+fn check_index_range<T: Sync>(
+    acc: &Accessor<'_>,
+    indices: &[T],
+    flat: impl Fn(&T) -> &[u32] + Sync,
+    vertex_count: usize,
+) -> Result<(), String> {
+    let bad = |t: &T| flat(t).iter().any(|&v| v as usize >= vertex_count);
+    let first = if indices.len() > PAR_CHUNK {
+        indices.par_iter().with_min_len(PAR_CHUNK).position_first(bad)
+    } else {
+        indices.iter().position(bad)
+    };
+    let Some(e) = first else { return Ok(()) };
+    let per = flat(&indices[e]).len();
+    let (j, v) = flat(&indices[e])
+        .iter()
+        .enumerate()
+        .find(|(_, &v)| v as usize >= vertex_count)
+        .map_or((0, 0), |(j, &v)| (j, v));
+    Err(format!(
+        "index accessor {}: index {} is {v}, but the primitive has {vertex_count} vertices",
+        acc.index(),
+        e * per + j
+    ))
+}
+
+/// The error for an index of a triangle list's tail (which starts at index `first`).
+fn tail_error(acc: &Accessor<'_>, tail: &[u32], first: usize, vertex_count: usize) -> String {
+    let (j, v) = tail.iter().enumerate().find(|(_, &v)| v as usize >= vertex_count).map_or((0, 0), |(j, &v)| (j, v));
+    format!("index accessor {}: index {} is {v}, but the primitive has {vertex_count} vertices", acc.index(), first + j)
+}
+
+/// Checks that `acc` is a scalar of u8, u16 or u32, not normalized (glTF 2.0 §3.7.2.1).
+fn check_index_accessor(acc: &Accessor<'_>) -> Result<(), String> {
     let i = acc.index();
     if acc.dimensions() != Dimensions::Scalar {
         return Err(format!("index accessor {i} is {:?}, expected Scalar", acc.dimensions()));
@@ -204,11 +340,7 @@ pub(super) fn read_indices(acc: &Accessor<'_>, buffers: &[Vec<u8>], vertex_count
             type_name(acc.data_type())
         ));
     }
-    let indices = read_with(acc, buffers, "indices", 0u32, &read_uint)?;
-    if let Some((k, &bad)) = indices.iter().enumerate().find(|(_, &v)| v as usize >= vertex_count) {
-        return Err(format!("index accessor {i}: index {k} is {bad}, but the primitive has {vertex_count} vertices"));
-    }
-    Ok(indices)
+    Ok(())
 }
 
 /// Reads a `COLOR_n` accessor as linear RGBA: VEC3 (alpha 1) or VEC4 of float or normalized
@@ -226,10 +358,12 @@ pub(super) fn read_colors(acc: &Accessor<'_>, buffers: &[Vec<u8>]) -> Result<Vec
             type_name(acc.data_type())
         ));
     }
-    let v = read_floats(acc, buffers, what, dims, &[DataType::F32, DataType::U8, DataType::U16])?;
-    let n = dims.multiplicity();
+    let allowed = &[DataType::F32, DataType::U8, DataType::U16];
     let fix = |c: f32| if c.is_finite() { c } else { 1.0 };
-    Ok(v.chunks_exact(n)
-        .map(|c| glam::Vec4::new(fix(c[0]), fix(c[1]), fix(c[2]), if n == 4 { fix(c[3]) } else { 1.0 }))
-        .collect())
+    match dims {
+        Dimensions::Vec3 => read_vectors(acc, buffers, what, dims, allowed, |c: [f32; 3]| {
+            glam::Vec4::new(fix(c[0]), fix(c[1]), fix(c[2]), 1.0)
+        }),
+        _ => read_vectors(acc, buffers, what, dims, allowed, |c: [f32; 4]| glam::Vec4::from_array(c.map(fix))),
+    }
 }
