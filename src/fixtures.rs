@@ -92,7 +92,7 @@ impl TestMesh {
 
     /// The flat primitive list of the mesh (no spheres).
     pub fn geometry(&self) -> Geometry {
-        Geometry { triangles: self.triangles(), spheres: Vec::new(), filter: None }
+        Geometry { triangles: self.triangles().into(), spheres: Vec::new(), filter: None }
     }
 }
 
@@ -196,7 +196,7 @@ pub fn hard_rays(rng: &mut Rng, g: &Geometry, count: usize) -> Vec<Ray> {
     let (lo, hi) = (b.min, b.max);
     let ext = (hi - lo).max(Vec3A::splat(1e-6));
     let centre = b.center();
-    let verts: Vec<Vec3A> = g.triangles.iter().flatten().copied().filter(|p| p.is_finite()).collect();
+    let verts: Vec<Vec3A> = g.triangles.iter().flatten().filter(|p| p.is_finite()).collect();
     let axis_dirs = [
         Vec3A::X,
         -Vec3A::X,
@@ -216,7 +216,7 @@ pub fn hard_rays(rng: &mut Rng, g: &Geometry, count: usize) -> Vec<Ray> {
             0 => Ray::new(o, rng.direction()),
             1 if !verts.is_empty() => Ray::new(o, verts[rng.below(verts.len())] - o),
             2 if !g.triangles.is_empty() => {
-                let t = g.triangles[rng.below(g.triangles.len())];
+                let t = g.triangles.at(rng.below(g.triangles.len()));
                 let k = rng.below(3);
                 let s = if rng.coin() { 0.5 } else { rng.f32() };
                 let p = t[k] + (t[(k + 1) % 3] - t[k]) * s;
@@ -265,7 +265,7 @@ pub fn ray_packets(rng: &mut Rng, g: &Geometry, packet: usize) -> Vec<Ray> {
     let mut rays = Vec::with_capacity(4 * packet);
     for k in 0..4 {
         let o = b.center() + rng.point_in(Vec3A::splat(-1.5), Vec3A::splat(1.5)) * ext;
-        let target = if g.triangles.is_empty() { b.center() } else { g.triangles[rng.below(g.triangles.len())][0] };
+        let target = if g.triangles.is_empty() { b.center() } else { g.triangles.at(rng.below(g.triangles.len()))[0] };
         for _ in 0..packet {
             let d = match k {
                 0 | 1 => (target + rng.direction() * ext * 0.05 * (k + 1) as f32 - o).normalize_or_zero(),
@@ -376,9 +376,9 @@ mod tests {
 
     #[test]
     fn generators_are_seeded() {
-        let g = Geometry { triangles: triangle_soup(&mut Rng::new(3), 50, 0.01, 0.1), spheres: vec![], filter: None };
+        let g = Geometry { triangles: triangle_soup(&mut Rng::new(3), 50, 0.01, 0.1).into(), spheres: vec![], filter: None };
         let again =
-            Geometry { triangles: triangle_soup(&mut Rng::new(3), 50, 0.01, 0.1), spheres: vec![], filter: None };
+            Geometry { triangles: triangle_soup(&mut Rng::new(3), 50, 0.01, 0.1).into(), spheres: vec![], filter: None };
         assert_eq!(g.triangles, again.triangles);
         let rays = hard_rays(&mut Rng::new(4), &g, 200);
         assert_eq!(rays.len(), 200);

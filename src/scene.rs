@@ -435,10 +435,13 @@ impl Scene {
         let mut counts = self.counts();
         let mut geometry = Geometry::default();
         let mut mesh_first_triangle = Vec::with_capacity(self.meshes.len());
+        let (vertices, triangles) =
+            self.meshes.iter().fold((0, 0), |(v, t), m| (v + m.positions.len(), t + m.triangle_count()));
+        geometry.triangles.reserve(vertices, triangles);
         for m in &mut self.meshes {
             m.bake_transform();
             mesh_first_triangle.push(geometry.triangles.len() as u32);
-            geometry.triangles.extend((0..m.triangle_count()).map(|i| m.world_triangle(i)));
+            geometry.triangles.extend_mesh(m);
         }
         geometry.spheres = self.spheres.clone();
         let area_lights = if self.no_area_lights { None } else { AreaLights::gather(&self.meshes, &self.materials) };
@@ -498,7 +501,7 @@ impl Scene {
                 let mut first = Vec::with_capacity(p.meshes.len());
                 for m in &p.meshes {
                     first.push(g.triangles.len() as u32);
-                    g.triangles.extend((0..m.triangle_count()).map(|i| m.world_triangle(i)));
+                    g.triangles.extend_mesh(m);
                 }
                 if features.masked || features.single_sided {
                     let n = g.triangles.len();
@@ -622,11 +625,11 @@ impl PreparedScene {
     /// through its transform); `None` for a sphere.
     pub fn triangle_vertices(&self, prim: u32) -> Option<[Vec3A; 3]> {
         if prim < self.geometry.triangles.len() as u32 {
-            return Some(self.geometry.triangles[prim as usize]);
+            return Some(self.geometry.triangles.at(prim as usize));
         }
         let (set, _) = self.instances.as_ref().filter(|_| prim >= self.instance_base)?;
         let inst = &set.instances[set.instance_of(prim)];
-        let [a, b, c] = set.prototypes[inst.prototype as usize].triangles[(prim - inst.first_prim) as usize];
+        let [a, b, c] = set.prototypes[inst.prototype as usize].triangles.at((prim - inst.first_prim) as usize);
         let w = |p: Vec3A| inst.object_to_world.transform_point3a(p);
         Some([w(a), w(b), w(c)])
     }
@@ -661,7 +664,7 @@ impl PreparedScene {
         if hit.prim < n_tri {
             let (mi, ti) = self.triangle_source(hit.prim);
             let mesh = &self.scene.meshes[mi];
-            let tri = self.geometry.triangles[hit.prim as usize];
+            let tri = self.geometry.triangles.at(hit.prim as usize);
             return self.triangle_intersection(ray, hit, mesh, ti, tri, Flat);
         }
         if hit.prim >= self.instance_base {

@@ -37,7 +37,7 @@ fn interior_rays(rng: &mut Rng, g: &Geometry, n: usize) -> Vec<Ray> {
             if i % 2 == 0 {
                 Ray::new(o, rng.direction())
             } else {
-                let t = g.triangles[rng.below(g.triangles.len())];
+                let t = g.triangles.at(rng.below(g.triangles.len()));
                 Ray::new(o, t[i % 3] - o)
             }
         })
@@ -167,7 +167,7 @@ fn only_the_watertight_test_never_leaks() {
             }
             random += 1;
             let h = h.expect("the watertight test hits every ray");
-            let c = clearance(r, &g.triangles[h.prim as usize]);
+            let c = clearance(r, &g.triangles.at(h.prim as usize));
             assert!(
                 c <= width(r, m),
                 "{}: {r} escaped {:.2e} inside triangle {} (W {:.2e})",
@@ -211,13 +211,13 @@ struct Disagreement {
 /// distances within 2W/|n̂·d̂| of each other.
 fn explained(r: &Ray, g: &Geometry, m: f64, a: Option<Hit>, b: Option<Hit>) -> bool {
     let w = width(r, m);
-    let near = |h: Option<Hit>| h.is_some_and(|h| clearance(r, &g.triangles[h.prim as usize]) <= w);
+    let near = |h: Option<Hit>| h.is_some_and(|h| clearance(r, &g.triangles.at(h.prim as usize)) <= w);
     if near(a) || near(b) {
         return true;
     }
     match (a, b) {
         (Some(x), Some(y)) if x.prim == y.prim => {
-            let [p, q, s] = g.triangles[x.prim as usize].map(|v| v.as_dvec3());
+            let [p, q, s] = g.triangles.at(x.prim as usize).map(|v| v.as_dvec3());
             let cos = (q - p).cross(s - p).normalize().dot(r.dir.as_dvec3().normalize()).abs();
             (x.t as f64 - y.t as f64).abs() * cos <= 2.0 * w
         }
@@ -233,7 +233,7 @@ fn compare<A: RayAccelerator, B: RayAccelerator>(a: &A, b: &B, g: &Geometry, ray
         match (x, y) {
             (Some(p), Some(q)) if p.prim != q.prim => d.prim += 1,
             (Some(p), Some(q)) => {
-                let [v0, v1, v2] = g.triangles[p.prim as usize].map(|v| v.as_dvec3());
+                let [v0, v1, v2] = g.triangles.at(p.prim as usize).map(|v| v.as_dvec3());
                 let cos = (v1 - v0).cross(v2 - v0).normalize().dot(r.dir.as_dvec3().normalize()).abs();
                 if (p.t as f64 - q.t as f64).abs() * cos <= 2.0 * width(r, m) {
                     continue;
@@ -244,7 +244,7 @@ fn compare<A: RayAccelerator, B: RayAccelerator>(a: &A, b: &B, g: &Geometry, ray
             _ => d.hit_miss += 1,
         }
         let c =
-            [x, y].iter().flatten().map(|h| clearance(r, &g.triangles[h.prim as usize])).fold(f64::INFINITY, f64::min);
+            [x, y].iter().flatten().map(|h| clearance(r, &g.triangles.at(h.prim as usize))).fold(f64::INFINITY, f64::min);
         d.worst = d.worst.max(c / width(r, m));
         if !explained(r, g, m, x, y) && d.unexplained.len() < 4 {
             d.unexplained.push(format!("{r}: {x:?} vs {y:?}"));

@@ -38,7 +38,7 @@ fn make_geometry(rng: &mut Rng, kind: u8, n: usize, spheres: usize, scale: f32, 
         .into_iter()
         .map(|s| Sphere::new(s.center * scale + offset, s.radius * scale, 0))
         .collect();
-    Geometry { triangles: tris, spheres, filter: None }
+    Geometry { triangles: tris.into(), spheres, filter: None }
 }
 
 /// Alpha masks and single-sided triangles on `g` (`fixtures::random_hit_filter`), and half the
@@ -233,7 +233,7 @@ fn bvh_returns_the_lists_hits_on_a_larger_mesh() {
     let mut rng = Rng::new(7);
     let mut g = make_geometry(&mut rng, 1, 4000, 0, 1.0, Vec3A::ZERO);
     let soup = make_geometry(&mut rng, 0, 2000, 6, 1.0, Vec3A::ZERO);
-    g.triangles.extend(soup.triangles);
+    g.triangles.extend(soup.triangles.iter());
     g.spheres = soup.spheres;
     let rays = make_rays(&mut rng, &g, 1500);
     check_every_intersector(&g, &rays).unwrap();
@@ -256,7 +256,8 @@ fn obvhs_gotchas_are_mended() {
         triangles: vec![
             [Vec3A::new(0.0, 0.0, 0.0), Vec3A::new(1.0, 0.0, 0.0), Vec3A::new(0.5, 0.0, 1.0)],
             [Vec3A::new(0.0, 0.0, 0.0), Vec3A::new(0.5, 0.0, -1.0), Vec3A::new(1.0, 0.0, 0.0)],
-        ],
+        ]
+        .into(),
         spheres: vec![],
         filter: None,
     };
@@ -296,7 +297,7 @@ fn empty_and_single_primitive_scenes() {
         let bvh = BvhAccelerator::<Watertight>::build(&empty, opt).unwrap();
         assert!(bvh.closest_hit(&r).is_none() && !bvh.occluded(&r));
         let one =
-            Geometry { triangles: vec![], spheres: vec![Sphere::new(Vec3::new(3.0, 0.0, 0.0), 1.0, 0)], filter: None };
+            Geometry { triangles: Default::default(), spheres: vec![Sphere::new(Vec3::new(3.0, 0.0, 0.0), 1.0, 0)], filter: None };
         let bvh = BvhAccelerator::<Watertight>::build(&one, opt).unwrap();
         let h = bvh.closest_hit(&r).unwrap();
         assert_eq!((h.t, h.prim), (2.0, 0), "{opt}");
@@ -305,7 +306,7 @@ fn empty_and_single_primitive_scenes() {
         let (wide, _) = build_wide::<Watertight>(&empty, quality, LeafCluster::Off, isa).unwrap();
         assert!(wide.closest_hit(&r).is_none() && !wide.occluded(&r));
         let one =
-            Geometry { triangles: vec![], spheres: vec![Sphere::new(Vec3::new(3.0, 0.0, 0.0), 1.0, 0)], filter: None };
+            Geometry { triangles: Default::default(), spheres: vec![Sphere::new(Vec3::new(3.0, 0.0, 0.0), 1.0, 0)], filter: None };
         let (wide, _) = build_wide::<Watertight>(&one, quality, LeafCluster::Off, isa).unwrap();
         let h = wide.closest_hit(&r).unwrap();
         assert_eq!((h.t, h.prim), (2.0, 0), "wide {isa:?}");
@@ -316,7 +317,7 @@ fn empty_and_single_primitive_scenes() {
 fn auto_picks_the_list_for_tiny_scenes_and_the_wide_bvh_for_large_ones() {
     let mut rng = Rng::new(3);
     let tiny = Geometry {
-        triangles: vec![[Vec3A::ZERO, Vec3A::X, Vec3A::Y]],
+        triangles: vec![[Vec3A::ZERO, Vec3A::X, Vec3A::Y]].into(),
         spheres: vec![Sphere::new(Vec3::new(3.0, 0.0, 0.0), 1.0, 0)],
         filter: None,
     };
@@ -390,7 +391,7 @@ fn a_cut_out_texel_is_a_miss_and_a_back_face_is_culled_in_every_accelerator() {
         filter.mask(prim as u32, s, t.map(|p| glam::Vec2::new(p.x, p.y)), [1.0; 3]);
         filter.single_sided(prim as u32);
     }
-    let g = Geometry { triangles, spheres: vec![], filter: Some(std::sync::Arc::new(filter)) };
+    let g = Geometry { triangles: triangles.into(), spheres: vec![], filter: Some(std::sync::Arc::new(filter)) };
     let down = |x: f32| Ray::new(Vec3A::new(x, 0.5, 1.0), -Vec3A::Z);
     let up = |x: f32| Ray::new(Vec3A::new(x, 0.5, -0.5), Vec3A::Z);
     for kind in [AccelKind::List, AccelKind::Bvh, AccelKind::BvhObvhs, AccelKind::BvhWide] {

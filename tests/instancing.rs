@@ -65,7 +65,7 @@ fn make_case(rng: &mut Rng, kind: u8, n: usize, prototypes: usize, instances: us
         filter: None,
     };
     if rng.below(4) == 0 && !world.triangles.is_empty() {
-        let t = world.triangles[0];
+        let t = world.triangles.at(0);
         world.triangles.push([t[0], t[0], t[1]]);
     }
     let mut set = InstanceSet::default();
@@ -75,7 +75,7 @@ fn make_case(rng: &mut Rng, kind: u8, n: usize, prototypes: usize, instances: us
             let t = tris[0];
             tris.push([Vec3A::NAN, t[1], t[2]]);
         }
-        set.prototypes.push(Geometry { triangles: tris, spheres: vec![], filter: None });
+        set.prototypes.push(Geometry { triangles: tris.into(), spheres: vec![], filter: None });
     }
     for _ in 0..instances {
         let p = rng.below(prototypes) as u32;
@@ -233,14 +233,14 @@ fn instanced_hits_equal_the_flattened_hits_up_to_rounding() {
             let (a, f) = (inst.closest_hit(r), flat.closest_hit(r));
             let tol = |prim: u32| {
                 let cos = match case.flat.triangles.get(prim as usize) {
-                    Some([p0, p1, p2]) => (*p1 - *p0).cross(*p2 - *p0).normalize().dot(r.dir.normalize()).abs(),
+                    Some([p0, p1, p2]) => (p1 - p0).cross(p2 - p0).normalize().dot(r.dir.normalize()).abs(),
                     None => 1.0,
                 };
                 (cos >= 0.05).then(|| 2f32.powi(-16) * kappa * (r.origin.abs().max_element() + magnitude) / cos)
             };
             let reach = 2f32.powi(-12) * kappa * (r.origin.abs().max_element() + magnitude);
             let near_edge = |prim: u32, h: &Hit| {
-                let Some(&[p0, p1, p2]) = case.flat.triangles.get(prim as usize) else { return false };
+                let Some([p0, p1, p2]) = case.flat.triangles.get(prim as usize) else { return false };
                 let p = p0 * (1.0 - h.u - h.v) + p1 * h.u + p2 * h.v;
                 let to_line = |a: Vec3A, b: Vec3A| (p - a).cross(b - a).length() / (b - a).length();
                 to_line(p0, p1).min(to_line(p1, p2)).min(to_line(p2, p0)) <= reach

@@ -30,7 +30,7 @@ pub fn criterion(samples: usize, warm_up: Duration, measurement: Duration) -> Cr
 /// The benchmarks' 1 M-triangle knot, `fixtures::torus_knot(2000, 250)` (the knot1m.obj of
 /// BENCHMARKS.md).
 pub fn knot() -> Geometry {
-    Geometry { triangles: prtracer::fixtures::torus_knot(2000, 250), spheres: Vec::new(), filter: None }
+    Geometry { triangles: prtracer::fixtures::torus_knot(2000, 250).into(), spheres: Vec::new(), filter: None }
 }
 
 /// The embree_ref `--auto-camera` framing (the scene's framing camera).

@@ -25,7 +25,7 @@ impl<I: TriangleIntersector> ListAccelerator<I> {
     /// are left out; they keep their indices).
     pub fn build(geometry: &Geometry) -> Self {
         let triangle_ids: Vec<u32> = geometry.hittable_triangles().collect();
-        let triangles = triangle_ids.iter().map(|&i| I::prepare_triangle(&geometry.triangles[i as usize])).collect();
+        let triangles = triangle_ids.iter().map(|&i| I::prepare_triangle(&geometry.triangles.at(i as usize))).collect();
         let (sphere_ids, spheres) = geometry
             .spheres
             .iter()

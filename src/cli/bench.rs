@@ -170,9 +170,9 @@ fn resident_bytes() -> Option<usize> {
 /// object-space triangles and instance records.
 fn primitive_bytes(p: &PreparedScene) -> usize {
     use std::mem::size_of_val;
-    let mut b = size_of_val(&p.geometry.triangles[..]) + size_of_val(&p.geometry.spheres[..]);
+    let mut b = p.geometry.triangles.bytes() + size_of_val(&p.geometry.spheres[..]);
     if let Some((set, _)) = &p.instances {
-        b += set.prototypes.iter().map(|g| size_of_val(&g.triangles[..])).sum::<usize>();
+        b += set.prototypes.iter().map(|g| g.triangles.bytes()).sum::<usize>();
         b += size_of_val(&set.instances[..]);
     }
     b

@@ -156,7 +156,7 @@ impl InstanceSet {
         let g = &self.prototypes[prototype as usize];
         let mut bounds = Bounds::EMPTY;
         for t in g.hittable_triangles() {
-            g.triangles[t as usize].iter().for_each(|&p| bounds.grow(transform.transform_point3a(p)));
+            g.triangles.at(t as usize).iter().for_each(|&p| bounds.grow(transform.transform_point3a(p)));
         }
         self.instances.push(PlacedInstance {
             prototype,

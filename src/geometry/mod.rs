@@ -6,12 +6,14 @@ mod instance;
 mod mesh;
 mod sphere;
 mod tangents;
+mod triangles;
 
 pub use filter::{AlphaSource, HitFilter};
 pub use instance::{condition_number, mesh_bytes, Instance, InstanceSet, PlacedInstance, Prototype};
 pub use mesh::{Mesh, MeshStats};
 pub use sphere::Sphere;
 pub use tangents::{tangent_frame, TangentReport};
+pub use triangles::Triangles;
 
 use glam::Vec3A;
 
@@ -100,8 +102,8 @@ pub fn triangle_defect(v: &[Vec3A; 3]) -> Option<TriangleDefect> {
 /// primitive `i`, sphere `j` is primitive `triangles.len() + j`.
 #[derive(Clone, Debug, Default)]
 pub struct Geometry {
-    /// World-space triangle vertices.
-    pub triangles: Vec<[Vec3A; 3]>,
+    /// World-space triangles.
+    pub triangles: Triangles,
     /// World-space spheres.
     pub spheres: Vec<Sphere>,
     /// The checks every accelerator applies to triangle hits (alpha masks, single-sided
@@ -135,15 +137,15 @@ impl Geometry {
         use rayon::prelude::*;
         (0..self.triangles.len() as u32)
             .into_par_iter()
-            .filter(|&i| triangle_defect(&self.triangles[i as usize]).is_none())
+            .filter(|&i| triangle_defect(&self.triangles.at(i as usize)).is_none())
             .collect()
     }
 
     /// Bounds of everything.
     pub fn bounds(&self) -> Bounds {
         let mut b = Bounds::EMPTY;
-        for t in &self.triangles {
-            if triangle_defect(t) != Some(TriangleDefect::NonFinite) {
+        for t in self.triangles.iter() {
+            if triangle_defect(&t) != Some(TriangleDefect::NonFinite) {
                 t.iter().for_each(|&p| b.grow(p));
             }
         }
@@ -174,11 +176,11 @@ mod tests {
     #[test]
     fn hittable_skips_defects_but_keeps_indices() {
         let g = Geometry {
-            triangles: vec![
+            triangles: Triangles::from(vec![
                 [Vec3A::ZERO, Vec3A::ZERO, Vec3A::ZERO],
                 [Vec3A::ZERO, Vec3A::X, Vec3A::Y],
                 [Vec3A::NAN, Vec3A::X, Vec3A::Y],
-            ],
+            ]),
             spheres: vec![],
             filter: None,
         };

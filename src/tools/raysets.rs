@@ -62,7 +62,7 @@ pub fn shadow_rays(geometry: &Geometry, accel: &impl RayAccelerator, primary: &[
     let n_tri = geometry.triangles.len() as u32;
     shadow_rays_by(accel, primary, light, |h, p| {
         if h.prim < n_tri {
-            let [a, b, c] = geometry.triangles[h.prim as usize];
+            let [a, b, c] = geometry.triangles.at(h.prim as usize);
             (b - a).cross(c - a)
         } else {
             p - geometry.spheres[(h.prim - n_tri) as usize].center

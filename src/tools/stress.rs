@@ -156,7 +156,7 @@ fn watertight_cell<I: TriangleIntersector>(mesh: &TestMesh, accel_kind: AccelKin
     let geometry = mesh.geometry();
     let accel =
         Accelerator::build(&geometry, &AccelConfig { kind: accel_kind, intersector: I::KIND, ..Default::default() });
-    let tris = prepare::<I>(&geometry.triangles);
+    let tris = prepare::<I>(&geometry.triangles.iter().collect::<Vec<_>>());
     // Adjacency: shared edges and vertex fans.
     let mut edges: HashMap<(u32, u32), Vec<u32>> = HashMap::new();
     let mut fans: Vec<Vec<u32>> = vec![Vec::new(); mesh.positions.len()];
@@ -540,7 +540,7 @@ fn reintersect_cell<I: TriangleIntersector>(offset: Offset, cfg: &StressConfig) 
 fn edge_case_cells<I: TriangleIntersector>(accel_kind: AccelKind, cfg: &StressConfig) -> Vec<StressRow> {
     let build = |tris: Vec<[Vec3A; 3]>, spheres: Vec<Sphere>| {
         Accelerator::build(
-            &Geometry { triangles: tris, spheres, filter: None },
+            &Geometry { triangles: tris.into(), spheres, filter: None },
             &AccelConfig { kind: accel_kind, intersector: I::KIND, ..Default::default() },
         )
     };

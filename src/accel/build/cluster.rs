@@ -52,6 +52,8 @@ impl LeafClusters {
         debug_assert_eq!(morton.keys.len(), aabbs.len());
         let spans = split(&morton.keys, morton.index_bits, 0, size);
         let order: Vec<u32> = morton.keys.par_iter().map(|&k| morton.index(k)).collect();
+        // The keys are done with: freed before the boxes are gathered (the build's peak memory).
+        drop(morton);
         let sorted: Vec<Aabb> = order.par_iter().map(|&i| aabbs[i as usize]).collect();
         let boxes = spans
             .par_iter()
@@ -114,6 +116,8 @@ impl LeafClusters {
                 (nodes, roots)
             })
             .collect();
+        // The boxes are done with: freed before the node array is copied (the build's peak).
+        drop(sorted);
         // Run r's local node j goes to base[r] + j.
         let mut base = Vec::with_capacity(runs.len() + 1);
         base.push(bvh2.nodes.len());

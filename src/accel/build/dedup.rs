@@ -61,14 +61,14 @@ pub(crate) fn distinct_hittable_triangles(geometry: &Geometry) -> DistinctTriang
     use rayon::prelude::*;
     let hittable = geometry.hittable_triangles_par();
     let mut aabbs: Vec<Aabb> =
-        hittable.par_iter().map(|&i| aabb_of_triangle(&geometry.triangles[i as usize])).collect();
+        hittable.par_iter().map(|&i| aabb_of_triangle(&geometry.triangles.at(i as usize))).collect();
     // Equal triangles have equal boxes: one grouping by box finds both the duplicates (within a
     // box group) and the identical boxes PLOC needs separated (see `separate_identical_boxes`).
     // Found from the Morton order the leaf clusters are cut from (room for the spheres' indices).
     let mut morton = MortonKeys::new(&aabbs, aabbs.len() + geometry.spheres.len());
     let box_groups = morton.equal_box_groups(&aabbs);
     let tri_key = |k: u32| -> [u32; 9] {
-        let t = &geometry.triangles[hittable[k as usize] as usize];
+        let t = geometry.triangles.at(hittable[k as usize] as usize);
         std::array::from_fn(|j| t[j / 3][j % 3].to_bits())
     };
     let mut keep = vec![true; hittable.len()];

@@ -89,7 +89,7 @@ pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: LeafCl
         let tris: Vec<Triangle> = tri_ids
             .iter()
             .map(|&i| {
-                let [v0, v1, v2] = geometry.triangles[i as usize];
+                let [v0, v1, v2] = geometry.triangles.at(i as usize);
                 Triangle { v0, v1, v2 }
             })
             .collect();
@@ -129,6 +129,9 @@ pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: LeafCl
         let clock = Instant::now();
         morton.insert(&aabbs[n_tri..], n_tri as u32);
         let clusters = LeafClusters::new(&aabbs, morton, leaf_cluster);
+        // The clusters hold the boxes in Morton order: the originals (and the identity order) are
+        // freed before PLOC, as the build's peak memory comes after.
+        drop((aabbs, indices));
         let m = clusters.boxes.len();
         let groups = duplicate_groups(m, |c| box_key(&clusters.boxes[c]));
         stages.clusters = clock.elapsed();

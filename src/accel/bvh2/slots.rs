@@ -39,7 +39,7 @@ impl<I: TriangleIntersector> PrimitiveSlots<I> {
                 let k = k as usize;
                 if k < n_tri {
                     let prim = tri_ids[k];
-                    PrimSlot { tri: I::prepare_triangle(&geometry.triangles[prim as usize]), prim }
+                    PrimSlot { tri: I::prepare_triangle(&geometry.triangles.at(prim as usize)), prim }
                 } else {
                     PrimSlot { tri: placeholder, prim: sphere_ids[k - n_tri] }
                 }

@@ -69,17 +69,24 @@ impl<I: TriangleIntersector> WideBvh<I> {
         isa: WideIsa,
     ) -> Result<Self, AccelBuildError> {
         let isa = isa.or_scalar();
-        let b = tree;
+        let mut b = tree;
         let mut stages = b.stages;
         let clock = std::time::Instant::now();
+        // The BVH2 is freed as soon as it is collapsed: before the wide nodes and the leaf blocks
+        // are laid out (the build's peak memory is the largest sum of what is alive at once).
+        let bvh2 = std::mem::take(&mut b.bvh2);
         let (tree, depth, nodes, leaf_count, sah, leaf_prims, blocks) = match isa.width() {
             4 => {
-                let c = collapse::<4>(&b.bvh2.nodes, &b.bvh2.primitive_indices)?;
+                let c = collapse::<4>(&bvh2.nodes, &bvh2.primitive_indices);
+                drop(bvh2);
+                let c = c?;
                 let (len, leaves, sah) = (c.nodes.len(), c.leaf_count(), c.sah());
                 (Tree::W4(HugePageArray::from_slice(&c.nodes)), c.depth, len, leaves, sah, c.leaf_prims, c.blocks)
             }
             _ => {
-                let c = collapse::<8>(&b.bvh2.nodes, &b.bvh2.primitive_indices)?;
+                let c = collapse::<8>(&bvh2.nodes, &bvh2.primitive_indices);
+                drop(bvh2);
+                let c = c?;
                 let (len, leaves, sah) = (c.nodes.len(), c.leaf_count(), c.sah());
                 (Tree::W8(HugePageArray::from_slice(&c.nodes)), c.depth, len, leaves, sah, c.leaf_prims, c.blocks)
             }

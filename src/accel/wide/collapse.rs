@@ -345,7 +345,7 @@ mod tests {
         let mut rng = Rng::new(7);
         for case in 0..40 {
             let n = 9 + case % 23;
-            let g = Geometry { triangles: triangle_soup(&mut rng, n, 0.01, 0.3), spheres: vec![], filter: None };
+            let g = Geometry { triangles: triangle_soup(&mut rng, n, 0.01, 0.3).into(), spheres: vec![], filter: None };
             let b = build_bvh2(&g, BvhQuality::Medium, LeafCluster::Off);
             let nodes = &b.bvh2.nodes;
             let count = |k: usize| -> u32 {
@@ -441,7 +441,7 @@ mod tests {
     #[test]
     fn collapse_keeps_every_primitive_once() {
         let g =
-            Geometry { triangles: triangle_soup(&mut Rng::new(1), 3000, 0.005, 0.03), spheres: vec![], filter: None };
+            Geometry { triangles: triangle_soup(&mut Rng::new(1), 3000, 0.005, 0.03).into(), spheres: vec![], filter: None };
         let b = build_bvh2(&g, BvhQuality::Medium, LeafCluster::Off);
         fn check<const W: usize>(b: &Bvh2Build) {
             let c = collapse::<W>(&b.bvh2.nodes, &b.bvh2.primitive_indices).unwrap();

@@ -64,7 +64,7 @@ impl<I: TriangleIntersector> LeafBlocks<I> {
                     let k = k as usize;
                     if k < n_tri {
                         prim[lane] = tri_ids[k];
-                        tris[lane] = geometry.triangles[tri_ids[k] as usize];
+                        tris[lane] = geometry.triangles.at(tri_ids[k] as usize);
                     } else {
                         prim[lane] = sphere_ids[k - n_tri];
                     }

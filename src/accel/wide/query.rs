@@ -501,7 +501,7 @@ mod tests {
                 }
             }
         }
-        (Geometry { triangles, spheres: Vec::new(), filter: None }, rays)
+        (Geometry { triangles: triangles.into(), spheres: Vec::new(), filter: None }, rays)
     }
 
     fn shadow_cache_answers_equal_the_list<I: TriangleIntersector>() {

@@ -78,7 +78,7 @@ pub(super) fn parse(
     accept_triangles: impl FnOnce(u64) -> bool,
 ) -> Option<Parsed> {
     let pieces = split_at_lines(bytes, chunks.max(1));
-    let parsed: Vec<Chunk> = pieces.par_iter().map(|p| parse_chunk(p)).collect::<Option<Vec<_>>>()?;
+    let mut parsed: Vec<Chunk> = pieces.par_iter().map(|p| parse_chunk(p)).collect::<Option<Vec<_>>>()?;
 
     // Vertex colours on every `v` or on none: tobj indexes them by vertex, so a mix misaligns.
     let coloured: usize = parsed.iter().map(|c| c.coloured).sum();
@@ -103,39 +103,37 @@ pub(super) fn parse(
         totals[1] += c.texcoords.len() / 2;
         totals[2] += c.normals.len() / 3;
     }
-    let resolved: Vec<Vec<[usize; 3]>> = parsed
-        .par_iter()
-        .zip(&before)
-        .map(|(c, base)| {
-            c.corners
-                .iter()
-                .map(|k| {
-                    std::array::from_fn(|a| match k[a] {
-                        i64::MIN => MISSING,
-                        i if i >= RELATIVE / 2 => (base[a] as i64 + (i - RELATIVE)) as usize,
-                        i => i as usize,
-                    })
-                })
-                .collect()
-        })
-        .collect();
+    // Resolved in place (a second array of corners would double the parse's largest one): each
+    // corner becomes its absolute indices, `MISSING` stored as −1.
+    parsed.par_iter_mut().zip(&before).for_each(|(c, base)| {
+        for k in &mut c.corners {
+            *k = std::array::from_fn(|a| match k[a] {
+                i64::MIN => MISSING as i64,
+                i if i >= RELATIVE / 2 => base[a] as i64 + (i - RELATIVE),
+                i => i,
+            });
+        }
+    });
 
+    // Each chunk's vertices are freed once copied.
     let mut positions = Vec::with_capacity(totals[0] * 3);
     let mut colors = Vec::with_capacity(if coloured != 0 { totals[0] * 3 } else { 0 });
     let mut texcoords = Vec::with_capacity(totals[1] * 2);
     let mut normals = Vec::with_capacity(totals[2] * 3);
-    for c in &parsed {
-        positions.extend_from_slice(&c.positions);
-        colors.extend_from_slice(&c.colors);
-        texcoords.extend_from_slice(&c.texcoords);
-        normals.extend_from_slice(&c.normals);
+    for c in &mut parsed {
+        positions.extend_from_slice(&std::mem::take(&mut c.positions));
+        colors.extend_from_slice(&std::mem::take(&mut c.colors));
+        texcoords.extend_from_slice(&std::mem::take(&mut c.texcoords));
+        normals.extend_from_slice(&std::mem::take(&mut c.normals));
     }
 
     let arrays = Arrays { positions: &positions, colors: &colors, texcoords: &texcoords, normals: &normals };
     let mut builder = ModelBuilder::new(totals[0]);
     let mut materials = Materials::default();
     let mut usemtl_names: Vec<String> = Vec::new();
-    for (c, corners) in parsed.iter().zip(&resolved) {
+    // Chunks in file order, each freed once its faces are in the models.
+    for c in parsed {
+        let corners = &c.corners;
         let (mut face, mut corner) = (0usize, 0usize);
         let mut faces_until = |builder: &mut ModelBuilder, end: usize| {
             while face < end {
@@ -333,9 +331,10 @@ impl ModelBuilder {
         self.faces != 0
     }
 
-    fn add_face(&mut self, corners: &[[usize; 3]], a: &Arrays) {
+    /// Adds a face of resolved corners (`MISSING` as −1).
+    fn add_face(&mut self, corners: &[[i64; 3]], a: &Arrays) {
         for &k in corners {
-            let index = self.vertex(k, a);
+            let index = self.vertex(k.map(|i| i as usize), a);
             self.mesh.indices.push(index);
         }
         self.all_triangles &= corners.len() == 3;
