@@ -38,23 +38,24 @@ pub(crate) struct LeafClusters {
 pub(crate) const MAX_CLUSTER: usize = crate::accel::config::MAX_LEAF_CLUSTER as usize;
 
 impl LeafClusters {
-    /// Clusters of at most `size` (≥ 1) primitives over the boxes `aabbs`, given their Morton
-    /// order `morton` (one key per box).
+    /// Clusters of at most `size` (≥ 1) primitives over the boxes `box_of(0..)`, given their
+    /// Morton order `morton` (one key per box). The boxes are asked for in Morton order, once
+    /// each: the caller can free its own array of them first and compute them again (the
+    /// build's peak memory is here, and the boxes are cheap to recompute).
     ///
     /// A cluster is a node of the Morton codes' radix tree (Karras 2012, "Maximizing parallelism
     /// in the construction of BVHs, octrees, and k-d trees"): the sorted range is split at its
     /// highest differing bit until a range holds at most `size` primitives, so a cluster never
     /// straddles the boundary of a Morton cell. (Cutting the order into fixed runs of `size`
     /// instead straddles one in most runs, and the tree's SAH suffers.)
-    pub(crate) fn new(aabbs: &[Aabb], morton: MortonKeys, size: usize) -> Self {
+    pub(crate) fn new(box_of: impl Fn(u32) -> Aabb + Sync, morton: MortonKeys, size: usize) -> Self {
         use rayon::prelude::*;
         assert!((1..=MAX_CLUSTER).contains(&size));
-        debug_assert_eq!(morton.keys.len(), aabbs.len());
         let spans = split(&morton.keys, morton.index_bits, 0, size);
         let order: Vec<u32> = morton.keys.par_iter().map(|&k| morton.index(k)).collect();
         // The keys are done with: freed before the boxes are gathered (the build's peak memory).
         drop(morton);
-        let sorted: Vec<Aabb> = order.par_iter().map(|&i| aabbs[i as usize]).collect();
+        let sorted: Vec<Aabb> = order.par_iter().map(|&i| box_of(i)).collect();
         let boxes = spans
             .par_iter()
             .map(|&(first, count)| {
@@ -132,18 +133,32 @@ impl LeafClusters {
         };
         let old = std::mem::take(&mut bvh2.nodes);
         let total = *base.last().unwrap();
-        let mut nodes = Vec::with_capacity(total);
-        (0..total)
-            .into_par_iter()
-            .map(|g| {
-                if g < old.len() {
-                    return old[g];
+        let (run_nodes, run_roots): (Vec<Vec<Bvh2Node>>, Vec<Vec<Bvh2Node>>) = runs.into_iter().unzip();
+        // Each run's nodes are copied into their range of the new array and freed at once, so
+        // that the two copies of the nodes are never all alive together (the build's peak).
+        let mut nodes: Vec<Bvh2Node> = Vec::with_capacity(total);
+        {
+            let (head, mut rest) = nodes.spare_capacity_mut()[..total].split_at_mut(old.len());
+            head.par_iter_mut().zip(old.par_iter()).for_each(|(d, &n)| {
+                d.write(n);
+            });
+            let mut ranges = Vec::with_capacity(run_nodes.len());
+            for run in &run_nodes {
+                let (range, tail) = std::mem::take(&mut rest).split_at_mut(run.len());
+                ranges.push(range);
+                rest = tail;
+            }
+            run_nodes.into_par_iter().zip(ranges).enumerate().for_each(|(r, (run, range))| {
+                for (d, &n) in range.iter_mut().zip(&run) {
+                    d.write(renumber(n, r));
                 }
-                let r = base.partition_point(|&b| b <= g) - 1;
-                renumber(runs[r].0[g - base[r]], r)
-            })
-            .collect_into_vec(&mut nodes);
-        for (r, (_, roots)) in runs.iter().enumerate() {
+            });
+        }
+        // SAFETY: the ranges above cover `0..total` (the old nodes, then every run's, of the
+        // lengths `base` sums), each element written once.
+        unsafe { nodes.set_len(total) };
+        drop(old);
+        for (r, roots) in run_roots.iter().enumerate() {
             for (c, &root) in roots.iter().enumerate() {
                 nodes[leaf_of[r * EXPAND_CHUNK + c] as usize] = renumber(root, r);
             }
@@ -261,7 +276,7 @@ mod tests {
             let p = Vec3A::new((j % 16) as f32, (j / 16) as f32, 0.0);
             boxes.push(Aabb::new(p, p + Vec3A::new(1.0, 1.0, 0.0)));
         }
-        let c = LeafClusters::new(&boxes, MortonKeys::new(&boxes, boxes.len()), 4);
+        let c = LeafClusters::new(|i| boxes[i as usize], MortonKeys::new(&boxes, boxes.len()), 4);
         let mut seen = c.order.clone();
         seen.sort_unstable();
         assert_eq!(seen, (0..256).collect::<Vec<u32>>(), "every primitive in exactly one cluster");
@@ -278,7 +293,7 @@ mod tests {
         }
         // Ten boxes, clusters of at most 4: consecutive spans covering the order, none straddling
         // a cell of the curve.
-        let c = LeafClusters::new(&boxes[..10], MortonKeys::new(&boxes[..10], 10), 4);
+        let c = LeafClusters::new(|i| boxes[i as usize], MortonKeys::new(&boxes[..10], 10), 4);
         let mut next = 0;
         for &(first, count) in &c.spans {
             assert!(first == next && (1..=4).contains(&count));

@@ -122,6 +122,6 @@ pub(crate) struct DistinctTriangles {
     pub(crate) morton: MortonKeys,
 }
 
-fn aabb_of_triangle(v: &[Vec3A; 3]) -> Aabb {
+pub(crate) fn aabb_of_triangle(v: &[Vec3A; 3]) -> Aabb {
     Aabb::new(v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2]))
 }

@@ -13,7 +13,7 @@ use obvhs::BvhBuildParams;
 
 use super::cluster::LeafClusters;
 use super::dedup::{
-    distinct_hittable_triangles, separate_identical_boxes, DistinctTriangles, MAX_GROUP_FOR_REINSERTION,
+    aabb_of_triangle, distinct_hittable_triangles, separate_identical_boxes, DistinctTriangles, MAX_GROUP_FOR_REINSERTION,
     MAX_GROUP_WITHOUT_STAND_INS,
 };
 use super::keys::{box_key, duplicate_groups};
@@ -111,7 +111,7 @@ pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: LeafCl
     aabbs.extend(pieces_aabbs);
     indices.extend(pieces_indices);
     let magnitude = aabbs.iter().fold(0f32, |m, b| m.max(b.min.abs().max(b.max.abs()).max_element()));
-    let done = |bvh2, leaf_cluster, stages, reinsertion_scale| Bvh2Build {
+    let done = |tri_ids, bvh2, leaf_cluster, stages, reinsertion_scale| Bvh2Build {
         bvh2,
         tri_ids,
         sphere_ids,
@@ -122,16 +122,23 @@ pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: LeafCl
         reinsertion_scale,
     };
     if aabbs.is_empty() {
-        return done(Bvh2::default(), 1, stages, 1.0);
+        return done(tri_ids, Bvh2::default(), 1, stages, 1.0);
     }
     let leaf_cluster = leaf_cluster.size_for(aabbs.len());
     if leaf_cluster > 1 && !params.pre_split && aabbs.len() > leaf_cluster {
         let clock = Instant::now();
         morton.insert(&aabbs[n_tri..], n_tri as u32);
-        let clusters = LeafClusters::new(&aabbs, morton, leaf_cluster);
-        // The clusters hold the boxes in Morton order: the originals (and the identity order) are
-        // freed before PLOC, as the build's peak memory comes after.
+        // The triangles' boxes (and the identity order) are freed before the clusters gather
+        // their boxes in Morton order, which recomputes them: the two arrays are the build's
+        // largest, and with both alive at once they were its peak memory.
+        let other_boxes = aabbs.split_off(n_tri);
         drop((aabbs, indices));
+        let box_of = |k: u32| match (k as usize).checked_sub(n_tri) {
+            None => aabb_of_triangle(&geometry.triangles.at(tri_ids[k as usize] as usize)),
+            Some(j) => other_boxes[j],
+        };
+        let clusters = LeafClusters::new(box_of, morton, leaf_cluster);
+        drop(other_boxes);
         let m = clusters.boxes.len();
         let groups = duplicate_groups(m, |c| box_key(&clusters.boxes[c]));
         stages.clusters = clock.elapsed();
@@ -141,7 +148,7 @@ pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: LeafCl
         let clock = Instant::now();
         clusters.expand_leaves(&mut bvh2, BLOCK_LANES as u32);
         stages.expand = clock.elapsed();
-        return done(bvh2, leaf_cluster, stages, scale);
+        return done(tri_ids, bvh2, leaf_cluster, stages, scale);
     }
     // Without pre-splits, leaf i holds primitive i, so builder boxes can be swapped for
     // stand-ins and the true ones put back before anything reads them.
@@ -157,7 +164,7 @@ pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: LeafCl
     let (mut bvh2, scale) = ploc_reinserted(aabbs, indices, groups, &params);
     stages.ploc = clock.elapsed();
     bvh2.uses_spatial_splits = params.pre_split;
-    done(bvh2, 1, stages, scale)
+    done(tri_ids, bvh2, 1, stages, scale)
 }
 
 /// obvhs's SAH leaf collapse of a tree from [`build_bvh2`] without leaf clusters (up to the

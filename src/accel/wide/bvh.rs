@@ -74,7 +74,21 @@ impl<I: TriangleIntersector> WideBvh<I> {
         let clock = std::time::Instant::now();
         // The BVH2 is freed as soon as it is collapsed: before the wide nodes and the leaf blocks
         // are laid out (the build's peak memory is the largest sum of what is alive at once).
-        let bvh2 = std::mem::take(&mut b.bvh2);
+        let mut bvh2 = std::mem::take(&mut b.bvh2);
+        // Build primitives to scene primitives in place, so that the map is freed before the
+        // collapse and the leaves name scene primitives (triangles below the first sphere's).
+        let (tri_ids, sphere_ids) = (std::mem::take(&mut b.tri_ids), std::mem::take(&mut b.sphere_ids));
+        {
+            use rayon::prelude::*;
+            let n_tri = tri_ids.len();
+            bvh2.primitive_indices.par_iter_mut().for_each(|k| {
+                *k = match (*k as usize).checked_sub(n_tri) {
+                    None => tri_ids[*k as usize],
+                    Some(j) => sphere_ids[j],
+                }
+            });
+        }
+        drop((tri_ids, sphere_ids));
         let (tree, depth, nodes, leaf_count, sah, leaf_prims, blocks) = match isa.width() {
             4 => {
                 let c = collapse::<4>(&bvh2.nodes, &bvh2.primitive_indices);
@@ -97,7 +111,7 @@ impl<I: TriangleIntersector> WideBvh<I> {
             return Err(AccelBuildError::TooDeep { what: "wide BVH", depth, limit });
         }
         let clock = std::time::Instant::now();
-        let leaves = LeafBlocks::new(geometry, &leaf_prims, &blocks, &b.tri_ids, &b.sphere_ids);
+        let leaves = LeafBlocks::new(geometry, &leaf_prims, &blocks);
         stages.layout = clock.elapsed();
         let stats = BvhStats {
             nodes,

@@ -45,28 +45,19 @@ pub(crate) struct LeafBlocks<I: TriangleIntersector> {
 }
 
 impl<I: TriangleIntersector> LeafBlocks<I> {
-    /// Packs the blocks `blocks[b] = (start, len)` of `leaf_prims` (build-primitive indices:
-    /// `k < tri_ids.len()` is triangle `tri_ids[k]`, else sphere primitive `sphere_ids[k − n]`).
-    pub(crate) fn new(
-        geometry: &Geometry,
-        leaf_prims: &[u32],
-        blocks: &[(u32, u32)],
-        tri_ids: &[u32],
-        sphere_ids: &[u32],
-    ) -> Self {
-        let n_tri = tri_ids.len();
+    /// Packs the blocks `blocks[b] = (start, len)` of `leaf_prims` (scene primitive indices:
+    /// triangles below `geometry.triangles.len()`, spheres from there on).
+    pub(crate) fn new(geometry: &Geometry, leaf_prims: &[u32], blocks: &[(u32, u32)]) -> Self {
+        let n_tri = geometry.triangles.len();
         let blocks = HugePageArray::from_fn(blocks.len(), |b| {
             let (start, len) = blocks[b];
             {
                 let mut tris = [[Vec3A::NAN; 3]; BLOCK_LANES];
                 let mut prim = [u32::MAX; BLOCK_LANES];
                 for (lane, &k) in leaf_prims[start as usize..(start + len) as usize].iter().enumerate() {
-                    let k = k as usize;
-                    if k < n_tri {
-                        prim[lane] = tri_ids[k];
-                        tris[lane] = geometry.triangles.at(tri_ids[k] as usize);
-                    } else {
-                        prim[lane] = sphere_ids[k - n_tri];
+                    prim[lane] = k;
+                    if (k as usize) < n_tri {
+                        tris[lane] = geometry.triangles.at(k as usize);
                     }
                 }
                 LeafBlock { tris: I::prepare_block(&tris[..len as usize]), prim }
