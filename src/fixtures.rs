@@ -376,9 +376,16 @@ mod tests {
 
     #[test]
     fn generators_are_seeded() {
-        let g = Geometry { triangles: triangle_soup(&mut Rng::new(3), 50, 0.01, 0.1).into(), spheres: vec![], filter: None };
-        let again =
-            Geometry { triangles: triangle_soup(&mut Rng::new(3), 50, 0.01, 0.1).into(), spheres: vec![], filter: None };
+        let g = Geometry {
+            triangles: triangle_soup(&mut Rng::new(3), 50, 0.01, 0.1).into(),
+            spheres: vec![],
+            filter: None,
+        };
+        let again = Geometry {
+            triangles: triangle_soup(&mut Rng::new(3), 50, 0.01, 0.1).into(),
+            spheres: vec![],
+            filter: None,
+        };
         assert_eq!(g.triangles, again.triangles);
         let rays = hard_rays(&mut Rng::new(4), &g, 200);
         assert_eq!(rays.len(), 200);

@@ -243,8 +243,11 @@ fn compare<A: RayAccelerator, B: RayAccelerator>(a: &A, b: &B, g: &Geometry, ray
             (None, None) => continue,
             _ => d.hit_miss += 1,
         }
-        let c =
-            [x, y].iter().flatten().map(|h| clearance(r, &g.triangles.at(h.prim as usize))).fold(f64::INFINITY, f64::min);
+        let c = [x, y]
+            .iter()
+            .flatten()
+            .map(|h| clearance(r, &g.triangles.at(h.prim as usize)))
+            .fold(f64::INFINITY, f64::min);
         d.worst = d.worst.max(c / width(r, m));
         if !explained(r, g, m, x, y) && d.unexplained.len() < 4 {
             d.unexplained.push(format!("{r}: {x:?} vs {y:?}"));

@@ -296,8 +296,11 @@ fn empty_and_single_primitive_scenes() {
     for opt in all_options() {
         let bvh = BvhAccelerator::<Watertight>::build(&empty, opt).unwrap();
         assert!(bvh.closest_hit(&r).is_none() && !bvh.occluded(&r));
-        let one =
-            Geometry { triangles: Default::default(), spheres: vec![Sphere::new(Vec3::new(3.0, 0.0, 0.0), 1.0, 0)], filter: None };
+        let one = Geometry {
+            triangles: Default::default(),
+            spheres: vec![Sphere::new(Vec3::new(3.0, 0.0, 0.0), 1.0, 0)],
+            filter: None,
+        };
         let bvh = BvhAccelerator::<Watertight>::build(&one, opt).unwrap();
         let h = bvh.closest_hit(&r).unwrap();
         assert_eq!((h.t, h.prim), (2.0, 0), "{opt}");
@@ -305,8 +308,11 @@ fn empty_and_single_primitive_scenes() {
     for (quality, isa) in wide_variants() {
         let (wide, _) = build_wide::<Watertight>(&empty, quality, LeafCluster::Off, isa).unwrap();
         assert!(wide.closest_hit(&r).is_none() && !wide.occluded(&r));
-        let one =
-            Geometry { triangles: Default::default(), spheres: vec![Sphere::new(Vec3::new(3.0, 0.0, 0.0), 1.0, 0)], filter: None };
+        let one = Geometry {
+            triangles: Default::default(),
+            spheres: vec![Sphere::new(Vec3::new(3.0, 0.0, 0.0), 1.0, 0)],
+            filter: None,
+        };
         let (wide, _) = build_wide::<Watertight>(&one, quality, LeafCluster::Off, isa).unwrap();
         let h = wide.closest_hit(&r).unwrap();
         assert_eq!((h.t, h.prim), (2.0, 0), "wide {isa:?}");

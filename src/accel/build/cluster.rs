@@ -29,9 +29,6 @@ pub(crate) struct LeafClusters {
     pub(crate) spans: Vec<(u32, u32)>,
     /// Per cluster, the union of its primitives' boxes.
     pub(crate) boxes: Vec<Aabb>,
-    /// The primitives' boxes in [`Self::order`] (gathered once: a cluster's boxes are then
-    /// contiguous, where reading them by primitive index missed the cache on every first touch).
-    sorted: Vec<Aabb>,
 }
 
 /// Largest cluster size.
@@ -39,9 +36,10 @@ pub(crate) const MAX_CLUSTER: usize = crate::accel::config::MAX_LEAF_CLUSTER as 
 
 impl LeafClusters {
     /// Clusters of at most `size` (≥ 1) primitives over the boxes `box_of(0..)`, given their
-    /// Morton order `morton` (one key per box). The boxes are asked for in Morton order, once
-    /// each: the caller can free its own array of them first and compute them again (the
-    /// build's peak memory is here, and the boxes are cheap to recompute).
+    /// Morton order `morton` (one key per box). The boxes are asked for in Morton order (here
+    /// and again in [`Self::expand_leaves`]), so the caller can free its own array of them and
+    /// compute them on demand: no array of a box per primitive is alive while the tree is built
+    /// (it was the build's largest).
     ///
     /// A cluster is a node of the Morton codes' radix tree (Karras 2012, "Maximizing parallelism
     /// in the construction of BVHs, octrees, and k-d trees"): the sorted range is split at its
@@ -55,14 +53,15 @@ impl LeafClusters {
         let order: Vec<u32> = morton.keys.par_iter().map(|&k| morton.index(k)).collect();
         // The keys are done with: freed before the boxes are gathered (the build's peak memory).
         drop(morton);
-        let sorted: Vec<Aabb> = order.par_iter().map(|&i| box_of(i)).collect();
         let boxes = spans
             .par_iter()
             .map(|&(first, count)| {
-                sorted[first as usize..(first + count) as usize].iter().fold(Aabb::empty(), |acc, b| acc.union(b))
+                order[first as usize..(first + count) as usize]
+                    .iter()
+                    .fold(Aabb::empty(), |acc, &i| acc.union(&box_of(i)))
             })
             .collect();
-        LeafClusters { order, spans, boxes, sorted }
+        LeafClusters { order, spans, boxes }
     }
 
     /// Turns every leaf of `bvh2` — a BVH2 built over [`Self::boxes`], leaf `i` holding cluster
@@ -75,9 +74,18 @@ impl LeafClusters {
     /// and its own range of the order; the runs' nodes are then copied, renumbered, into one new
     /// node array in parallel. Cluster subtrees come after the PLOC tree's nodes, in cluster
     /// order.
-    pub(crate) fn expand_leaves(self, bvh2: &mut obvhs::bvh2::Bvh2, leaf_size: u32) {
+    ///
+    /// `box_of` gives a primitive's box, as for [`Self::new`]; each run gathers its primitives'
+    /// boxes once, in Morton order (contiguous per cluster: reading them by primitive index
+    /// missed the cache on every first touch).
+    pub(crate) fn expand_leaves(
+        self,
+        bvh2: &mut obvhs::bvh2::Bvh2,
+        leaf_size: u32,
+        box_of: impl Fn(u32) -> Aabb + Sync,
+    ) {
         use rayon::prelude::*;
-        let LeafClusters { mut order, spans, sorted, .. } = self;
+        let LeafClusters { mut order, spans, .. } = self;
         // The PLOC tree's leaf of each cluster.
         let mut leaf_of = vec![0u32; spans.len()];
         for (k, n) in bvh2.nodes.iter().enumerate().filter(|(_, n)| n.is_leaf()) {
@@ -102,23 +110,25 @@ impl LeafClusters {
                 let mut nodes = Vec::with_capacity(2 * total as usize);
                 let mut roots = Vec::with_capacity(run.len());
                 let range_first = run[0].0;
+                // The run's boxes in Morton order (before the loop reorders `range`).
+                let sorted: Vec<Aabb> = range.iter().map(|&i| box_of(i)).collect();
                 for &(first, count) in run {
+                    // Positions in the run's Morton order.
+                    let start = first - range_first;
                     let mut positions = [0u32; MAX_CLUSTER];
                     let positions = &mut positions[..count as usize];
-                    positions.iter_mut().zip(first..).for_each(|(p, i)| *p = i);
+                    positions.iter_mut().zip(start..).for_each(|(p, i)| *p = i);
                     roots.push(emit_sah(positions, first, &mut nodes, &sorted, leaf_size));
-                    // The cluster's primitives in leaf order (positions index the Morton order).
-                    let local = &mut range[(first - range_first) as usize..(first - range_first + count) as usize];
+                    // The cluster's primitives in leaf order.
+                    let local = &mut range[start as usize..(start + count) as usize];
                     let morton: [u32; MAX_CLUSTER] = std::array::from_fn(|i| local.get(i).copied().unwrap_or(0));
                     for (slot, &p) in local.iter_mut().zip(positions.iter()) {
-                        *slot = morton[(p - first) as usize];
+                        *slot = morton[(p - start) as usize];
                     }
                 }
                 (nodes, roots)
             })
             .collect();
-        // The boxes are done with: freed before the node array is copied (the build's peak).
-        drop(sorted);
         // Run r's local node j goes to base[r] + j.
         let mut base = Vec::with_capacity(runs.len() + 1);
         base.push(bvh2.nodes.len());

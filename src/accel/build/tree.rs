@@ -13,8 +13,8 @@ use obvhs::BvhBuildParams;
 
 use super::cluster::LeafClusters;
 use super::dedup::{
-    aabb_of_triangle, distinct_hittable_triangles, separate_identical_boxes, DistinctTriangles, MAX_GROUP_FOR_REINSERTION,
-    MAX_GROUP_WITHOUT_STAND_INS,
+    aabb_of_triangle, distinct_hittable_triangles, separate_identical_boxes, DistinctTriangles,
+    MAX_GROUP_FOR_REINSERTION, MAX_GROUP_WITHOUT_STAND_INS,
 };
 use super::keys::{box_key, duplicate_groups};
 use crate::accel::config::{BvhQuality, LeafCluster};
@@ -137,8 +137,7 @@ pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: LeafCl
             None => aabb_of_triangle(&geometry.triangles.at(tri_ids[k as usize] as usize)),
             Some(j) => other_boxes[j],
         };
-        let clusters = LeafClusters::new(box_of, morton, leaf_cluster);
-        drop(other_boxes);
+        let clusters = LeafClusters::new(&box_of, morton, leaf_cluster);
         let m = clusters.boxes.len();
         let groups = duplicate_groups(m, |c| box_key(&clusters.boxes[c]));
         stages.clusters = clock.elapsed();
@@ -146,7 +145,7 @@ pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: LeafCl
         let (mut bvh2, scale) = ploc_reinserted(clusters.boxes.clone(), (0..m as u32).collect(), Some(groups), &params);
         stages.ploc = clock.elapsed();
         let clock = Instant::now();
-        clusters.expand_leaves(&mut bvh2, BLOCK_LANES as u32);
+        clusters.expand_leaves(&mut bvh2, BLOCK_LANES as u32, &box_of);
         stages.expand = clock.elapsed();
         return done(tri_ids, bvh2, leaf_cluster, stages, scale);
     }

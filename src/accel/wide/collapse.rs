@@ -440,8 +440,11 @@ mod tests {
     /// the one reported.
     #[test]
     fn collapse_keeps_every_primitive_once() {
-        let g =
-            Geometry { triangles: triangle_soup(&mut Rng::new(1), 3000, 0.005, 0.03).into(), spheres: vec![], filter: None };
+        let g = Geometry {
+            triangles: triangle_soup(&mut Rng::new(1), 3000, 0.005, 0.03).into(),
+            spheres: vec![],
+            filter: None,
+        };
         let b = build_bvh2(&g, BvhQuality::Medium, LeafCluster::Off);
         fn check<const W: usize>(b: &Bvh2Build) {
             let c = collapse::<W>(&b.bvh2.nodes, &b.bvh2.primitive_indices).unwrap();
