@@ -79,9 +79,11 @@ const TEXCOORD_TYPES: &[DataType] = &[DataType::F32, DataType::I8, DataType::U8,
 /// Loads a glTF or GLB file whose bytes are `bytes`.
 pub(super) fn load_gltf(path: &Path, bytes: &[u8], options: &LoadOptions) -> Result<Loaded> {
     let err = |m: String| Error::load(path, m);
-    let gltf = parse(bytes).map_err(err)?;
+    let mut gltf = parse(bytes).map_err(err)?;
     let resolver = AssetResolver::for_asset(path, options.allow_external_files);
-    let buffers = load_buffers(&gltf, &resolver).map_err(err)?;
+    // The GLB binary chunk is moved into the buffers, not copied (a copy was the load's peak).
+    let blob = gltf.blob.take();
+    let buffers = load_buffers(&gltf, blob, &resolver).map_err(err)?;
     check_declared_triangles(&gltf, &options.limits).map_err(err)?;
     let mut loader = Loader {
         doc: &gltf.document,
@@ -222,8 +224,8 @@ fn read_uri(resolver: &AssetResolver, uri: &str, max_len: Option<u64>) -> Result
     read_referenced_file(&file, max_len)
 }
 
-fn load_buffers(gltf: &Gltf, resolver: &AssetResolver) -> Result<Vec<Vec<u8>>, String> {
-    let mut blob = gltf.blob.clone();
+/// The data of every buffer, in order; `blob` is the GLB binary chunk, if any.
+fn load_buffers(gltf: &Gltf, mut blob: Option<Vec<u8>>, resolver: &AssetResolver) -> Result<Vec<Vec<u8>>, String> {
     let mut out = Vec::new();
     for b in gltf.buffers() {
         let data = match b.source() {
