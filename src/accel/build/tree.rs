@@ -137,7 +137,7 @@ pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: LeafCl
             None => aabb_of_triangle(&geometry.triangles.at(tri_ids[k as usize] as usize)),
             Some(j) => other_boxes[j],
         };
-        let clusters = LeafClusters::new(&box_of, morton, leaf_cluster);
+        let clusters = LeafClusters::new(box_of, morton, leaf_cluster);
         let m = clusters.boxes.len();
         let groups = duplicate_groups(m, |c| box_key(&clusters.boxes[c]));
         stages.clusters = clock.elapsed();
@@ -145,7 +145,7 @@ pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: LeafCl
         let (mut bvh2, scale) = ploc_reinserted(clusters.boxes.clone(), (0..m as u32).collect(), Some(groups), &params);
         stages.ploc = clock.elapsed();
         let clock = Instant::now();
-        clusters.expand_leaves(&mut bvh2, BLOCK_LANES as u32, &box_of);
+        clusters.expand_leaves(&mut bvh2, BLOCK_LANES as u32, box_of);
         stages.expand = clock.elapsed();
         return done(tri_ids, bvh2, leaf_cluster, stages, scale);
     }
