@@ -2,10 +2,10 @@
 //! triangles is stored once.
 //!
 //! A mesh's triangles share their vertices (a closed mesh has about half as many vertices as
-//! triangles), so storing each triangle's three corners took 48 bytes per triangle where the
-//! vertices and indices take 12 per vertex and 12 per triangle: 18 bytes per triangle on a
-//! closed mesh. Every accelerator copies what it needs into its own layout at build time; after
-//! the build only the shading (the hit's vertices) reads these.
+//! triangles): three corners per triangle (three `Vec3A`) take several times the memory of
+//! 12-byte vertices and one triple of `u32` indices per triangle. Every accelerator copies what it
+//! needs into its own layout at build time; after the build only the shading (a hit's vertices)
+//! reads these.
 
 use glam::{Vec3, Vec3A};
 

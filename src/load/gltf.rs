@@ -81,7 +81,8 @@ pub(super) fn load_gltf(path: &Path, bytes: &[u8], options: &LoadOptions) -> Res
     let err = |m: String| Error::load(path, m);
     let mut gltf = parse(bytes).map_err(err)?;
     let resolver = AssetResolver::for_asset(path, options.allow_external_files);
-    // The GLB binary chunk is moved into the buffers, not copied (a copy was the load's peak).
+    // The GLB binary chunk is moved into the buffers, not copied (a copy would double the load's
+    // largest allocation).
     let blob = gltf.blob.take();
     let buffers = load_buffers(&gltf, blob, &resolver).map_err(err)?;
     check_declared_triangles(&gltf, &options.limits).map_err(err)?;

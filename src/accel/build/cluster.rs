@@ -39,7 +39,7 @@ impl LeafClusters {
     /// Morton order `morton` (one key per box). The boxes are asked for in Morton order (here
     /// and again in [`Self::expand_leaves`]), so the caller can free its own array of them and
     /// compute them on demand: no array of a box per primitive is alive while the tree is built
-    /// (it was the build's largest).
+    /// (such an array is the largest of the build's temporaries).
     ///
     /// A cluster is a node of the Morton codes' radix tree (Karras 2012, "Maximizing parallelism
     /// in the construction of BVHs, octrees, and k-d trees"): the sorted range is split at its

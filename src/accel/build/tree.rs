@@ -128,9 +128,9 @@ pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: LeafCl
     if leaf_cluster > 1 && !params.pre_split && aabbs.len() > leaf_cluster {
         let clock = Instant::now();
         morton.insert(&aabbs[n_tri..], n_tri as u32);
-        // The triangles' boxes (and the identity order) are freed before the clusters gather
-        // their boxes in Morton order, which recomputes them: the two arrays are the build's
-        // largest, and with both alive at once they were its peak memory.
+        // The triangles' boxes (and the identity order) are freed before the clusters are made:
+        // they recompute the boxes where they need them, so that no array of a box per
+        // triangle (the build's largest temporary) is alive while the tree is built.
         let other_boxes = aabbs.split_off(n_tri);
         drop((aabbs, indices));
         let box_of = |k: u32| match (k as usize).checked_sub(n_tri) {
