@@ -29,37 +29,39 @@ pub(crate) struct LeafClusters {
     pub(crate) spans: Vec<(u32, u32)>,
     /// Per cluster, the union of its primitives' boxes.
     pub(crate) boxes: Vec<Aabb>,
-    /// The primitives' boxes in [`Self::order`] (gathered once: a cluster's boxes are then
-    /// contiguous, where reading them by primitive index missed the cache on every first touch).
-    sorted: Vec<Aabb>,
 }
 
 /// Largest cluster size.
 pub(crate) const MAX_CLUSTER: usize = crate::accel::config::MAX_LEAF_CLUSTER as usize;
 
 impl LeafClusters {
-    /// Clusters of at most `size` (≥ 1) primitives over the boxes `aabbs`, given their Morton
-    /// order `morton` (one key per box).
+    /// Clusters of at most `size` (≥ 1) primitives over the boxes `box_of(0..)`, given their
+    /// Morton order `morton` (one key per box). The boxes are asked for in Morton order (here
+    /// and again in [`Self::expand_leaves`]), so the caller can free its own array of them and
+    /// compute them on demand: no array of a box per primitive is alive while the tree is built
+    /// (such an array is the largest of the build's temporaries).
     ///
     /// A cluster is a node of the Morton codes' radix tree (Karras 2012, "Maximizing parallelism
     /// in the construction of BVHs, octrees, and k-d trees"): the sorted range is split at its
     /// highest differing bit until a range holds at most `size` primitives, so a cluster never
     /// straddles the boundary of a Morton cell. (Cutting the order into fixed runs of `size`
     /// instead straddles one in most runs, and the tree's SAH suffers.)
-    pub(crate) fn new(aabbs: &[Aabb], morton: MortonKeys, size: usize) -> Self {
+    pub(crate) fn new(box_of: impl Fn(u32) -> Aabb + Sync, morton: MortonKeys, size: usize) -> Self {
         use rayon::prelude::*;
         assert!((1..=MAX_CLUSTER).contains(&size));
-        debug_assert_eq!(morton.keys.len(), aabbs.len());
         let spans = split(&morton.keys, morton.index_bits, 0, size);
         let order: Vec<u32> = morton.keys.par_iter().map(|&k| morton.index(k)).collect();
-        let sorted: Vec<Aabb> = order.par_iter().map(|&i| aabbs[i as usize]).collect();
+        // The keys are done with: freed before the boxes are gathered (the build's peak memory).
+        drop(morton);
         let boxes = spans
             .par_iter()
             .map(|&(first, count)| {
-                sorted[first as usize..(first + count) as usize].iter().fold(Aabb::empty(), |acc, b| acc.union(b))
+                order[first as usize..(first + count) as usize]
+                    .iter()
+                    .fold(Aabb::empty(), |acc, &i| acc.union(&box_of(i)))
             })
             .collect();
-        LeafClusters { order, spans, boxes, sorted }
+        LeafClusters { order, spans, boxes }
     }
 
     /// Turns every leaf of `bvh2` — a BVH2 built over [`Self::boxes`], leaf `i` holding cluster
@@ -72,9 +74,18 @@ impl LeafClusters {
     /// and its own range of the order; the runs' nodes are then copied, renumbered, into one new
     /// node array in parallel. Cluster subtrees come after the PLOC tree's nodes, in cluster
     /// order.
-    pub(crate) fn expand_leaves(self, bvh2: &mut obvhs::bvh2::Bvh2, leaf_size: u32) {
+    ///
+    /// `box_of` gives a primitive's box, as for [`Self::new`]; each run gathers its primitives'
+    /// boxes once, in Morton order (contiguous per cluster: reading them by primitive index
+    /// missed the cache on every first touch).
+    pub(crate) fn expand_leaves(
+        self,
+        bvh2: &mut obvhs::bvh2::Bvh2,
+        leaf_size: u32,
+        box_of: impl Fn(u32) -> Aabb + Sync,
+    ) {
         use rayon::prelude::*;
-        let LeafClusters { mut order, spans, sorted, .. } = self;
+        let LeafClusters { mut order, spans, .. } = self;
         // The PLOC tree's leaf of each cluster.
         let mut leaf_of = vec![0u32; spans.len()];
         for (k, n) in bvh2.nodes.iter().enumerate().filter(|(_, n)| n.is_leaf()) {
@@ -99,16 +110,20 @@ impl LeafClusters {
                 let mut nodes = Vec::with_capacity(2 * total as usize);
                 let mut roots = Vec::with_capacity(run.len());
                 let range_first = run[0].0;
+                // The run's boxes in Morton order (before the loop reorders `range`).
+                let sorted: Vec<Aabb> = range.iter().map(|&i| box_of(i)).collect();
                 for &(first, count) in run {
+                    // Positions in the run's Morton order.
+                    let start = first - range_first;
                     let mut positions = [0u32; MAX_CLUSTER];
                     let positions = &mut positions[..count as usize];
-                    positions.iter_mut().zip(first..).for_each(|(p, i)| *p = i);
+                    positions.iter_mut().zip(start..).for_each(|(p, i)| *p = i);
                     roots.push(emit_sah(positions, first, &mut nodes, &sorted, leaf_size));
-                    // The cluster's primitives in leaf order (positions index the Morton order).
-                    let local = &mut range[(first - range_first) as usize..(first - range_first + count) as usize];
+                    // The cluster's primitives in leaf order.
+                    let local = &mut range[start as usize..(start + count) as usize];
                     let morton: [u32; MAX_CLUSTER] = std::array::from_fn(|i| local.get(i).copied().unwrap_or(0));
                     for (slot, &p) in local.iter_mut().zip(positions.iter()) {
-                        *slot = morton[(p - first) as usize];
+                        *slot = morton[(p - start) as usize];
                     }
                 }
                 (nodes, roots)
@@ -128,18 +143,32 @@ impl LeafClusters {
         };
         let old = std::mem::take(&mut bvh2.nodes);
         let total = *base.last().unwrap();
-        let mut nodes = Vec::with_capacity(total);
-        (0..total)
-            .into_par_iter()
-            .map(|g| {
-                if g < old.len() {
-                    return old[g];
+        let (run_nodes, run_roots): (Vec<Vec<Bvh2Node>>, Vec<Vec<Bvh2Node>>) = runs.into_iter().unzip();
+        // Each run's nodes are copied into their range of the new array and freed at once, so
+        // that the two copies of the nodes are never all alive together (the build's peak).
+        let mut nodes: Vec<Bvh2Node> = Vec::with_capacity(total);
+        {
+            let (head, mut rest) = nodes.spare_capacity_mut()[..total].split_at_mut(old.len());
+            head.par_iter_mut().zip(old.par_iter()).for_each(|(d, &n)| {
+                d.write(n);
+            });
+            let mut ranges = Vec::with_capacity(run_nodes.len());
+            for run in &run_nodes {
+                let (range, tail) = std::mem::take(&mut rest).split_at_mut(run.len());
+                ranges.push(range);
+                rest = tail;
+            }
+            run_nodes.into_par_iter().zip(ranges).enumerate().for_each(|(r, (run, range))| {
+                for (d, &n) in range.iter_mut().zip(&run) {
+                    d.write(renumber(n, r));
                 }
-                let r = base.partition_point(|&b| b <= g) - 1;
-                renumber(runs[r].0[g - base[r]], r)
-            })
-            .collect_into_vec(&mut nodes);
-        for (r, (_, roots)) in runs.iter().enumerate() {
+            });
+        }
+        // SAFETY: the ranges above cover `0..total` (the old nodes, then every run's, of the
+        // lengths `base` sums), each element written once.
+        unsafe { nodes.set_len(total) };
+        drop(old);
+        for (r, roots) in run_roots.iter().enumerate() {
             for (c, &root) in roots.iter().enumerate() {
                 nodes[leaf_of[r * EXPAND_CHUNK + c] as usize] = renumber(root, r);
             }
@@ -257,7 +286,7 @@ mod tests {
             let p = Vec3A::new((j % 16) as f32, (j / 16) as f32, 0.0);
             boxes.push(Aabb::new(p, p + Vec3A::new(1.0, 1.0, 0.0)));
         }
-        let c = LeafClusters::new(&boxes, MortonKeys::new(&boxes, boxes.len()), 4);
+        let c = LeafClusters::new(|i| boxes[i as usize], MortonKeys::new(&boxes, boxes.len()), 4);
         let mut seen = c.order.clone();
         seen.sort_unstable();
         assert_eq!(seen, (0..256).collect::<Vec<u32>>(), "every primitive in exactly one cluster");
@@ -274,7 +303,7 @@ mod tests {
         }
         // Ten boxes, clusters of at most 4: consecutive spans covering the order, none straddling
         // a cell of the curve.
-        let c = LeafClusters::new(&boxes[..10], MortonKeys::new(&boxes[..10], 10), 4);
+        let c = LeafClusters::new(|i| boxes[i as usize], MortonKeys::new(&boxes[..10], 10), 4);
         let mut next = 0;
         for &(first, count) in &c.spans {
             assert!(first == next && (1..=4).contains(&count));

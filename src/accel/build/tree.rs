@@ -13,8 +13,8 @@ use obvhs::BvhBuildParams;
 
 use super::cluster::LeafClusters;
 use super::dedup::{
-    distinct_hittable_triangles, separate_identical_boxes, DistinctTriangles, MAX_GROUP_FOR_REINSERTION,
-    MAX_GROUP_WITHOUT_STAND_INS,
+    aabb_of_triangle, distinct_hittable_triangles, separate_identical_boxes, DistinctTriangles,
+    MAX_GROUP_FOR_REINSERTION, MAX_GROUP_WITHOUT_STAND_INS,
 };
 use super::keys::{box_key, duplicate_groups};
 use crate::accel::config::{BvhQuality, LeafCluster};
@@ -89,7 +89,7 @@ pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: LeafCl
         let tris: Vec<Triangle> = tri_ids
             .iter()
             .map(|&i| {
-                let [v0, v1, v2] = geometry.triangles[i as usize];
+                let [v0, v1, v2] = geometry.triangles.at(i as usize);
                 Triangle { v0, v1, v2 }
             })
             .collect();
@@ -111,7 +111,7 @@ pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: LeafCl
     aabbs.extend(pieces_aabbs);
     indices.extend(pieces_indices);
     let magnitude = aabbs.iter().fold(0f32, |m, b| m.max(b.min.abs().max(b.max.abs()).max_element()));
-    let done = |bvh2, leaf_cluster, stages, reinsertion_scale| Bvh2Build {
+    let done = |tri_ids, bvh2, leaf_cluster, stages, reinsertion_scale| Bvh2Build {
         bvh2,
         tri_ids,
         sphere_ids,
@@ -122,13 +122,22 @@ pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: LeafCl
         reinsertion_scale,
     };
     if aabbs.is_empty() {
-        return done(Bvh2::default(), 1, stages, 1.0);
+        return done(tri_ids, Bvh2::default(), 1, stages, 1.0);
     }
     let leaf_cluster = leaf_cluster.size_for(aabbs.len());
     if leaf_cluster > 1 && !params.pre_split && aabbs.len() > leaf_cluster {
         let clock = Instant::now();
         morton.insert(&aabbs[n_tri..], n_tri as u32);
-        let clusters = LeafClusters::new(&aabbs, morton, leaf_cluster);
+        // The triangles' boxes (and the identity order) are freed before the clusters are made:
+        // they recompute the boxes where they need them, so that no array of a box per
+        // triangle (the build's largest temporary) is alive while the tree is built.
+        let other_boxes = aabbs.split_off(n_tri);
+        drop((aabbs, indices));
+        let box_of = |k: u32| match (k as usize).checked_sub(n_tri) {
+            None => aabb_of_triangle(&geometry.triangles.at(tri_ids[k as usize] as usize)),
+            Some(j) => other_boxes[j],
+        };
+        let clusters = LeafClusters::new(box_of, morton, leaf_cluster);
         let m = clusters.boxes.len();
         let groups = duplicate_groups(m, |c| box_key(&clusters.boxes[c]));
         stages.clusters = clock.elapsed();
@@ -136,9 +145,9 @@ pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: LeafCl
         let (mut bvh2, scale) = ploc_reinserted(clusters.boxes.clone(), (0..m as u32).collect(), Some(groups), &params);
         stages.ploc = clock.elapsed();
         let clock = Instant::now();
-        clusters.expand_leaves(&mut bvh2, BLOCK_LANES as u32);
+        clusters.expand_leaves(&mut bvh2, BLOCK_LANES as u32, box_of);
         stages.expand = clock.elapsed();
-        return done(bvh2, leaf_cluster, stages, scale);
+        return done(tri_ids, bvh2, leaf_cluster, stages, scale);
     }
     // Without pre-splits, leaf i holds primitive i, so builder boxes can be swapped for
     // stand-ins and the true ones put back before anything reads them.
@@ -154,7 +163,7 @@ pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: LeafCl
     let (mut bvh2, scale) = ploc_reinserted(aabbs, indices, groups, &params);
     stages.ploc = clock.elapsed();
     bvh2.uses_spatial_splits = params.pre_split;
-    done(bvh2, 1, stages, scale)
+    done(tri_ids, bvh2, 1, stages, scale)
 }
 
 /// obvhs's SAH leaf collapse of a tree from [`build_bvh2`] without leaf clusters (up to the
