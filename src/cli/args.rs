@@ -409,6 +409,10 @@ pub struct ConvergeArgs {
     /// swept with each threshold.
     #[arg(long, value_delimiter = ',', default_value = "4,8,12,16", value_name = "M,..")]
     pub adaptive_max: Vec<u32>,
+    /// Adaptive settings to sweep, each `B-M:T` (base B×B, at most M×M, threshold T), e.g.
+    /// `1-4:0.03,1-8:0.03`: instead of every `--adaptive-max` with every `--thresholds`.
+    #[arg(long, value_delimiter = ',', value_parser = parse::adaptive_setting, value_name = "B-M:T,..", conflicts_with_all = ["adaptive_max", "thresholds", "adaptive_base"])]
+    pub adaptive_set: Vec<(u32, u32, f32)>,
     /// Renders per setting (median and min..max are reported).
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100), value_name = "K")]
     pub repeats: u32,

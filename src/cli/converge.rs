@@ -21,15 +21,21 @@ pub fn run(args: &ConvergeArgs) -> Result<()> {
             Ok(Sampling::Uniform(n))
         })
         .chain(
-            args.adaptive_max
-                .iter()
-                .filter(|_| !args.no_adaptive)
-                .flat_map(|&max| args.thresholds.iter().map(move |&t| (max, t)))
-                .map(|(max, threshold)| {
-                    let a = AdaptiveSettings { base: args.adaptive_base, max, threshold };
-                    a.validate().map_err(|e| anyhow::anyhow!("--adaptive-base/--adaptive-max: {e}"))?;
-                    Ok(Sampling::Adaptive(a))
-                }),
+            (if args.adaptive_set.is_empty() {
+                args.adaptive_max
+                    .iter()
+                    .flat_map(|&max| args.thresholds.iter().map(move |&t| (args.adaptive_base, max, t)))
+                    .collect()
+            } else {
+                args.adaptive_set.clone()
+            })
+            .into_iter()
+            .filter(|_| !args.no_adaptive)
+            .map(|(base, max, threshold)| {
+                let a = AdaptiveSettings { base, max, threshold };
+                a.validate().map_err(|e| anyhow::anyhow!("--adaptive-base/--adaptive-max: {e}"))?;
+                Ok(Sampling::Adaptive(a))
+            }),
         )
         .collect::<Result<_>>()?;
     std::fs::create_dir_all(&args.out_dir)

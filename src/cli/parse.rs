@@ -78,6 +78,16 @@ pub fn threshold(s: &str) -> Result<f32, String> {
     Ok(v)
 }
 
+/// One adaptive setting `B-M:T` of `converge --adaptive-set`: base `B`, maximum `M` (counts in
+/// 1..=64) and threshold `T` (as [`threshold`]); whether `M` suits `B` is checked by the caller.
+pub fn adaptive_setting(s: &str) -> Result<(u32, u32, f32), String> {
+    let bad = || format!("'{s}' is not B-M:T (e.g. 1-8:0.03)");
+    let (grid, t) = s.split_once(':').ok_or_else(bad)?;
+    let (b, m) = grid.split_once('-').ok_or_else(bad)?;
+    let count = |v: &str| v.trim().parse::<u32>().ok().filter(|n| (1..=64).contains(n)).ok_or_else(bad);
+    Ok((count(b)?, count(m)?, threshold(t.trim())?))
+}
+
 /// An exposure in EV: a finite number in [−64, 64] (2^±64 spans any radiance an f32 holds in
 /// a sensible image).
 pub fn exposure(s: &str) -> Result<f64, String> {

@@ -40,7 +40,8 @@ use super::film::Film;
 use super::settings::{AdaptiveSettings, MAX_N};
 use super::stats::RayCounts;
 use super::tiling::Rect;
-use super::whitted::WhittedTracer;
+use super::whitted::{CameraSample, PacketScratch, WhittedTracer};
+use crate::accel::PACKET;
 use crate::color::Color;
 use crate::material::linear_to_srgb;
 use crate::rng::Rng;
@@ -78,29 +79,56 @@ impl PixelPattern {
     /// Draws level `n` (finer than the last, dividing `max`): calls `f(sx, sy)` for one new sample
     /// in each `n × n` stratum that holds none yet, in row-major order.
     pub fn draw_level(&mut self, n: u32, mut f: impl FnMut(f32, f32)) {
+        self.draw_level_cells(n, |sx, sy, _| f(sx, sy));
+    }
+
+    /// [`Self::draw_level`], also giving each sample's fine cell (`j · max + i`).
+    pub fn draw_level_cells(&mut self, n: u32, mut f: impl FnMut(f32, f32, u16)) {
         debug_assert!(n > self.n && self.max % n == 0);
-        let k = self.max / n;
-        let inv = 1.0 / self.max as f32;
+        let first = self.n == 0;
         for cj in 0..n {
             for ci in 0..n {
-                if self.n > 0 && (cj * k..cj * k + k).any(|j| (ci * k..ci * k + k).any(|i| self.is_set(i, j))) {
-                    continue;
+                if first || self.stratum_is_empty(n, ci, cj) {
+                    let (sx, sy, cell) = self.draw_in(n, ci, cj);
+                    f(sx, sy, cell);
                 }
-                let (fi, fj, jx, jy) = if self.jitter {
-                    let (a, b) = (self.rng.f32() * k as f32, self.rng.f32() * k as f32);
-                    // a < k for every draw < 1 and k ≤ 64; min() keeps that whatever the rounding.
-                    let (fi, fj) = ((a as u32).min(k - 1), (b as u32).min(k - 1));
-                    (fi, fj, a - fi as f32, b - fj as f32)
-                } else {
-                    (k / 2, k / 2, 0.5, 0.5)
-                };
-                let (i, j) = (ci * k + fi, cj * k + fj);
-                let bit = (j * self.max + i) as usize;
-                self.occupied[bit / 64] |= 1 << (bit % 64);
-                f(cell_point(i, jx, inv), cell_point(j, jy, inv));
             }
         }
         self.n = n;
+    }
+
+    /// Draws one sample in stratum `(ci, cj)` of the `n × n` grid (`n` dividing `max`) when it
+    /// holds none yet: the sample's offset in the pixel, else `None`. The strata of one pixel may
+    /// be drawn at different levels (selective refinement). With the offset: the sample's fine
+    /// cell, `j · max + i`.
+    pub fn draw_stratum(&mut self, n: u32, ci: u32, cj: u32) -> Option<(f32, f32, u16)> {
+        debug_assert!(self.max % n == 0 && ci < n && cj < n);
+        self.stratum_is_empty(n, ci, cj).then(|| self.draw_in(n, ci, cj))
+    }
+
+    /// Whether no sample lies in stratum `(ci, cj)` of the `n × n` grid.
+    fn stratum_is_empty(&self, n: u32, ci: u32, cj: u32) -> bool {
+        let k = self.max / n;
+        !(cj * k..cj * k + k).any(|j| (ci * k..ci * k + k).any(|i| self.is_set(i, j)))
+    }
+
+    /// A jittered sample in stratum `(ci, cj)` of the `n × n` grid: a uniform fine cell of the
+    /// stratum and a uniform point in it.
+    fn draw_in(&mut self, n: u32, ci: u32, cj: u32) -> (f32, f32, u16) {
+        let k = self.max / n;
+        let inv = 1.0 / self.max as f32;
+        let (fi, fj, jx, jy) = if self.jitter {
+            let (a, b) = (self.rng.f32() * k as f32, self.rng.f32() * k as f32);
+            // a < k for every draw < 1 and k ≤ 64; min() keeps that whatever the rounding.
+            let (fi, fj) = ((a as u32).min(k - 1), (b as u32).min(k - 1));
+            (fi, fj, a - fi as f32, b - fj as f32)
+        } else {
+            (k / 2, k / 2, 0.5, 0.5)
+        };
+        let (i, j) = (ci * k + fi, cj * k + fj);
+        let bit = (j * self.max + i) as usize;
+        self.occupied[bit / 64] |= 1 << (bit % 64);
+        (cell_point(i, jx, inv), cell_point(j, jy, inv), bit as u16)
     }
 }
 
@@ -200,23 +228,312 @@ impl Range {
     }
 }
 
-/// A refined pixel: its value, final grid size and border ranges.
-type Refined = (Color, u32, Borders);
-
-/// Coarse-pass result of one pixel.
+/// A pixel's samples so far: their sum, the grid they fill (`n × n`), their display-space range,
+/// the ranges of its border strips and the display value of their mean.
 #[derive(Clone, Copy)]
-struct Coarse {
+struct PixelRecord {
     sum: Color,
-    mean_display: [f32; 3],
+    n: u32,
+    mean: [f32; 3],
     range: Range,
     borders: Borders,
+    /// The first samples (colour, fine cell) while there are at most four, for
+    /// [`WhittedTracer::refine_selectively`].
+    first: [(Color, u16); 4],
+    count: u32,
+}
+
+impl PixelRecord {
+    const EMPTY: PixelRecord = PixelRecord {
+        sum: Color::BLACK,
+        n: 0,
+        mean: [0.0; 3],
+        range: Range::EMPTY,
+        borders: Borders::EMPTY,
+        first: [(Color::BLACK, 0); 4],
+        count: 0,
+    };
+
+    #[inline]
+    fn add(&mut self, sx: f32, sy: f32, cell: u16, c: Color) {
+        if let Some(f) = self.first.get_mut(self.count as usize) {
+            *f = (c, cell);
+        }
+        self.count += 1;
+        self.sum += c;
+        let d = display(c);
+        self.range.add(d);
+        self.borders.add(sx, sy, d);
+    }
+
+    /// Marks the `n × n` grid complete.
+    #[inline]
+    fn close(&mut self, n: u32) {
+        self.n = n;
+        self.mean = display(self.value());
+    }
+
+    #[inline]
+    fn value(&self) -> Color {
+        self.sum / (self.n * self.n) as f32
+    }
+
+    /// Its samples differ by more than `t`: the pixel holds an edge.
+    #[inline]
+    fn busy(&self, t: f32) -> bool {
+        self.range.exceeds(t)
+    }
+}
+
+/// One leaf of a selectively refined pixel: a sample standing for its stratum of the
+/// `level × level` grid (the one holding the sample's fine cell).
+#[derive(Clone, Copy, Debug)]
+struct Leaf {
+    level: u32,
+    /// Fine cell of the sample, `j · max + i`.
+    cell: u16,
+    color: Color,
+    display: [f32; 3],
+}
+
+impl Leaf {
+    /// The leaf's stratum in fine cells: first column, first row, side.
+    fn region(&self, max: u32) -> (u32, u32, u32) {
+        let k = max / self.level;
+        let (i, j) = (self.cell as u32 % max, self.cell as u32 / max);
+        (i / k * k, j / k * k, k)
+    }
+}
+
+/// How far [`WhittedTracer::extend_pixel`] refines.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Until {
+    /// One level.
+    OneLevel,
+    /// While the samples differ by more than the threshold.
+    Calm,
+    /// To the maximum.
+    Max,
+    /// Selectively, while parts of the pixel differ ([`WhittedTracer::refine_selectively`]).
+    Selective,
+}
+
+/// The refinement rule, on the records of a pixel and its neighbours (display space, threshold
+/// `t`; see the module docs). Kept apart from the tracing so that it can be tested on made-up
+/// records.
+mod rule {
+    use super::{contrast, Leaf, PixelRecord, Until};
+
+    /// Pass 2, for a pixel of a single sample: it gets the next level when its sample differs
+    /// from a neighbour's mean by more than `t` (an edge between them, or through it).
+    pub(super) fn probe<'a>(
+        p: &PixelRecord,
+        neighbours: impl IntoIterator<Item = (i32, i32, &'a PixelRecord)>,
+        t: f32,
+    ) -> bool {
+        p.n == 1 && neighbours.into_iter().any(|(_, _, q)| contrast(&p.mean, &q.mean) > t)
+    }
+
+    /// Selective refinement: whether leaf `li` (`l`) differs by more than `t` from a leaf that
+    /// touches it (sides and corners) inside the pixel — `map` gives the leaf of each fine cell —
+    /// or, on the pixel's border, from the neighbouring pixel it faces in `outside` (`(dx, dy,
+    /// record)`): from the samples of a busy neighbour's border facing it, from a calm
+    /// neighbour's mean.
+    pub(super) fn differs_from_touching(
+        li: usize,
+        l: &Leaf,
+        leaves: &[Leaf],
+        map: &[u16],
+        max: u32,
+        t: f32,
+        outside: &[(i32, i32, &PixelRecord)],
+    ) -> bool {
+        let (x0, y0, k) = l.region(max);
+        let (i0, i1, j0, j1) =
+            (x0.saturating_sub(1), (x0 + k + 1).min(max), y0.saturating_sub(1), (y0 + k + 1).min(max));
+        let inside = (j0..j1).any(|j| {
+            (i0..i1).any(|i| {
+                let q = map[(j * max + i) as usize] as usize;
+                q != li && contrast(&l.display, &leaves[q].display) > t
+            })
+        });
+        let touches = |d: i32, lo: u32| match d {
+            -1 => lo == 0,
+            1 => lo + k == max,
+            _ => true,
+        };
+        inside
+            || outside.iter().any(|(dx, dy, q)| {
+                touches(*dx, x0)
+                    && touches(*dy, y0)
+                    && if q.busy(t) {
+                        q.borders.facing(-dx, -dy).departs_from(&l.display, t)
+                    } else {
+                        contrast(&l.display, &q.mean) > t
+                    }
+            })
+    }
+
+    /// Pass 3: a pixel whose own samples differ is refined while they do.
+    pub(super) fn busy(p: &PixelRecord, t: f32) -> Option<Until> {
+        let selective = p.count == p.n * p.n && p.n * p.n <= 4 && super::variant_sel();
+        p.busy(t).then_some(if selective { Until::Selective } else { Until::Calm })
+    }
+
+    /// Pass 4, for a calm pixel: refined to the maximum when an edge reaches it — the samples of
+    /// a busy neighbour next to it (the border strip or corner facing it) differ from its mean —
+    /// or when its mean differs from a calm neighbour's (an edge between them that neither
+    /// pixel's samples caught). `neighbours` are `(dx, dy, record)` at offset `(dx, dy)` from it.
+    pub(super) fn reached<'a>(
+        p: &PixelRecord,
+        neighbours: impl IntoIterator<Item = (i32, i32, &'a PixelRecord)>,
+        t: f32,
+    ) -> bool {
+        !p.busy(t)
+            && neighbours.into_iter().any(|(dx, dy, q)| {
+                if q.busy(t) {
+                    q.borders.facing(-dx, -dy).departs_from(&p.mean, t)
+                } else if super::variant() == 3 && p.n >= 2 && q.n >= 2 {
+                    false
+                } else {
+                    contrast(&p.mean, &q.mean) > t
+                }
+            })
+    }
 }
 
 /// Bytes per pixel that [`WhittedTracer::compute_region_adaptive`] holds for its region: the
-/// coarse and refined records of passes 1 and 2, the values and levels of pass 3 and the
-/// results.
+/// records of every pass, the probe's flags and the values and levels of the results.
 pub const ADAPTIVE_BYTES_PER_PIXEL: usize =
-    std::mem::size_of::<Coarse>() + std::mem::size_of::<Option<Refined>>() + 2 * std::mem::size_of::<(Color, u32)>();
+    std::mem::size_of::<PixelRecord>() + 1 + 2 * std::mem::size_of::<(Color, u32)>();
+
+/// The records of the (up to eight) neighbours of pixel `(x, y)` inside the image of size `size`,
+/// as `(dx, dy, record)` at offset `(dx, dy)` from it; `records` holds the pixels of `area`,
+/// row-major.
+fn around(
+    records: &[PixelRecord],
+    area: Rect,
+    size: (u32, u32),
+    x: u32,
+    y: u32,
+) -> [Option<(i32, i32, &PixelRecord)>; 8] {
+    let mut out = [None; 8];
+    let mut k = 0;
+    for dy in -1i32..=1 {
+        for dx in -1i32..=1 {
+            let (nx, ny) = (x as i32 + dx, y as i32 + dy);
+            if (dx, dy) != (0, 0) && nx >= 0 && ny >= 0 && nx < size.0 as i32 && ny < size.1 as i32 {
+                let i = (ny as u32 - area.y0) * area.width() + (nx as u32 - area.x0);
+                out[k] = Some((dx, dy, &records[i as usize]));
+            }
+            k += usize::from((dx, dy) != (0, 0));
+        }
+    }
+    out
+}
+
+fn variant_sel() -> bool {
+    static V: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *V.get_or_init(|| std::env::var("PRT_AD_SEL").map(|v| v != "0").unwrap_or(true))
+}
+
+fn variant() -> u32 {
+    static V: std::sync::OnceLock<u32> = std::sync::OnceLock::new();
+    *V.get_or_init(|| std::env::var("PRT_AD_VARIANT").ok().and_then(|v| v.parse().ok()).unwrap_or(0))
+}
+
+/// Reused buffers of one worker task.
+#[derive(Default)]
+struct Scratch {
+    samples: Vec<CameraSample>,
+    /// The fine cell of each sample.
+    cells: Vec<u16>,
+    /// Selective refinement: the pixel's leaves, the leaf of each fine cell, the leaves to split.
+    leaves: Vec<Leaf>,
+    map: Vec<u16>,
+    split: Vec<usize>,
+    colors: Vec<Color>,
+    packet: PacketScratch,
+}
+
+/// The leaf refinement of [`WhittedTracer::refine_selectively`] on `pattern` (the pixel's, after
+/// its uniform levels up to `rec.n`), tracing each level's new samples with `trace(samples,
+/// packet, colours)`.
+#[allow(clippy::too_many_arguments)] // private; the scratch and counters are the task's
+fn refine_leaves(
+    a: &AdaptiveSettings,
+    x: u32,
+    y: u32,
+    rec: &mut PixelRecord,
+    outside: &[(i32, i32, &PixelRecord)],
+    slot: u8,
+    pattern: &mut PixelPattern,
+    scratch: &mut Scratch,
+    mut trace: impl FnMut(&[CameraSample], &mut PacketScratch, &mut Vec<Color>),
+) {
+    let (max, t) = (a.max, a.threshold);
+    debug_assert!(rec.n * rec.n <= 4 && rec.count == rec.n * rec.n);
+    scratch.leaves.clear();
+    scratch.leaves.extend(rec.first[..rec.count as usize].iter().map(|&(color, cell)| Leaf {
+        level: rec.n,
+        cell,
+        color,
+        display: display(color),
+    }));
+    let mut cur = rec.n;
+    while let Some(next) = a.next_level(cur) {
+        scratch.map.clear();
+        scratch.map.resize((max * max) as usize, 0);
+        for (li, l) in scratch.leaves.iter().enumerate() {
+            let (x0, y0, k) = l.region(max);
+            for j in y0..y0 + k {
+                scratch.map[(j * max + x0) as usize..(j * max + x0 + k) as usize].fill(li as u16);
+            }
+        }
+        scratch.split.clear();
+        for (li, l) in scratch.leaves.iter().enumerate() {
+            if rule::differs_from_touching(li, l, &scratch.leaves, &scratch.map, max, t, outside) {
+                scratch.split.push(li);
+            }
+        }
+        if scratch.split.is_empty() {
+            break;
+        }
+        scratch.samples.clear();
+        scratch.cells.clear();
+        for &li in &scratch.split {
+            let l = &mut scratch.leaves[li];
+            let (r, k) = (next / l.level, max / l.level);
+            let (ci, cj) = ((l.cell as u32 % max) / k, (l.cell as u32 / max) / k);
+            for v in 0..r {
+                for u in 0..r {
+                    if let Some((sx, sy, cell)) = pattern.draw_stratum(next, ci * r + u, cj * r + v) {
+                        scratch.samples.push(CameraSample { x, y, sx, sy, slot });
+                        scratch.cells.push(cell);
+                    }
+                }
+            }
+            l.level = next;
+        }
+        trace(&scratch.samples, &mut scratch.packet, &mut scratch.colors);
+        for ((c, v), cell) in scratch.samples.iter().zip(&scratch.colors).zip(&scratch.cells) {
+            rec.add(c.sx, c.sy, *cell, *v);
+            scratch.leaves.push(Leaf { level: next, cell: *cell, color: *v, display: display(*v) });
+        }
+        cur = next;
+    }
+    rec.sum = Color::BLACK;
+    for l in &scratch.leaves {
+        let w = cur / l.level;
+        rec.sum += l.color * (w * w) as f32;
+    }
+    rec.close(cur);
+}
+
+/// Counter slots of [`CameraSample::slot`]: the region's pixels, and the apron's (traced again
+/// by the crop next to it, so left out of the region's counts).
+const REGION: u8 = 0;
+const APRON: u8 = 1;
 
 impl<'s> WhittedTracer<'s> {
     /// Renders with adaptive supersampling (see the module docs). The returned counts have
@@ -230,40 +547,82 @@ impl<'s> WhittedTracer<'s> {
         (film, counts)
     }
 
-    /// Draws the levels after the coarse one for pixel `(x, y)`: all of them when `to_max`, else
-    /// while the samples' range exceeds the threshold. Returns the pixel value, its final grid
-    /// size and its border ranges.
-    fn refine_pixel(
+    /// Draws the levels after `rec.n` for pixel `(x, y)` as far as `until` says, each level's new
+    /// samples traced together.
+    #[allow(clippy::too_many_arguments)] // private; the scratch and counters are the task's
+    fn extend_pixel(
         &self,
         a: &AdaptiveSettings,
         x: u32,
         y: u32,
-        c: &Coarse,
-        to_max: bool,
-        counts: &mut RayCounts,
-    ) -> Refined {
-        let s = self.settings();
-        let Some(mut n) = a.next_level(a.base) else {
-            return (c.sum / (a.base * a.base) as f32, a.base, c.borders);
-        };
-        // Replay the coarse level (no tracing) to restore the stream and the occupancy.
-        let mut pattern = PixelPattern::new(a, s.jitter, Rng::for_pixel(s.seed, x, y));
-        pattern.draw_level(a.base, |_, _| {});
-        let (mut sum, mut range, mut borders) = (c.sum, c.range, c.borders);
-        loop {
-            pattern.draw_level(n, |sx, sy| {
-                let v = self.trace_sample(x, y, sx, sy, counts);
-                sum += v;
-                let d = display(v);
-                range.add(d);
-                borders.add(sx, sy, d);
+        rec: &mut PixelRecord,
+        until: Until,
+        slot: u8,
+        scratch: &mut Scratch,
+        counts: &mut [RayCounts; 2],
+    ) {
+        if rec.n >= a.max {
+            return;
+        }
+        let mut pattern = self.replay(a, x, y, rec.n);
+        while let Some(next) = a.next_level(rec.n) {
+            scratch.samples.clear();
+            scratch.cells.clear();
+            pattern.draw_level_cells(next, |sx, sy, cell| {
+                scratch.samples.push(CameraSample { x, y, sx, sy, slot });
+                scratch.cells.push(cell);
             });
-            match a.next_level(n) {
-                Some(next) if to_max || range.exceeds(a.threshold) => n = next,
-                _ => break,
+            self.trace_samples(&scratch.samples, &mut scratch.packet, &mut scratch.colors, counts);
+            for ((c, v), cell) in scratch.samples.iter().zip(&scratch.colors).zip(&scratch.cells) {
+                rec.add(c.sx, c.sy, *cell, *v);
+            }
+            rec.close(next);
+            match until {
+                Until::OneLevel => break,
+                Until::Calm if !rec.busy(a.threshold) => break,
+                _ => {}
             }
         }
-        (sum / (n * n) as f32, n, borders)
+    }
+
+    /// The pattern of pixel `(x, y)` after its uniform levels up to `n`, replayed without tracing
+    /// (the stream and the occupancy as they were).
+    fn replay(&self, a: &AdaptiveSettings, x: u32, y: u32, n: u32) -> PixelPattern {
+        let s = self.settings();
+        let mut pattern = PixelPattern::new(a, s.jitter, Rng::for_pixel(s.seed, x, y));
+        let mut level = a.base;
+        pattern.draw_level(level, |_, _| {});
+        while level < n {
+            level = a.next_level(level).expect("a drawn level is at most the maximum");
+            pattern.draw_level(level, |_, _| {});
+        }
+        pattern
+    }
+
+    /// Selective refinement of a busy pixel whose (at most four) samples fill the uniform
+    /// `rec.n × rec.n` grid: each sample stands for its stratum (a leaf); level by level, every
+    /// leaf whose sample differs by more than the threshold from a leaf touching it (sides and
+    /// corners, inside the pixel) is split into the strata of the next grid, the one holding its
+    /// sample keeping it and each other one drawing a new sample — so samples follow the edge
+    /// through the pixel instead of filling it. The value is the area-weighted mean of the leaves
+    /// (a stratified estimate over strata of unequal size); `rec.n` becomes the finest grid
+    /// reached.
+    #[allow(clippy::too_many_arguments)] // private; the scratch and counters are the task's
+    fn refine_selectively(
+        &self,
+        a: &AdaptiveSettings,
+        x: u32,
+        y: u32,
+        rec: &mut PixelRecord,
+        outside: &[(i32, i32, &PixelRecord)],
+        slot: u8,
+        scratch: &mut Scratch,
+        counts: &mut [RayCounts; 2],
+    ) {
+        let mut pattern = self.replay(a, x, y, rec.n);
+        refine_leaves(a, x, y, rec, outside, slot, &mut pattern, scratch, |samples, packet, colors| {
+            self.trace_samples(samples, packet, colors, counts)
+        });
     }
 
     /// [`Self::compute_image_adaptive`], also returning each pixel's final grid size `n` (it
@@ -279,10 +638,11 @@ impl<'s> WhittedTracer<'s> {
     }
 
     /// The pixels of `rect` (row-major), their ray counts and final grid sizes, bitwise as the
-    /// whole image's render gives them. Pass 3 of a pixel reads passes 1 and 2 of its eight
-    /// neighbours, so passes 1 and 2 run over `rect` grown by one pixel (the apron, clipped to
-    /// the image); the apron's rays are traced again by the crop next to it and are left out of
-    /// the counts, which therefore sum over crops to the whole image's.
+    /// whole image's render gives them. Pass 4 of a pixel reads passes 1–3 of its eight
+    /// neighbours, and pass 2 of those reads pass 1 of theirs, so pass 1 runs over `rect` grown
+    /// by two pixels and passes 2 and 3 over `rect` grown by one (the aprons, clipped to the
+    /// image); the aprons' rays are traced again by the crops next to it and are left out of the
+    /// counts, which therefore sum over crops to the whole image's.
     pub fn compute_region_adaptive(
         &self,
         a: &AdaptiveSettings,
@@ -291,99 +651,206 @@ impl<'s> WhittedTracer<'s> {
     ) -> (Vec<Color>, RayCounts, Vec<u32>) {
         let s = *self.settings();
         let (w, h) = (s.width, s.height);
-        let apron = rect.grown(1, w, h);
-        let aw = apron.width();
-        let nb = (a.base * a.base) as f32;
+        let outer = rect.grown(2, w, h);
+        let inner = rect.grown(1, w, h);
+        let ow = outer.width();
         let t = a.threshold;
-        let index = move |x: u32, y: u32| ((y - apron.y0) * aw + (x - apron.x0)) as usize;
-        let neighbours = move |x: u32, y: u32| {
-            (-1i32..=1).flat_map(move |dy| (-1i32..=1).map(move |dx| (dx, dy))).filter_map(move |(dx, dy)| {
-                let (nx, ny) = (x as i32 + dx, y as i32 + dy);
-                ((dx, dy) != (0, 0) && nx >= 0 && ny >= 0 && nx < w as i32 && ny < h as i32)
-                    .then_some((dx, dy, nx as u32, ny as u32))
+        let index = move |x: u32, y: u32| ((y - outer.y0) * ow + (x - outer.x0)) as usize;
+        let slot = move |x: u32, y: u32| if rect.contains(x, y) { REGION } else { APRON };
+        // Pass 1: the base level everywhere, the camera rays of square tiles of neighbouring
+        // pixels traced together (at most PACKET rays a tile).
+        let per_pixel = a.base * a.base;
+        let tile_pixels = (PACKET as u32 / per_pixel).max(1);
+        let tile_h = tile_pixels.isqrt();
+        let tile_w = tile_pixels / tile_h;
+        let dbg = std::env::var("PRT_AD_T").is_ok();
+        let t0 = std::time::Instant::now();
+        let mut records = vec![PixelRecord::EMPTY; outer.area() as usize];
+        let mut counts = records
+            .par_chunks_mut((ow * tile_h) as usize)
+            .enumerate()
+            .map(|(b, band)| {
+                let (y0, y1) = (outer.y0 + b as u32 * tile_h, (outer.y0 + (b as u32 + 1) * tile_h).min(outer.y1));
+                let mut counts = [RayCounts::default(); 2];
+                let mut scratch = Scratch::default();
+                for x0 in (outer.x0..outer.x1).step_by(tile_w as usize) {
+                    let x1 = (x0 + tile_w).min(outer.x1);
+                    scratch.samples.clear();
+                    scratch.cells.clear();
+                    for y in y0..y1 {
+                        for x in x0..x1 {
+                            let mut pattern = PixelPattern::new(a, s.jitter, Rng::for_pixel(s.seed, x, y));
+                            let slot = slot(x, y);
+                            pattern.draw_level_cells(a.base, |sx, sy, cell| {
+                                scratch.samples.push(CameraSample { x, y, sx, sy, slot });
+                                scratch.cells.push(cell);
+                            });
+                        }
+                    }
+                    self.trace_samples(&scratch.samples, &mut scratch.packet, &mut scratch.colors, &mut counts);
+                    for ((c, v), cell) in scratch.samples.iter().zip(&scratch.colors).zip(&scratch.cells) {
+                        band[((c.y - y0) * ow + (c.x - outer.x0)) as usize].add(c.sx, c.sy, *cell, *v);
+                    }
+                    for y in y0..y1 {
+                        for x in x0..x1 {
+                            band[((y - y0) * ow + (x - outer.x0)) as usize].close(a.base);
+                        }
+                    }
+                }
+                counts[REGION as usize]
             })
-        };
-        // The counts of the pixels of `rect` are kept; the apron's go to a scratch counter.
-        // Pass 1: the coarse level everywhere.
-        let rows: Vec<(Vec<Coarse>, RayCounts)> = (apron.y0..apron.y1)
-            .into_par_iter()
-            .map(|y| {
-                let (mut counts, mut apron_counts) = (RayCounts::default(), RayCounts::default());
-                let row = (apron.x0..apron.x1)
-                    .map(|x| {
-                        let counts = if rect.contains(x, y) { &mut counts } else { &mut apron_counts };
-                        let mut pattern = PixelPattern::new(a, s.jitter, Rng::for_pixel(s.seed, x, y));
-                        let (mut sum, mut range, mut borders) = (Color::BLACK, Range::EMPTY, Borders::EMPTY);
-                        pattern.draw_level(a.base, |sx, sy| {
-                            let c = self.trace_sample(x, y, sx, sy, counts);
-                            sum += c;
-                            let d = display(c);
-                            range.add(d);
-                            borders.add(sx, sy, d);
-                        });
-                        Coarse { sum, mean_display: display(sum / nb), range, borders }
+            .reduce(RayCounts::default, |mut x, y| {
+                x += y;
+                x
+            });
+        // Passes 2 and 3 over the inner apron, row by row, in place: each pixel's decision reads
+        // only results of the passes before.
+        let mut refine_rows =
+            |records: &mut Vec<PixelRecord>, decide: &(dyn Fn(u32, u32, &PixelRecord) -> Option<Until> + Sync)| {
+                let c: RayCounts = records
+                    .par_chunks_mut(ow as usize)
+                    .enumerate()
+                    .filter(|(j, _)| inner.y0 <= outer.y0 + *j as u32 && outer.y0 + (*j as u32) < inner.y1)
+                    .map(|(j, row)| {
+                        let y = outer.y0 + j as u32;
+                        let mut counts = [RayCounts::default(); 2];
+                        let mut scratch = Scratch::default();
+                        for x in inner.x0..inner.x1 {
+                            let rec = &mut row[(x - outer.x0) as usize];
+                            match decide(x, y, rec) {
+                                Some(Until::Selective) => {
+                                    self.refine_selectively(a, x, y, rec, &[], slot(x, y), &mut scratch, &mut counts)
+                                }
+                                Some(until) => {
+                                    self.extend_pixel(a, x, y, rec, until, slot(x, y), &mut scratch, &mut counts)
+                                }
+                                None => {}
+                            }
+                        }
+                        counts[REGION as usize]
                     })
-                    .collect();
-                (row, counts)
-            })
-            .collect();
-        let mut counts = RayCounts::default();
-        let mut coarse = Vec::with_capacity(apron.area() as usize);
-        for (row, c) in rows {
-            coarse.extend(row);
-            counts += c;
+                    .reduce(RayCounts::default, |mut x, y| {
+                        x += y;
+                        x
+                    });
+                counts += c;
+            };
+        if dbg {
+            eprintln!("t1 {:?}", t0.elapsed());
         }
-        let busy = |x: u32, y: u32| coarse[index(x, y)].range.exceeds(t);
-        // Pass 2: pixels whose own coarse samples disagree hold an edge: refine them level by level
-        // while their samples disagree (they always do, so they go to the maximum).
-        let rows: Vec<(Vec<Option<Refined>>, RayCounts)> = (apron.y0..apron.y1)
-            .into_par_iter()
-            .map(|y| {
-                let (mut counts, mut apron_counts) = (RayCounts::default(), RayCounts::default());
-                let row = (apron.x0..apron.x1)
-                    .map(|x| {
-                        let counts = if rect.contains(x, y) { &mut counts } else { &mut apron_counts };
-                        busy(x, y).then(|| self.refine_pixel(a, x, y, &coarse[index(x, y)], false, counts))
-                    })
-                    .collect();
-                (row, counts)
-            })
-            .collect();
-        let mut refined = Vec::with_capacity(apron.area() as usize);
-        for (row, c) in rows {
-            refined.extend(row);
-            counts += c;
+        // Pass 2 (a base of one sample): a pixel whose sample differs from a neighbour's gets the
+        // next level, so that its own samples can show whether it holds an edge.
+        if a.base == 1 {
+            let probe: Vec<bool> = (0..records.len())
+                .into_par_iter()
+                .map(|i| {
+                    let (x, y) = (outer.x0 + i as u32 % ow, outer.y0 + i as u32 / ow);
+                    inner.contains(x, y)
+                        && rule::probe(&records[i], around(&records, outer, (w, h), x, y).into_iter().flatten(), t)
+                })
+                .collect();
+            refine_rows(&mut records, &|x, y, _| probe[index(x, y)].then_some(Until::OneLevel));
         }
-        // Pass 3: a calm pixel is refined (to the maximum: what its samples missed is small) when
-        // an edge reaches it — a busy neighbour's samples next to it differ from its mean — or when
-        // it differs from a calm neighbour (an edge between them that both coarse passes missed).
-        let reached = |x: u32, y: u32| -> bool {
-            let m = &coarse[index(x, y)].mean_display;
-            neighbours(x, y).any(|(dx, dy, nx, ny)| match &refined[index(nx, ny)] {
-                Some((_, _, b)) => b.facing(-dx, -dy).departs_from(m, t),
-                None => contrast(m, &coarse[index(nx, ny)].mean_display) > t,
-            })
-        };
+        if dbg {
+            eprintln!("t2 {:?}", t0.elapsed());
+        }
+        // Pass 3: pixels whose own samples differ hold an edge: refined level by level while
+        // their samples differ (they keep doing, so they go to the maximum).
+        refine_rows(&mut records, &|_, _, rec| rule::busy(rec, t));
+        if dbg {
+            eprintln!("t3 {:?}", t0.elapsed());
+        }
+        // Pass 4: a calm pixel is refined to the maximum when an edge reaches it.
+        let records = &records;
+        if std::env::var("PRT_AD_DEBUG").is_ok() {
+            let busy = records.iter().filter(|r| r.busy(t)).count();
+            let reached = (rect.y0..rect.y1)
+                .flat_map(|y| (rect.x0..rect.x1).map(move |x| (x, y)))
+                .filter(|&(x, y)| {
+                    rule::reached(&records[index(x, y)], around(records, outer, (w, h), x, y).into_iter().flatten(), t)
+                })
+                .count();
+            let probed = records.iter().filter(|r| r.n >= 2).count();
+            eprintln!("busy {busy} reached {reached} probed-or-busy {probed}");
+        }
         let rows: Vec<(Vec<(Color, u32)>, RayCounts)> = (rect.y0..rect.y1)
             .into_par_iter()
             .map(|y| {
-                let mut counts = RayCounts::default();
+                let mut counts = [RayCounts::default(); 2];
+                let mut scratch = Scratch::default();
                 let row = (rect.x0..rect.x1)
-                    .map(|x| match &refined[index(x, y)] {
-                        Some((v, n, _)) => (*v, *n),
-                        None if reached(x, y) => {
-                            let (v, n, _) = self.refine_pixel(a, x, y, &coarse[index(x, y)], true, &mut counts);
-                            (v, n)
+                    .map(|x| {
+                        let r = &records[index(x, y)];
+                        let nb = around(records, outer, (w, h), x, y);
+                        if !rule::reached(r, nb.into_iter().flatten(), t) {
+                            return (r.value(), r.n);
                         }
-                        None => (coarse[index(x, y)].sum / nb, a.base),
+                        let mut rec = *r;
+                        {
+                            match variant() {
+                                _ if rec.count == rec.n * rec.n && rec.n * rec.n <= 4 && variant_sel() => {
+                                    let mut outside = [(0, 0, &PixelRecord::EMPTY); 8];
+                                    let mut m = 0;
+                                    for q in nb.into_iter().flatten() {
+                                        outside[m] = q;
+                                        m += 1;
+                                    }
+                                    self.refine_selectively(
+                                        a,
+                                        x,
+                                        y,
+                                        &mut rec,
+                                        &outside[..m],
+                                        REGION,
+                                        &mut scratch,
+                                        &mut counts,
+                                    );
+                                }
+                                1 | 2 => {
+                                    let floor =
+                                        if variant() == 1 { a.max / 2 } else { a.next_level(rec.n).unwrap_or(a.max) };
+                                    while rec.n < floor {
+                                        self.extend_pixel(
+                                            a,
+                                            x,
+                                            y,
+                                            &mut rec,
+                                            Until::OneLevel,
+                                            REGION,
+                                            &mut scratch,
+                                            &mut counts,
+                                        );
+                                    }
+                                    if rec.busy(t) {
+                                        self.extend_pixel(
+                                            a,
+                                            x,
+                                            y,
+                                            &mut rec,
+                                            Until::Calm,
+                                            REGION,
+                                            &mut scratch,
+                                            &mut counts,
+                                        );
+                                    }
+                                }
+                                _ => {
+                                    self.extend_pixel(a, x, y, &mut rec, Until::Max, REGION, &mut scratch, &mut counts)
+                                }
+                            }
+                        }
+                        (rec.value(), rec.n)
                     })
                     .collect();
                 if let Some(f) = on_row {
                     f();
                 }
-                (row, counts)
+                (row, counts[REGION as usize])
             })
             .collect();
+        if dbg {
+            eprintln!("t4 {:?}", t0.elapsed());
+        }
         let mut pixels = Vec::with_capacity(rect.area() as usize);
         let mut levels = Vec::with_capacity(rect.area() as usize);
         for (row, c) in rows {
@@ -452,6 +919,135 @@ mod tests {
             pts
         };
         assert_eq!(draw(), draw());
+    }
+
+    /// A pixel record of `n × n` samples of the grey `v` at the strata centres.
+    fn uniform_record(v: f32, n: u32, max: u32) -> PixelRecord {
+        let a = AdaptiveSettings { base: n, max, threshold: 0.03 };
+        let mut p = PixelPattern::new(&a, false, Rng::for_pixel(0, 0, 0));
+        let mut rec = PixelRecord::EMPTY;
+        p.draw_level_cells(n, |sx, sy, cell| rec.add(sx, sy, cell, Color::splat(v)));
+        rec.close(n);
+        rec
+    }
+
+    #[test]
+    fn a_flat_neighbourhood_is_never_refined() {
+        let p = uniform_record(0.4, 1, 8);
+        let q = uniform_record(0.4, 1, 8);
+        let around: Vec<(i32, i32, &PixelRecord)> =
+            [(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)].map(|(dx, dy)| (dx, dy, &q)).into();
+        assert!(!rule::probe(&p, around.iter().copied(), 0.03));
+        assert_eq!(rule::busy(&p, 0.03), None);
+        assert!(!rule::reached(&p, around.iter().copied(), 0.03));
+        let p2 = uniform_record(0.4, 2, 8);
+        assert_eq!(rule::busy(&p2, 0.0), None);
+    }
+
+    #[test]
+    fn a_step_edge_is_probed_on_both_sides() {
+        // A row of single-sample pixels 0 0 1 1: the step lies between pixels 1 and 2.
+        let row = [0.0, 0.0, 1.0, 1.0].map(|v| uniform_record(v, 1, 8));
+        let probed: Vec<bool> = (0..4)
+            .map(|i: i32| {
+                let around = [-1, 1].into_iter().filter_map(|dx| row.get((i + dx) as usize).map(|q| (dx, 0, q)));
+                rule::probe(&row[i as usize], around, 0.03)
+            })
+            .collect();
+        assert_eq!(probed, [false, true, true, false]);
+        // Once probed, the two pixels next to the step are calm (each lies on one side) but their
+        // means differ: both are reached; the outer ones see only their own side.
+        let probed_row = [
+            uniform_record(0.0, 1, 8),
+            uniform_record(0.0, 2, 8),
+            uniform_record(1.0, 2, 8),
+            uniform_record(1.0, 1, 8),
+        ];
+        let reached: Vec<bool> = (0..4)
+            .map(|i: i32| {
+                let around = [-1, 1].into_iter().filter_map(|dx| probed_row.get((i + dx) as usize).map(|q| (dx, 0, q)));
+                rule::reached(&probed_row[i as usize], around, 0.03)
+            })
+            .collect();
+        assert_eq!(reached, [false, true, true, false]);
+    }
+
+    /// Refines one pixel of the grey image `f` (offsets in the pixel) from its 2×2 pattern, up to
+    /// 8×8, next to `outside`: the record and every sample drawn, in order.
+    fn refine_2_to_8(
+        f: impl Fn(f32, f32) -> f32,
+        outside: &[(i32, i32, &PixelRecord)],
+        seed: u64,
+    ) -> (PixelRecord, Vec<(f32, f32)>, Vec<Leaf>) {
+        let a = AdaptiveSettings { base: 1, max: 8, threshold: 0.03 };
+        let mut pattern = PixelPattern::new(&a, true, Rng::for_pixel(seed, 2, 3));
+        let (mut rec, mut pts) = (PixelRecord::EMPTY, Vec::new());
+        for n in [1, 2] {
+            pattern.draw_level_cells(n, |sx, sy, cell| {
+                rec.add(sx, sy, cell, Color::splat(f(sx, sy)));
+                pts.push((sx, sy));
+            });
+            rec.close(n);
+        }
+        let mut scratch = Scratch::default();
+        refine_leaves(&a, 2, 3, &mut rec, outside, REGION, &mut pattern, &mut scratch, |samples, _, out| {
+            out.clear();
+            out.extend(samples.iter().map(|c| Color::splat(f(c.sx, c.sy))));
+            pts.extend(samples.iter().map(|c| (c.sx, c.sy)));
+        });
+        (rec, pts, scratch.leaves.clone())
+    }
+
+    /// Every leaf holds exactly one of the samples, and the leaves tile the pixel.
+    fn leaves_are_a_stratification(leaves: &[Leaf], pts: &[(f32, f32)], max: u32) {
+        assert_eq!(leaves.len(), pts.len());
+        let mut covered = vec![0; (max * max) as usize];
+        for l in leaves {
+            let (x0, y0, k) = l.region(max);
+            for j in y0..y0 + k {
+                for i in x0..x0 + k {
+                    covered[(j * max + i) as usize] += 1;
+                }
+            }
+            let inside = |&(sx, sy): &&(f32, f32)| {
+                let (i, j) = ((sx * max as f32) as u32, (sy * max as f32) as u32);
+                (x0..x0 + k).contains(&i) && (y0..y0 + k).contains(&j)
+            };
+            assert_eq!(pts.iter().filter(inside).count(), 1, "leaf {l:?}");
+        }
+        assert!(covered.iter().all(|&c| c == 1), "{covered:?}");
+    }
+
+    #[test]
+    fn selective_refinement_follows_a_step_edge_through_the_pixel() {
+        // 0 left of x = 1/2, 1 right of it. Worked out on paper: the four 2×2 leaves all touch a
+        // leaf across the step, so all split; of the 4×4 leaves only the two columns next to the
+        // step (x in [1/4, 3/4)) touch a differing leaf and split to 8×8. Leaves: 2 columns × 4
+        // of 4×4 plus 4 columns × 8 of 8×8 = 40; the right half's leaves cover exactly 1/2.
+        for seed in 0..10 {
+            let (rec, pts, leaves) = refine_2_to_8(|sx, _| if sx < 0.5 { 0.0 } else { 1.0 }, &[], seed);
+            leaves_are_a_stratification(&leaves, &pts, 8);
+            assert_eq!(leaves.len(), 40);
+            assert_eq!(leaves.iter().filter(|l| l.level == 8).count(), 32);
+            assert_eq!(rec.n, 8);
+            assert_eq!(rec.value(), Color::splat(0.5));
+        }
+        // A flat pixel: no leaf differs, nothing is drawn.
+        let (rec, pts, _) = refine_2_to_8(|_, _| 0.7, &[], 1);
+        assert_eq!((pts.len(), rec.n), (4, 2));
+    }
+
+    #[test]
+    fn selective_refinement_follows_an_edge_reaching_the_border() {
+        // A flat pixel whose right neighbour (calm, mean 1) differs: the leaves on the right side
+        // split, level by level — 2 of the 2×2 leaves stay, of the 8 4×4 leaves of the right half
+        // the 4 on the side split into 16 8×8 leaves: 2 + 4 + 16 = 22 leaves.
+        let q = uniform_record(1.0, 2, 8);
+        let (rec, pts, leaves) = refine_2_to_8(|_, _| 0.0, &[(1, 0, &q)], 5);
+        leaves_are_a_stratification(&leaves, &pts, 8);
+        assert_eq!(leaves.len(), 22);
+        assert!(leaves.iter().filter(|l| l.level == 8).all(|l| l.region(8).0 >= 6));
+        assert_eq!(rec.value(), Color::BLACK);
     }
 
     #[test]

@@ -43,6 +43,24 @@ struct Path {
     medium: Option<Medium>,
 }
 
+/// One camera sample for [`WhittedTracer::trace_samples`]: the pixel, the offset in it (in
+/// `[0, 1)²`) and which counters its rays go to.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct CameraSample {
+    pub x: u32,
+    pub y: u32,
+    pub sx: f32,
+    pub sy: f32,
+    pub slot: u8,
+}
+
+/// Reused buffers of [`WhittedTracer::trace_samples`] (one per worker task: no allocation per ray).
+#[derive(Default)]
+pub(super) struct PacketScratch {
+    rays: Vec<Ray>,
+    hits: Vec<Option<Hit>>,
+}
+
 /// The Whitted tracer over a prepared scene: `compute_image → trace_pixel → trace`.
 pub struct WhittedTracer<'s> {
     pub(super) scene: &'s PreparedScene,
@@ -188,6 +206,37 @@ impl<'s> WhittedTracer<'s> {
             }
         }
         band
+    }
+
+    /// The radiance of the camera rays through `samples` (pixel and offset in it), their closest
+    /// hits found together ([`PreparedScene::closest_hits`], the packet path, [`PACKET`] rays at a
+    /// time): `out[i]` for `samples[i]`, bitwise as [`Self::trace_sample`] gives it. The rays of
+    /// sample `i` are counted in `counts[samples[i].slot]`.
+    pub(super) fn trace_samples(
+        &self,
+        samples: &[CameraSample],
+        scratch: &mut PacketScratch,
+        out: &mut Vec<Color>,
+        counts: &mut [RayCounts],
+    ) {
+        let s = &self.settings;
+        out.clear();
+        for chunk in samples.chunks(PACKET) {
+            scratch.rays.clear();
+            scratch.rays.extend(
+                chunk
+                    .iter()
+                    .map(|c| self.camera.generate_ray(c.x, c.y, c.sx, c.sy, s.width, s.height).culling_back_faces()),
+            );
+            scratch.hits.clear();
+            scratch.hits.resize(chunk.len(), None);
+            self.scene.closest_hits(&scratch.rays, &mut scratch.hits);
+            for ((c, r), hit) in chunk.iter().zip(&scratch.rays).zip(&scratch.hits) {
+                let counts = &mut counts[c.slot as usize];
+                counts.camera += 1;
+                out.push(self.shade(r, hit.as_ref(), 0, 1.0, self.camera_cone, counts));
+            }
+        }
     }
 
     /// The box-filtered average of the pixel's N×N stratified samples.
