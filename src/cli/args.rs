@@ -157,17 +157,19 @@ pub struct RenderArgs {
     /// Image size.
     #[arg(long, value_parser = parse::size, default_value = "512x512", value_name = "WxH")]
     pub size: (u32, u32),
-    /// N for N×N stratified samples per pixel.
-    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=64), value_name = "N")]
-    pub samples: u32,
-    /// Adaptive supersampling: N×N (`--samples`) everywhere, then `--adaptive-max`² where the
-    /// samples or the neighbouring pixels differ by more than `--adaptive-threshold`.
+    /// N for N×N stratified samples per pixel (default 2; with `--adaptive`, the first pass, default 1).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=64), value_name = "N")]
+    pub samples: Option<u32>,
+    /// Adaptive supersampling: N×N (`--samples`, default 1) everywhere; then every pixel whose
+    /// sample differs from a neighbour's by more than `--adaptive-threshold` gets 2×2, and the
+    /// strata of a pixel that differ from the strata (or the neighbouring pixels) next to them
+    /// are split, level by level, up to `--adaptive-max`² (defaults: 1, 8, 0.03).
     #[arg(long)]
     pub adaptive: bool,
     /// Adaptive: display-space contrast (0..1, sRGB) above which a pixel is refined.
     #[arg(long, default_value_t = 0.03, value_parser = parse::threshold, value_name = "T")]
     pub adaptive_threshold: f32,
-    /// Adaptive: M for M×M samples in refined pixels (a multiple of `--samples`).
+    /// Adaptive: M for at most M×M samples in refined pixels (a multiple of `--samples`).
     #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=64), value_name = "M")]
     pub adaptive_max: u32,
     /// Adaptive: also write where the samples went (grey level = final N of N×N / maximum) as PNG.
@@ -226,6 +228,13 @@ pub struct RenderArgs {
     /// No progress bar and no summary.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+impl RenderArgs {
+    /// N of `--samples`: as given, else 1 for adaptive sampling's first pass and 2 otherwise.
+    pub fn samples(&self) -> u32 {
+        self.samples.unwrap_or(if self.adaptive { 1 } else { 2 })
+    }
 }
 
 impl Default for RenderArgs {
@@ -403,7 +412,7 @@ pub struct ConvergeArgs {
     #[arg(long, value_delimiter = ',', default_value = "0.1,0.03", value_parser = parse::threshold, value_name = "T,..")]
     pub thresholds: Vec<f32>,
     /// Adaptive: N for the N×N coarse pass.
-    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=64), value_name = "N")]
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=64), value_name = "N")]
     pub adaptive_base: u32,
     /// Adaptive: M for at most M×M samples in refined pixels (multiples of the base); each M is
     /// swept with each threshold.

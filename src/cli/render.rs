@@ -345,7 +345,7 @@ fn render(args: &RenderArgs, threads: usize, crop: Option<Rect>) -> Result<()> {
             RenderSettings {
                 width,
                 height,
-                samples: args.samples,
+                samples: args.samples(),
                 jitter: !args.no_jitter,
                 max_depth: args.max_depth,
                 seed: args.seed,
@@ -510,7 +510,7 @@ pub fn summary_line(name: &str, c: &prtracer::SceneCounts, bounds: &prtracer::Bo
 /// The adaptive settings `--adaptive` asks for: the coarse pass is `--samples`.
 fn adaptive(args: &RenderArgs) -> Option<AdaptiveSettings> {
     args.adaptive.then_some(AdaptiveSettings {
-        base: args.samples,
+        base: args.samples(),
         max: args.adaptive_max,
         threshold: args.adaptive_threshold,
     })

@@ -89,7 +89,7 @@ pub fn settings_string(a: &RenderArgs) -> String {
     [
         format!("size={}x{}", a.size.0, a.size.1),
         format!("aov={}", a.aov.name()),
-        format!("samples={}", a.samples),
+        format!("samples={}", a.samples()),
         format!("adaptive={adaptive}"),
         format!("jitter={}", !a.no_jitter),
         format!("max-depth={}", a.max_depth),

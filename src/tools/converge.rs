@@ -665,7 +665,7 @@ pub fn write_plot(path: &Path, title: &str, points: &[SweepPoint], external: Opt
     let mut caption = vec![if thresholds.is_empty() {
         "median of the repeats, bars: min..max.".to_string()
     } else {
-        "median of the repeats, bars: min..max. Adaptive 2-M: 2x2 everywhere, up to MxM where needed.".to_string()
+        "median of the repeats, bars: min..max. Adaptive B-M: BxB everywhere, up to MxM where needed.".to_string()
     }];
     let mut section = |heading: String, lines: Vec<String>| {
         if !lines.is_empty() {

@@ -1,5 +1,5 @@
-//! Adaptive supersampling: a coarse stratified pass over every pixel, then level-by-level
-//! stratified refinement of only the pixels where the image has detail.
+//! Adaptive supersampling: a sparse stratified pass over every pixel, then level-by-level
+//! stratified refinement of only the pixels — and the parts of pixels — where the image has detail.
 //!
 //! After Mitchell 1987, "Generating Antialiased Images at Low Sampling Densities" (SIGGRAPH '87):
 //! sample every pixel sparsely, find where the samples disagree (a contrast test), and spend the
@@ -14,18 +14,31 @@
 //! level the pixel holds exactly one sample per stratum of that level's grid — a true `n × n`
 //! stratified pattern at the cost of only the new samples (see [`PixelPattern`]).
 //!
-//! **Which pixels.** Three passes, each reading only results of the passes before it:
-//! 1. every pixel gets the coarse level;
-//! 2. a pixel whose own coarse samples differ by more than the threshold (display units, see
-//!    below) holds an edge: it is refined level by level while its samples differ, which they keep
-//!    doing, so it reaches `max`;
-//! 3. a calm pixel (coarse samples agree) is refined straight to `max` when an edge reaches it:
-//!    the samples of a busy neighbour in the border strip (1/8 of a pixel wide) or corner next to
-//!    it differ from its own mean — the edge crosses into it but its coarse samples missed the
-//!    sliver — or when its mean differs from a calm neighbour's (an edge between two pixels that
-//!    both coarse passes missed).
+//! **Which pixels.** Four passes, each reading only results of the passes before it:
+//! 1. every pixel gets the base level (default one sample);
+//! 2. with a base of one sample, a pixel whose sample differs by more than the threshold (display
+//!    units, see below) from a neighbour's gets the next level (2×2) — the probe: one sample
+//!    cannot show an edge inside its own pixel, its neighbours' can show one near it;
+//! 3. a pixel whose own samples differ holds an edge (busy) and is refined;
+//! 4. a calm pixel is refined when an edge reaches it: the samples of a busy neighbour in the
+//!    border strip (1/8 of a pixel wide) or corner next to it differ from its own mean — the
+//!    edge crosses into it but its samples missed the sliver — or its mean differs from a calm
+//!    neighbour's (an edge between two pixels that both missed).
 //!
-//! Without step 3's border test, refining every calm pixel that merely *differs* from a busy
+//! **Selective refinement** (passes 3 and 4, from a uniform pattern of at most 2×2; after
+//! Painter & Sloan 1989, "Antialiased Ray Tracing by Adaptive Progressive Refinement", SIGGRAPH
+//! '89, whose sample tree splits only the regions whose samples disagree): each sample stands for
+//! its stratum (a leaf); level by level, a leaf is split into the strata of the next grid when its
+//! sample differs from that of a leaf touching it (sides and corners) or, on the pixel's border,
+//! from the neighbouring pixel it faces (pass 4: a busy neighbour's facing border samples, a calm
+//! one's mean). Samples follow the edge through the pixel instead of filling it: for a straight
+//! edge they grow as `M`, not `M²`. Every leaf holds exactly one sample, uniform in its stratum
+//! (the split stratum's old sample lies uniformly in the child it fell into; the other children
+//! draw theirs from [`PixelPattern`]), and the pixel's value is the area-weighted mean of its
+//! leaves — a stratified estimate over strata of unequal size, exactly the `M × M` one where the
+//! leaves are all at `M`. Patterns of a larger base are refined by whole levels instead.
+//!
+//! Without pass 4's border test, refining every calm pixel that merely *differs* from a busy
 //! neighbour flagged a band of three pixels around each edge, and refining that band less
 //! deeply left the slivers it missed as the largest error (measured with `prtracer converge`).
 //! Contrast is measured on what the display shows: the largest channel difference after clamping
@@ -33,8 +46,9 @@
 //!
 //! **Determinism.** Every pixel's samples come from its own random stream (the same stream
 //! continues from the coarse pass into the refinement), and each pass decides from results of
-//! earlier passes only, which are complete before it starts.
-//! The image does not depend on the thread count.
+//! earlier passes only, which are complete before it starts. Camera rays are traced in packets
+//! (tiles of neighbouring pixels in pass 1, a row's probes, a pixel's new samples), which gives
+//! the same hits as one by one. The image does not depend on the thread count or the tiling.
 
 use super::film::Film;
 use super::settings::{AdaptiveSettings, MAX_N};
@@ -278,6 +292,13 @@ impl PixelRecord {
         self.sum / (self.n * self.n) as f32
     }
 
+    /// Its samples are its first ones, filling its uniform grid: the start of
+    /// [`WhittedTracer::refine_selectively`].
+    #[inline]
+    fn selective(&self) -> bool {
+        self.count == self.n * self.n && self.count <= 4
+    }
+
     /// Its samples differ by more than `t`: the pixel holds an edge.
     #[inline]
     fn busy(&self, t: f32) -> bool {
@@ -308,8 +329,6 @@ impl Leaf {
 /// How far [`WhittedTracer::extend_pixel`] refines.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 enum Until {
-    /// One level.
-    OneLevel,
     /// While the samples differ by more than the threshold.
     Calm,
     /// To the maximum.
@@ -376,8 +395,7 @@ mod rule {
 
     /// Pass 3: a pixel whose own samples differ is refined while they do.
     pub(super) fn busy(p: &PixelRecord, t: f32) -> Option<Until> {
-        let selective = p.count == p.n * p.n && p.n * p.n <= 4 && super::variant_sel();
-        p.busy(t).then_some(if selective { Until::Selective } else { Until::Calm })
+        p.busy(t).then_some(if p.selective() { Until::Selective } else { Until::Calm })
     }
 
     /// Pass 4, for a calm pixel: refined to the maximum when an edge reaches it — the samples of
@@ -393,8 +411,6 @@ mod rule {
             && neighbours.into_iter().any(|(dx, dy, q)| {
                 if q.busy(t) {
                     q.borders.facing(-dx, -dy).departs_from(&p.mean, t)
-                } else if super::variant() == 3 && p.n >= 2 && q.n >= 2 {
-                    false
                 } else {
                     contrast(&p.mean, &q.mean) > t
                 }
@@ -430,16 +446,6 @@ fn around(
         }
     }
     out
-}
-
-fn variant_sel() -> bool {
-    static V: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    *V.get_or_init(|| std::env::var("PRT_AD_SEL").map(|v| v != "0").unwrap_or(true))
-}
-
-fn variant() -> u32 {
-    static V: std::sync::OnceLock<u32> = std::sync::OnceLock::new();
-    *V.get_or_init(|| std::env::var("PRT_AD_VARIANT").ok().and_then(|v| v.parse().ok()).unwrap_or(0))
 }
 
 /// Reused buffers of one worker task.
@@ -578,7 +584,6 @@ impl<'s> WhittedTracer<'s> {
             }
             rec.close(next);
             match until {
-                Until::OneLevel => break,
                 Until::Calm if !rec.busy(a.threshold) => break,
                 _ => {}
             }
@@ -663,8 +668,6 @@ impl<'s> WhittedTracer<'s> {
         let tile_pixels = (PACKET as u32 / per_pixel).max(1);
         let tile_h = tile_pixels.isqrt();
         let tile_w = tile_pixels / tile_h;
-        let dbg = std::env::var("PRT_AD_T").is_ok();
-        let t0 = std::time::Instant::now();
         let mut records = vec![PixelRecord::EMPTY; outer.area() as usize];
         let mut counts = records
             .par_chunks_mut((ow * tile_h) as usize)
@@ -705,9 +708,9 @@ impl<'s> WhittedTracer<'s> {
             });
         // Passes 2 and 3 over the inner apron, row by row, in place: each pixel's decision reads
         // only results of the passes before.
-        let mut refine_rows =
+        let refine_rows =
             |records: &mut Vec<PixelRecord>, decide: &(dyn Fn(u32, u32, &PixelRecord) -> Option<Until> + Sync)| {
-                let c: RayCounts = records
+                records
                     .par_chunks_mut(ow as usize)
                     .enumerate()
                     .filter(|(j, _)| inner.y0 <= outer.y0 + *j as u32 && outer.y0 + (*j as u32) < inner.y1)
@@ -732,12 +735,8 @@ impl<'s> WhittedTracer<'s> {
                     .reduce(RayCounts::default, |mut x, y| {
                         x += y;
                         x
-                    });
-                counts += c;
+                    })
             };
-        if dbg {
-            eprintln!("t1 {:?}", t0.elapsed());
-        }
         // Pass 2 (a base of one sample): a pixel whose sample differs from a neighbour's gets the
         // next level, so that its own samples can show whether it holds an edge.
         if a.base == 1 {
@@ -749,30 +748,48 @@ impl<'s> WhittedTracer<'s> {
                         && rule::probe(&records[i], around(&records, outer, (w, h), x, y).into_iter().flatten(), t)
                 })
                 .collect();
-            refine_rows(&mut records, &|x, y, _| probe[index(x, y)].then_some(Until::OneLevel));
-        }
-        if dbg {
-            eprintln!("t2 {:?}", t0.elapsed());
+            // The probe's samples of a row are traced together (neighbouring pixels: coherent
+            // packets); each pixel's are added in its own order, so the result is as pixel by pixel.
+            let next = a.next_level(1);
+            let c = records
+                .par_chunks_mut(ow as usize)
+                .enumerate()
+                .filter(|(j, _)| {
+                    next.is_some() && inner.y0 <= outer.y0 + *j as u32 && outer.y0 + (*j as u32) < inner.y1
+                })
+                .map(|(j, row)| {
+                    let y = outer.y0 + j as u32;
+                    let next = next.expect("filtered");
+                    let mut counts = [RayCounts::default(); 2];
+                    let mut scratch = Scratch::default();
+                    for x in (inner.x0..inner.x1).filter(|&x| probe[index(x, y)]) {
+                        let mut pattern = self.replay(a, x, y, 1);
+                        let slot = slot(x, y);
+                        pattern.draw_level_cells(next, |sx, sy, cell| {
+                            scratch.samples.push(CameraSample { x, y, sx, sy, slot });
+                            scratch.cells.push(cell);
+                        });
+                    }
+                    self.trace_samples(&scratch.samples, &mut scratch.packet, &mut scratch.colors, &mut counts);
+                    for ((c, v), cell) in scratch.samples.iter().zip(&scratch.colors).zip(&scratch.cells) {
+                        row[(c.x - outer.x0) as usize].add(c.sx, c.sy, *cell, *v);
+                    }
+                    for x in (inner.x0..inner.x1).filter(|&x| probe[index(x, y)]) {
+                        row[(x - outer.x0) as usize].close(next);
+                    }
+                    counts[REGION as usize]
+                })
+                .reduce(RayCounts::default, |mut x, y| {
+                    x += y;
+                    x
+                });
+            counts += c;
         }
         // Pass 3: pixels whose own samples differ hold an edge: refined level by level while
         // their samples differ (they keep doing, so they go to the maximum).
-        refine_rows(&mut records, &|_, _, rec| rule::busy(rec, t));
-        if dbg {
-            eprintln!("t3 {:?}", t0.elapsed());
-        }
+        counts += refine_rows(&mut records, &|_, _, rec| rule::busy(rec, t));
         // Pass 4: a calm pixel is refined to the maximum when an edge reaches it.
         let records = &records;
-        if std::env::var("PRT_AD_DEBUG").is_ok() {
-            let busy = records.iter().filter(|r| r.busy(t)).count();
-            let reached = (rect.y0..rect.y1)
-                .flat_map(|y| (rect.x0..rect.x1).map(move |x| (x, y)))
-                .filter(|&(x, y)| {
-                    rule::reached(&records[index(x, y)], around(records, outer, (w, h), x, y).into_iter().flatten(), t)
-                })
-                .count();
-            let probed = records.iter().filter(|r| r.n >= 2).count();
-            eprintln!("busy {busy} reached {reached} probed-or-busy {probed}");
-        }
         let rows: Vec<(Vec<(Color, u32)>, RayCounts)> = (rect.y0..rect.y1)
             .into_par_iter()
             .map(|y| {
@@ -786,58 +803,17 @@ impl<'s> WhittedTracer<'s> {
                             return (r.value(), r.n);
                         }
                         let mut rec = *r;
-                        {
-                            match variant() {
-                                _ if rec.count == rec.n * rec.n && rec.n * rec.n <= 4 && variant_sel() => {
-                                    let mut outside = [(0, 0, &PixelRecord::EMPTY); 8];
-                                    let mut m = 0;
-                                    for q in nb.into_iter().flatten() {
-                                        outside[m] = q;
-                                        m += 1;
-                                    }
-                                    self.refine_selectively(
-                                        a,
-                                        x,
-                                        y,
-                                        &mut rec,
-                                        &outside[..m],
-                                        REGION,
-                                        &mut scratch,
-                                        &mut counts,
-                                    );
-                                }
-                                1 | 2 => {
-                                    let floor =
-                                        if variant() == 1 { a.max / 2 } else { a.next_level(rec.n).unwrap_or(a.max) };
-                                    while rec.n < floor {
-                                        self.extend_pixel(
-                                            a,
-                                            x,
-                                            y,
-                                            &mut rec,
-                                            Until::OneLevel,
-                                            REGION,
-                                            &mut scratch,
-                                            &mut counts,
-                                        );
-                                    }
-                                    if rec.busy(t) {
-                                        self.extend_pixel(
-                                            a,
-                                            x,
-                                            y,
-                                            &mut rec,
-                                            Until::Calm,
-                                            REGION,
-                                            &mut scratch,
-                                            &mut counts,
-                                        );
-                                    }
-                                }
-                                _ => {
-                                    self.extend_pixel(a, x, y, &mut rec, Until::Max, REGION, &mut scratch, &mut counts)
-                                }
+                        if rec.selective() {
+                            let mut outside = [(0, 0, &PixelRecord::EMPTY); 8];
+                            let mut m = 0;
+                            for q in nb.into_iter().flatten() {
+                                outside[m] = q;
+                                m += 1;
                             }
+                            let outside = &outside[..m];
+                            self.refine_selectively(a, x, y, &mut rec, outside, REGION, &mut scratch, &mut counts);
+                        } else {
+                            self.extend_pixel(a, x, y, &mut rec, Until::Max, REGION, &mut scratch, &mut counts);
                         }
                         (rec.value(), rec.n)
                     })
@@ -848,9 +824,6 @@ impl<'s> WhittedTracer<'s> {
                 (row, counts[REGION as usize])
             })
             .collect();
-        if dbg {
-            eprintln!("t4 {:?}", t0.elapsed());
-        }
         let mut pixels = Vec::with_capacity(rect.area() as usize);
         let mut levels = Vec::with_capacity(rect.area() as usize);
         for (row, c) in rows {

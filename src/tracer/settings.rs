@@ -69,7 +69,7 @@ pub struct AdaptiveSettings {
 
 impl Default for AdaptiveSettings {
     fn default() -> Self {
-        AdaptiveSettings { base: 2, max: 8, threshold: 0.03 }
+        AdaptiveSettings { base: 1, max: 8, threshold: 0.03 }
     }
 }
 
