@@ -172,7 +172,7 @@ pub struct RenderArgs {
     /// Adaptive: M for at most M×M samples in refined pixels (a multiple of `--samples`).
     #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=64), value_name = "M")]
     pub adaptive_max: u32,
-    /// Adaptive: also write where the samples went (grey level = final N of N×N / maximum) as PNG.
+    /// Adaptive: also write where the samples went (grey level = the finest N×N grid a pixel reached / maximum; selectively refined pixels hold fewer than N² samples) as PNG.
     #[arg(long, value_name = "FILE.png", requires = "adaptive")]
     pub adaptive_map: Option<PathBuf>,
     /// Put each sample at its stratum's centre instead of jittering it.
