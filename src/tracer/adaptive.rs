@@ -630,8 +630,8 @@ impl<'s> WhittedTracer<'s> {
         });
     }
 
-    /// [`Self::compute_image_adaptive`], also returning each pixel's final grid size `n` (it
-    /// holds `n × n` samples), row-major: where the sampler spent its samples.
+    /// [`Self::compute_image_adaptive`], also returning the finest grid `n × n` each pixel reached (a
+    /// selectively refined pixel holds fewer than `n²` samples), row-major: where the sampler spent them.
     pub fn compute_image_adaptive_with_map(
         &self,
         a: &AdaptiveSettings,
