@@ -104,9 +104,7 @@ def run(opts, extra: list[str]) -> int:
         "args": args,
         "cwd": os.getcwd(),
     }
-    task = ray.remote(_bench_task).options(
-        num_cpus=opts.cpus_per_task, max_retries=opts.retries, retry_exceptions=common.RETRY_EXCEPTIONS
-    )
+    task = ray.remote(_bench_task).options(**common.task_options(opts))
     pending = {task.remote(job, i, a, x): (i, a, x) for (i, a, x) in todo}
     out.parent.mkdir(parents=True, exist_ok=True)
 

@@ -32,6 +32,18 @@ class TransientError(FarmError):
 RETRY_EXCEPTIONS = [TransientError]
 
 
+def task_options(opts) -> dict:
+    """Ray options of every tile, frame and bench task: its CPUs, its retries, and the SPREAD
+    strategy (best effort: tasks spread over the cluster's nodes rather than packed onto the
+    driver's, Ray's default hybrid policy)."""
+    return {
+        "num_cpus": opts.cpus_per_task,
+        "max_retries": opts.retries,
+        "retry_exceptions": RETRY_EXCEPTIONS,
+        "scheduling_strategy": "SPREAD",
+    }
+
+
 # --- the binary -------------------------------------------------------------------------------
 
 

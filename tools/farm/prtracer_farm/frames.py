@@ -236,9 +236,7 @@ def run(opts, extra: list[str]) -> int:
         "cwd": os.getcwd(),
         "faults": {k: f for k in missing if (f := common.test_fault(k)) is not None},
     }
-    task = ray.remote(_frame_task).options(
-        num_cpus=opts.cpus_per_task, max_retries=opts.retries, retry_exceptions=common.RETRY_EXCEPTIONS
-    )
+    task = ray.remote(_frame_task).options(**common.task_options(opts))
     pending = {task.remote(job, k): k for k in missing}
     t0 = time.monotonic()
     bar = tqdm(total=n, initial=n - len(missing), unit="frame", disable=opts.quiet)

@@ -172,9 +172,7 @@ def _render_missing(opts, extra, exe, version, tdir: Path, missing: list[int], m
         "cwd": os.getcwd(),
         "faults": {i: f for i in missing if (f := common.test_fault(i)) is not None},
     }
-    task = ray.remote(_tile_task).options(
-        num_cpus=opts.cpus_per_task, max_retries=opts.retries, retry_exceptions=common.RETRY_EXCEPTIONS
-    )
+    task = ray.remote(_tile_task).options(**common.task_options(opts))
     stop_after = int(os.environ.get("PRTRACER_FARM_TEST_STOP_AFTER", "0"))  # the resume test
     pending = {task.remote(job, i): i for i in missing}
     n = opts.tiles

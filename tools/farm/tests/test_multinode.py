@@ -13,7 +13,8 @@ import sys
 import pytest
 from conftest import render_single
 
-VIEW = ["--size", "96x64", "--samples", "2", "--seed", "3"]
+# Tiles of about half a second: long enough that the second node, whose worker starts later, gets some.
+VIEW = ["--size", "512x384", "--samples", "8", "--seed", "3"]
 
 
 @pytest.fixture()
