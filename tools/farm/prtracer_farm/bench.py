@@ -95,12 +95,10 @@ def run(opts, extra: list[str]) -> int:
     if not todo:
         return 0
 
-    ray = common.connect(opts.address, opts.num_cpus, opts.runtime_env)
-    remote = common.cluster_is_remote(ray)
-    ship = common.ship_mode(ray, opts.ship)
+    ray, binary, scene = common.start(opts, exe)
     job = {
-        "binary": common.binary_spec(ray, exe, opts.binary, opts.ship_binary, remote),
-        "models": [common.scene_spec(ray, m, ship, opts.ship_dir, [out], opts.ship_limit_mib) for m in models],
+        "binary": binary,
+        "models": [scene(m, [out]) for m in models],
         "args": args,
         "cwd": os.getcwd(),
     }

@@ -137,6 +137,21 @@ def worker_node() -> str:
     return f"{socket.gethostname()}/{ray.get_runtime_context().get_node_id()[:12]}"
 
 
+def start(opts, exe: str):
+    """Connects to the cluster of `opts` and makes what every command's tasks need:
+    `(ray, binary spec, scene(path, exclude) -> scene spec)`, the binary and scenes shipped
+    through the object store when `opts` (or a remote cluster) asks for it."""
+    ray = connect(opts.address, opts.num_cpus, opts.runtime_env)
+    remote = cluster_is_remote(ray)
+    ship = ship_mode(ray, opts.ship)
+    binary = binary_spec(ray, exe, opts.binary, opts.ship_binary, remote)
+
+    def scene(path, exclude: list[Path]):
+        return scene_spec(ray, path, ship, opts.ship_dir, exclude, opts.ship_limit_mib)
+
+    return ray, binary, scene
+
+
 def cluster_is_remote(ray) -> bool:
     """Whether some alive node of the cluster is another machine than the driver's."""
     me = ray.util.get_node_ip_address()

@@ -224,12 +224,10 @@ def run(opts, extra: list[str]) -> int:
     if not missing:
         return 0
 
-    ray = common.connect(opts.address, opts.num_cpus, opts.runtime_env)
-    remote = common.cluster_is_remote(ray)
-    ship = common.ship_mode(ray, opts.ship)
+    ray, binary, scene = common.start(opts, exe)
     job = {
-        "binary": common.binary_spec(ray, exe, opts.binary, opts.ship_binary, remote),
-        "scene": common.scene_spec(ray, opts.scene, ship, opts.ship_dir, paths + [mpath], opts.ship_limit_mib),
+        "binary": binary,
+        "scene": scene(opts.scene, paths + [mpath]),
         "args": _with_threads(extra, opts.cpus_per_task),
         "cameras": cams,
         "ext": ext,

@@ -159,13 +159,11 @@ def run(opts, extra: list[str]) -> int:
 def _render_missing(opts, extra, exe, version, tdir: Path, missing: list[int], manifest: dict):
     from tqdm import tqdm
 
-    ray = common.connect(opts.address, opts.num_cpus, opts.runtime_env)
-    remote = common.cluster_is_remote(ray)
-    ship = common.ship_mode(ray, opts.ship)
+    ray, binary, scene = common.start(opts, exe)
     out = Path(opts.output)
     job = {
-        "binary": common.binary_spec(ray, exe, opts.binary, opts.ship_binary, remote),
-        "scene": common.scene_spec(ray, opts.scene, ship, opts.ship_dir, [tdir, out], opts.ship_limit_mib),
+        "binary": binary,
+        "scene": scene(opts.scene, [tdir, out]),
         "args": _with_threads(common.without_option(extra, "--stats"), opts.cpus_per_task),
         "stats": common.option_value(extra, "--stats") is not None,
         "tiles": opts.tiles,
