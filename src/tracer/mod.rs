@@ -8,6 +8,7 @@ mod sampler;
 mod settings;
 mod stats;
 pub mod tiling;
+mod wavefront;
 mod whitted;
 
 pub use adaptive::{PixelPattern, ADAPTIVE_BYTES_PER_PIXEL};

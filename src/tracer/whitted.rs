@@ -8,6 +8,7 @@ use super::sampler::StratifiedSampler;
 use super::settings::RenderSettings;
 use super::stats::RayCounts;
 use super::tiling::Rect;
+use super::wavefront::Wavefront;
 use crate::accel::PACKET;
 use crate::camera::Camera;
 use crate::color::Color;
@@ -28,19 +29,19 @@ pub const MAX_BLEND_LAYERS: u32 = 64;
 /// The absorbing medium a ray travels in (KHR_materials_volume): its absorption coefficient and
 /// the surface point where the ray's segment inside began.
 #[derive(Clone, Copy, Debug)]
-struct Medium {
-    sigma: Color,
-    entry: Vec3A,
+pub(super) struct Medium {
+    pub sigma: Color,
+    pub entry: Vec3A,
 }
 
 /// Where a ray of a path stands: its bounce depth, the path's weight so far, the ray cone at its
 /// origin and the medium it travels in.
 #[derive(Clone, Copy, Debug)]
-struct Path {
-    depth: u32,
-    throughput: f32,
-    cone: RayCone,
-    medium: Option<Medium>,
+pub(super) struct Path {
+    pub depth: u32,
+    pub throughput: f32,
+    pub cone: RayCone,
+    pub medium: Option<Medium>,
 }
 
 /// One camera sample for [`WhittedTracer::trace_samples`]: the pixel, the offset in it (in
@@ -59,6 +60,8 @@ pub(super) struct CameraSample {
 pub(super) struct PacketScratch {
     rays: Vec<Ray>,
     hits: Vec<Option<Hit>>,
+    wavefront: Wavefront,
+    radiance: Vec<Color>,
 }
 
 /// The Whitted tracer over a prepared scene: `compute_image → trace_pixel → trace`.
@@ -76,6 +79,9 @@ pub struct WhittedTracer<'s> {
     /// What rays that leave the scene see: the environment, else the background colour.
     env_seen: Option<&'s Environment>,
     background: Color,
+    /// Shade batches in waves ([`super::wavefront`]); `PRT_NO_WAVEFRONT=1` (for benchmarking)
+    /// shades each sample by the recursion instead. Both give the same image, bitwise.
+    wavefront: bool,
 }
 
 impl<'s> WhittedTracer<'s> {
@@ -96,7 +102,16 @@ impl<'s> WhittedTracer<'s> {
         let area_lights = scene.area_lights.as_ref();
         let env_light = scene.scene.environment.as_deref().filter(|_| scene.features.environment);
         let (env_seen, background) = (scene.scene.environment.as_deref(), scene.scene.background);
-        WhittedTracer { scene, camera, settings, camera_cone, area_lights, env_light, env_seen, background }
+        static RECURSIVE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        let wavefront = !*RECURSIVE.get_or_init(|| std::env::var_os("PRT_NO_WAVEFRONT").is_some());
+        WhittedTracer { scene, camera, settings, camera_cone, area_lights, env_light, env_seen, background, wavefront }
+    }
+
+    /// The tracer shading batches of camera samples in waves (`true`, the default unless
+    /// `PRT_NO_WAVEFRONT` is set) or each sample by the recursion (`false`): the same image and
+    /// ray counts, bitwise (tests/wavefront.rs); for tests and benchmarks.
+    pub fn in_waves(self, wavefront: bool) -> Self {
+        WhittedTracer { wavefront, ..self }
     }
 
     /// The cone camera rays start with.
@@ -179,6 +194,7 @@ impl<'s> WhittedTracer<'s> {
         let (tile_w, _) = self.tile();
         let mut rays: Vec<Ray> = Vec::with_capacity(PACKET.max(per_pixel));
         let mut hits: Vec<Option<Hit>> = Vec::with_capacity(PACKET.max(per_pixel));
+        let (mut wavefront, mut radiance) = (Wavefront::default(), Vec::with_capacity(PACKET.max(per_pixel)));
         let w = (bx1 - bx0) as usize;
         let mut band = vec![Color::BLACK; w * (y1 - y0) as usize];
         for x0 in (bx0..bx1).step_by(tile_w as usize) {
@@ -196,11 +212,19 @@ impl<'s> WhittedTracer<'s> {
             hits.resize(rays.len(), None);
             self.scene.closest_hits(&rays, &mut hits);
             counts.camera += rays.len() as u64;
+            if self.wavefront {
+                self.shade_wavefront(&rays, &hits, |_| 0, std::slice::from_mut(counts), &mut wavefront, &mut radiance);
+            } else {
+                radiance.clear();
+                radiance.extend(
+                    rays.iter().zip(&hits).map(|(r, h)| self.shade(r, h.as_ref(), 0, 1.0, self.camera_cone, counts)),
+                );
+            }
             let pixels = (y0..y1).flat_map(|y| (x0..x1).map(move |x| (x, y)));
-            for ((x, y), (ray_px, hit_px)) in pixels.zip(rays.chunks(per_pixel).zip(hits.chunks(per_pixel))) {
+            for ((x, y), l_px) in pixels.zip(radiance.chunks(per_pixel)) {
                 let mut sum = Color::BLACK;
-                for (r, hit) in ray_px.iter().zip(hit_px) {
-                    sum += self.shade(r, hit.as_ref(), 0, 1.0, self.camera_cone, counts);
+                for &l in l_px {
+                    sum += l;
                 }
                 band[(y - y0) as usize * w + (x - bx0) as usize] = sum / per_pixel as f32;
             }
@@ -231,10 +255,25 @@ impl<'s> WhittedTracer<'s> {
             scratch.hits.clear();
             scratch.hits.resize(chunk.len(), None);
             self.scene.closest_hits(&scratch.rays, &mut scratch.hits);
-            for ((c, r), hit) in chunk.iter().zip(&scratch.rays).zip(&scratch.hits) {
-                let counts = &mut counts[c.slot as usize];
-                counts.camera += 1;
-                out.push(self.shade(r, hit.as_ref(), 0, 1.0, self.camera_cone, counts));
+            for c in chunk {
+                counts[c.slot as usize].camera += 1;
+            }
+            if self.wavefront {
+                let slot = |i: usize| chunk[i].slot as usize;
+                self.shade_wavefront(
+                    &scratch.rays,
+                    &scratch.hits,
+                    slot,
+                    counts,
+                    &mut scratch.wavefront,
+                    &mut scratch.radiance,
+                );
+                out.extend_from_slice(&scratch.radiance);
+            } else {
+                for ((c, r), hit) in chunk.iter().zip(&scratch.rays).zip(&scratch.hits) {
+                    let counts = &mut counts[c.slot as usize];
+                    out.push(self.shade(r, hit.as_ref(), 0, 1.0, self.camera_cone, counts));
+                }
             }
         }
     }
@@ -311,7 +350,7 @@ impl<'s> WhittedTracer<'s> {
     /// (front face) is inside its medium, one leaving it (back face) is outside every medium, a
     /// reflected ray stays where it was. Media are not nested: leaving an object inside another
     /// one leads to no medium.
-    fn shade_path(&self, ray: &Ray, hit: Option<&Hit>, path: Path, counts: &mut RayCounts) -> Color {
+    pub(super) fn shade_path(&self, ray: &Ray, hit: Option<&Hit>, path: Path, counts: &mut RayCounts) -> Color {
         let Path { throughput, cone, medium, .. } = path;
         let attenuated = |c: Color, at: Option<Vec3A>| match medium {
             None => c,
@@ -483,7 +522,7 @@ impl<'s> WhittedTracer<'s> {
     /// The radiance of a ray leaving the scene along `dir`: the environment's, else the background
     /// colour (the environment's lookup out of line, so that a scene without one pays one branch).
     #[inline(always)]
-    fn escaped(&self, dir: Vec3A) -> Color {
+    pub(super) fn escaped(&self, dir: Vec3A) -> Color {
         #[inline(never)]
         fn lookup(env: &Environment, dir: Vec3A) -> Color {
             env.eval(dir)

@@ -1,0 +1,382 @@
+//! Wavefront shading: the camera samples of a tile go through the Whitted recursion in stages
+//! over arrays instead of one sample after the other (Laine, Karras, Aila 2013, "Megakernels
+//! Considered Harmful: Wavefront Path Tracing on GPUs"; pbrt-v4's `WavefrontPathIntegrator`).
+//!
+//! One *wave* is the rays of one bounce depth of every sample of the batch:
+//! 1. their closest hits, together ([`PreparedScene::closest_hits`]: the packet path for camera
+//!    rays, the interleaved walk for reflection and refraction rays);
+//! 2. shading of every hit: emission, the point lights' shadow rays *queued*, the area-light and
+//!    environment samples (each point's own batch, `direct.rs`), the reflected and refracted rays
+//!    of the next wave;
+//! 3. the queued shadow rays, light by light, through the any-hit batch path
+//!    ([`PreparedScene::occluded_many`], up to [`PACKET`] neighbouring rays towards one light);
+//! 4. each hit's direct light completed.
+//!
+//! When no wave is left, the *path tree* of every sample — one node per ray, children after their
+//! parent — is folded from its leaves up: a node's radiance plus its refracted and then its
+//! reflected child's, each times its weight, times the transmittance of the medium the ray
+//! crossed. Every sum and product is the recursive [`WhittedTracer::trace`]'s, in the same order,
+//! so the colours and the ray counts are bitwise the recursive tracer's (tests/wavefront.rs);
+//! the recursion stays the readable reference. Two cases are handed to the recursion whole, as
+//! the reference computes them: a hit on an alpha-blended surface (its layers are traced one
+//! after another), and, in a scene with blended materials, each shadow ray (its visibility is a
+//! product over the layers in its way).
+
+use super::stats::RayCounts;
+use super::whitted::{Medium, Path, WhittedTracer};
+use crate::accel::PACKET;
+use crate::color::Color;
+use crate::material::ext::{specular_fresnel, transmittance};
+use crate::material::{fresnel_schlick, AlphaMode};
+use crate::ray::{Hit, Ray};
+
+/// One ray of a sample's path tree and what its shading left for the fold.
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    /// The camera sample (index into the batch) whose tree this is.
+    root: u32,
+    /// The node's own radiance: a miss's or a blended surface's final value; else the emission,
+    /// to which [`finish`](Wavefront::finish) adds the light terms and the fold the children.
+    radiance: Color,
+    /// `Some(w)`: the point lights' sum `direct` joins `radiance` times `w`.
+    direct_weight: Option<f32>,
+    /// The unoccluded point lights' `E·f_r·cosθ`, summed light by light by the shadow stage.
+    direct: Color,
+    /// The area lights' term (times the direct weight), when the surface takes one.
+    area: Option<Color>,
+    /// The environment's term (times the direct weight), when the surface takes one.
+    env: Option<Color>,
+    /// The refracted child and its weight.
+    refract: Option<(u32, f32)>,
+    /// The reflected child, its weight and the Fresnel tint (KHR_materials_specular).
+    reflect: Option<(u32, f32, Option<Color>)>,
+    /// The transmittance of the medium the ray crossed to reach this node's surface.
+    transmittance: Option<Color>,
+}
+
+impl Node {
+    fn new(root: u32) -> Self {
+        Node {
+            root,
+            radiance: Color::BLACK,
+            direct_weight: None,
+            direct: Color::BLACK,
+            area: None,
+            env: None,
+            refract: None,
+            reflect: None,
+            transmittance: None,
+        }
+    }
+}
+
+/// A ray of the next wave: its node and path state.
+#[derive(Clone, Copy, Debug)]
+struct Pending {
+    node: u32,
+    path: Path,
+}
+
+/// A queued point-light shadow ray: the node it lights and `E·f_r` and `cosθ` of the reference's
+/// `E·f_r·(cosθ·V)`.
+#[derive(Clone, Copy, Debug)]
+struct ShadowRequest {
+    node: u32,
+    ray: Ray,
+    irradiance_brdf: Color,
+    cos: f32,
+}
+
+/// The reused arrays of [`WhittedTracer::shade_wavefront`] (one per worker task: no allocation
+/// per ray once they have grown).
+#[derive(Default)]
+pub(super) struct Wavefront {
+    nodes: Vec<Node>,
+    wave: Vec<Pending>,
+    rays: Vec<Ray>,
+    hits: Vec<Option<Hit>>,
+    next: Vec<Pending>,
+    next_rays: Vec<Ray>,
+    /// The nodes shaded in the current wave (their light terms are completed after the shadow stage).
+    shaded: Vec<u32>,
+    /// Queued shadow rays, one list per point light.
+    shadow: Vec<Vec<ShadowRequest>>,
+    shadow_rays: Vec<Ray>,
+    occluded: Vec<bool>,
+}
+
+impl Wavefront {
+    /// Adds each shaded node's light terms to its radiance in the reference's order: emission,
+    /// point lights, area lights, environment.
+    fn finish(&mut self) {
+        for &k in &self.shaded {
+            let n = &mut self.nodes[k as usize];
+            if let Some(w) = n.direct_weight {
+                n.radiance += n.direct * w;
+            }
+            if let Some(a) = n.area {
+                n.radiance += a;
+            }
+            if let Some(e) = n.env {
+                n.radiance += e;
+            }
+        }
+        self.shaded.clear();
+    }
+
+    /// Folds every path tree from its leaves up (children have higher indices than their parent).
+    fn fold(&mut self) {
+        for k in (0..self.nodes.len()).rev() {
+            let n = self.nodes[k];
+            let mut radiance = n.radiance;
+            if let Some((c, w)) = n.refract {
+                radiance += self.nodes[c as usize].radiance * w;
+            }
+            if let Some((c, w, tint)) = n.reflect {
+                let l = self.nodes[c as usize].radiance;
+                radiance += match tint {
+                    None => l * w,
+                    Some(fc) => l * (Color::splat(w - fc.max_component()) + fc),
+                };
+            }
+            if let Some(t) = n.transmittance {
+                radiance = radiance * t;
+            }
+            self.nodes[k].radiance = radiance;
+        }
+    }
+}
+
+impl WhittedTracer<'_> {
+    /// The radiance of the camera rays `rays` with their closest hits `hits` (`None`: a miss):
+    /// `out[i]` bitwise [`Self::shade`]`(&rays[i], hits[i], 0, 1.0, camera cone)`, traced in waves
+    /// (the module's doc). The rays of `rays[i]`'s path are counted in `counts[slot(i)]`.
+    pub(super) fn shade_wavefront(
+        &self,
+        rays: &[Ray],
+        hits: &[Option<Hit>],
+        slot: impl Fn(usize) -> usize,
+        counts: &mut [RayCounts],
+        wf: &mut Wavefront,
+        out: &mut Vec<Color>,
+    ) {
+        debug_assert_eq!(rays.len(), hits.len());
+        wf.nodes.clear();
+        wf.wave.clear();
+        let camera = Path { depth: 0, throughput: 1.0, cone: self.camera_cone(), medium: None };
+        for i in 0..rays.len() {
+            wf.nodes.push(Node::new(i as u32));
+            wf.wave.push(Pending { node: i as u32, path: camera });
+        }
+        let lights = self.scene.scene.lights.len();
+        if wf.shadow.len() < lights {
+            wf.shadow.resize_with(lights, Vec::new);
+        }
+        self.run_wave(rays, hits, &slot, counts, wf);
+        while !wf.next.is_empty() {
+            std::mem::swap(&mut wf.wave, &mut wf.next);
+            std::mem::swap(&mut wf.rays, &mut wf.next_rays);
+            // This wave's arrays, taken out of `wf` while the wave fills the next one's.
+            let (wave_rays, mut wave_hits) = (std::mem::take(&mut wf.rays), std::mem::take(&mut wf.hits));
+            wave_hits.clear();
+            wave_hits.resize(wave_rays.len(), None);
+            self.scene.closest_hits(&wave_rays, &mut wave_hits);
+            self.run_wave(&wave_rays, &wave_hits, &slot, counts, wf);
+            (wf.rays, wf.hits) = (wave_rays, wave_hits);
+        }
+        wf.fold();
+        out.clear();
+        out.extend(wf.nodes[..rays.len()].iter().map(|n| n.radiance));
+    }
+
+    /// One wave: every ray of `wf.wave` (with `rays`, `hits`) shaded, its shadow rays traced and
+    /// its light terms completed; the rays of the next wave in `wf.next` and `wf.next_rays`.
+    fn run_wave(
+        &self,
+        rays: &[Ray],
+        hits: &[Option<Hit>],
+        slot: &impl Fn(usize) -> usize,
+        counts: &mut [RayCounts],
+        wf: &mut Wavefront,
+    ) {
+        wf.next.clear();
+        wf.next_rays.clear();
+        for (k, (ray, hit)) in rays.iter().zip(hits).enumerate() {
+            let p = wf.wave[k];
+            let c = &mut counts[slot(wf.nodes[p.node as usize].root as usize)];
+            self.shade_node(ray, hit.as_ref(), p, c, wf);
+        }
+        self.trace_shadows(slot, counts, wf);
+        wf.finish();
+    }
+
+    /// Stage 2 for one ray: [`Self::shade_path`] and [`Self::shade_surface`]'s work up to the
+    /// rays they would trace — the point lights' shadow rays go to `wf.shadow`, the reflected and
+    /// refracted rays to the next wave.
+    fn shade_node(&self, ray: &Ray, hit: Option<&Hit>, p: Pending, counts: &mut RayCounts, wf: &mut Wavefront) {
+        let Pending { node, path } = p;
+        let Path { depth, throughput, cone, medium } = path;
+        let Some(h) = hit else {
+            let escaped = self.escaped(ray.dir);
+            wf.nodes[node as usize].radiance = match medium {
+                None => escaped,
+                Some(m) => escaped * transmittance(m.sigma, f32::INFINITY),
+            };
+            return;
+        };
+        let mut is = self.scene.intersection(ray, h);
+        if self.scene.features.blend && is.material.alpha_mode == AlphaMode::Blend {
+            // Layers of blended surfaces: the reference's loop, whole.
+            wf.nodes[node as usize].radiance = self.shade_path(ray, hit, path, counts);
+            return;
+        }
+        is.cone_width = cone.width_at(is.t);
+        let next_cone = cone.continued(is.t, 0.0);
+        let s = is.evaluate();
+        counts.texture_lookups += is.material.lookups_per_hit() as u64;
+        let m = is.material;
+        let mut n = Node::new(wf.nodes[node as usize].root);
+        n.radiance = s.emission;
+        n.transmittance = medium.map(|md| transmittance(md.sigma, (is.position - md.entry).length()));
+        let w_direct = m.direct_weight(&s);
+        if w_direct > 0.0 && self.scene.features.lights {
+            n.direct_weight = Some(w_direct);
+            for (light, queue) in self.scene.scene.lights.iter().zip(&mut wf.shadow) {
+                let Some(ls) = light.illuminate(is.position) else { continue };
+                let cos = is.shading_normal.dot(ls.wi);
+                if cos <= 0.0 || is.geometric_normal.dot(ls.wi) <= 0.0 {
+                    counts.shadow_skipped += 1;
+                    continue;
+                }
+                let f = is.eval_brdf(&s, ls.wi);
+                if f.is_black() {
+                    counts.shadow_skipped += 1;
+                    continue;
+                }
+                let ray = is.shadow_ray_towards(&ls);
+                queue.push(ShadowRequest { node, ray, irradiance_brdf: ls.irradiance * f, cos });
+            }
+        }
+        if w_direct > 0.0 && self.area_lights.is_some() {
+            n.area = Some(self.area_light(&is, &s, counts) * w_direct);
+        }
+        if w_direct > 0.0 && self.env_light.is_some() {
+            n.env = Some(self.environment_light(&is, &s, counts) * w_direct);
+        }
+        let features = &self.scene.features;
+        let opaque = 1.0 - s.transmission;
+        let w_mirror = opaque * s.reflectivity;
+        let transmits = features.refraction && s.transmission > 0.0;
+        if depth >= self.settings.max_depth {
+            counts.cut_depth += (w_mirror > 0.0 || transmits) as u64;
+            wf.nodes[node as usize] = n;
+            wf.shaded.push(node);
+            return;
+        }
+        let mut w_reflect = w_mirror;
+        let mut w_refract = 0.0;
+        let mut tint = None;
+        if transmits {
+            let cos_i = is.view.dot(is.shading_normal);
+            let f = match s.ext.filter(|e| e.has_specular) {
+                None => fresnel_schlick(cos_i, is.eta()),
+                Some(e) => {
+                    let fc = specular_fresnel(cos_i, is.eta(), e.specular, e.specular_color);
+                    let f = fc.max_component();
+                    if f > 0.0 {
+                        tint = Some(fc * s.transmission);
+                    }
+                    f
+                }
+            };
+            w_reflect += s.transmission * f;
+            w_refract = s.transmission * (1.0 - f);
+        }
+        let min = self.settings.min_throughput;
+        if w_refract > 0.0 {
+            if throughput * w_refract < min {
+                counts.cut_throughput += 1;
+            } else {
+                match is.refracted_dir() {
+                    Some(dir) => {
+                        counts.refraction += 1;
+                        let r = Ray::new(is.spawn_origin(dir), dir);
+                        let inside = match m.absorption() {
+                            Some(sigma) if is.front_face => Some(Medium { sigma, entry: is.position }),
+                            _ => None,
+                        };
+                        let child = Path {
+                            depth: depth + 1,
+                            throughput: throughput * w_refract,
+                            cone: next_cone,
+                            medium: inside,
+                        };
+                        n.refract = Some((wf.push_child(n.root, r, child), w_refract));
+                    }
+                    None => w_reflect += w_refract,
+                }
+            }
+        }
+        if w_reflect > 0.0 {
+            if throughput * w_reflect < min {
+                counts.cut_throughput += 1;
+            } else {
+                counts.reflection += 1;
+                let r = is.reflected_ray().culling_back_faces();
+                let inside = medium.map(|md| Medium { entry: is.position, ..md });
+                let child =
+                    Path { depth: depth + 1, throughput: throughput * w_reflect, cone: next_cone, medium: inside };
+                n.reflect = Some((wf.push_child(n.root, r, child), w_reflect, tint));
+            }
+        }
+        wf.nodes[node as usize] = n;
+        wf.shaded.push(node);
+    }
+
+    /// Stage 3: the queued point-light shadow rays, light by light (so that each node sums its
+    /// lights in the reference's order), [`PACKET`] at a time through the any-hit batch path —
+    /// or, in a scene with blended materials, each through [`Self::visibility`].
+    fn trace_shadows(&self, slot: &impl Fn(usize) -> usize, counts: &mut [RayCounts], wf: &mut Wavefront) {
+        let blend = self.scene.features.blend;
+        for queue in &mut wf.shadow {
+            for batch in queue.chunks(PACKET) {
+                wf.shadow_rays.clear();
+                wf.shadow_rays.extend(batch.iter().map(|q| q.ray));
+                wf.occluded.clear();
+                wf.occluded.resize(batch.len(), false);
+                if !blend {
+                    self.scene.occluded_many(&wf.shadow_rays, &mut wf.occluded);
+                }
+                for (q, &blocked) in batch.iter().zip(&wf.occluded) {
+                    let n = &mut wf.nodes[q.node as usize];
+                    let c = &mut counts[slot(n.root as usize)];
+                    c.shadow += 1;
+                    let visibility = if blend {
+                        self.visibility(&q.ray, c)
+                    } else if blocked {
+                        0.0
+                    } else {
+                        1.0
+                    };
+                    if visibility == 0.0 {
+                        c.shadow_occluded += 1;
+                        continue;
+                    }
+                    n.direct += q.irradiance_brdf * (q.cos * visibility);
+                }
+            }
+            queue.clear();
+        }
+    }
+}
+
+impl Wavefront {
+    /// A new node of sample `root` for a ray of the next wave.
+    fn push_child(&mut self, root: u32, ray: Ray, path: Path) -> u32 {
+        let k = self.nodes.len() as u32;
+        self.nodes.push(Node::new(root));
+        self.next.push(Pending { node: k, path });
+        self.next_rays.push(ray);
+        k
+    }
+}
