@@ -140,7 +140,7 @@ impl Wavefront {
                 };
             }
             if let Some(t) = n.transmittance {
-                radiance = radiance * t;
+                radiance *= t;
             }
             self.nodes[k].radiance = radiance;
         }
