@@ -133,7 +133,7 @@ fn absorbing_tinted_glass_blended_layers_and_every_light_in_waves_equal_the_recu
     let scene = glass_room().prepare(&AccelConfig::default()).unwrap();
     assert!(scene.features.blend && scene.features.refraction && scene.area_lights.is_some());
     let cam = scene.scene.cameras[0];
-    let s = RenderSettings { light_samples: 2, env_samples: 2, ..settings(32, 24, 2) };
+    let s = RenderSettings { light_samples: 3, env_samples: 3, ..settings(32, 24, 2) };
     let c = assert_waves_equal_recursion(&scene, cam, s, "glass room");
     assert!(c.refraction > 0 && c.reflection > 0 && c.blend_continued > 0 && c.shadow_blend_continued > 0);
     assert!(c.area_shadow > 0 && c.env_shadow > 0 && c.shadow_occluded > 0);

@@ -62,6 +62,13 @@ impl Batch {
     fn new() -> Self {
         Batch { rays: [Ray::new(Vec3A::ZERO, Vec3A::Z); BATCH], radiance: [Color::BLACK; BATCH], len: 0 }
     }
+
+    #[inline]
+    fn push(&mut self, ray: Ray, radiance: Color) {
+        self.rays[self.len] = ray;
+        self.radiance[self.len] = radiance;
+        self.len += 1;
+    }
 }
 
 impl WhittedTracer<'_> {
@@ -119,87 +126,123 @@ impl WhittedTracer<'_> {
         batch.len = 0;
     }
 
-    /// Queues a light sample `s` (its `irradiance` the estimate `L/pdf`) at `is`, or returns false
-    /// when it cannot contribute (below the shading or geometric horizon, black BRDF).
+    /// The shadow ray and unoccluded radiance `E·f_r·cosθ` of a light sample `s` (its
+    /// `irradiance` the estimate `L/pdf`) at `is`, or `None` when it cannot contribute (below the
+    /// shading or geometric horizon, black BRDF).
     #[inline]
-    fn queue(&self, is: &Intersection<'_>, sample: &SurfaceSample, s: &LightSample, batch: &mut Batch) -> bool {
+    fn contribution(is: &Intersection<'_>, sample: &SurfaceSample, s: &LightSample) -> Option<(Ray, Color)> {
         let cos = is.shading_normal.dot(s.wi);
         if cos <= 0.0 || is.geometric_normal.dot(s.wi) <= 0.0 {
-            return false;
+            return None;
         }
         let f = is.eval_brdf(sample, s.wi);
         if f.is_black() {
-            return false;
+            return None;
         }
-        batch.rays[batch.len] = is.shadow_ray_towards(s);
-        batch.radiance[batch.len] = s.irradiance * f * cos;
-        batch.len += 1;
-        true
+        Some((is.shadow_ray_towards(s), s.irradiance * f * cos))
     }
 
-    /// The reflected radiance at `is` from every area light: `--light-samples` N × N stratified
-    /// samples over the emissive triangles together.
-    pub(super) fn area_light(&self, is: &Intersection<'_>, sample: &SurfaceSample, counts: &mut RayCounts) -> Color {
-        let Some(lights) = self.area_lights else { return Color::BLACK };
+    /// The area-light samples at `is` that need a shadow ray, in order, to `emit(ray, radiance)`:
+    /// `--light-samples` N × N stratified samples over the emissive triangles together. Returns
+    /// how many samples were skipped (no contribution possible).
+    pub(super) fn area_samples(
+        &self,
+        is: &Intersection<'_>,
+        sample: &SurfaceSample,
+        mut emit: impl FnMut(Ray, Color),
+    ) -> u64 {
+        let Some(lights) = self.area_lights else { return 0 };
         let n = self.settings.light_samples.max(1);
         let sel = lights.select_at(is.position, is.geometric_normal, self.settings.light_selection);
         if matches!(sel, Selection::Unreachable) {
-            counts.area_skipped += (n * n) as u64;
-            return Color::BLACK;
+            return (n * n) as u64;
         }
         let materials = &self.scene.scene.materials;
         let mut rng = self.shading_rng(is, AREA_STREAM);
-        let (mut batch, mut out) = (Batch::new(), Traced::default());
         let inv = 1.0 / n as f32;
+        let mut skipped = 0;
         for j in 0..n {
             for i in 0..n {
                 let u = Self::stratum(i, j, inv, &mut rng);
-                let queued = match lights.sample(materials, &sel, is.position, u) {
-                    AreaLightSample::Light(s) => self.queue(is, sample, &s, &mut batch),
-                    AreaLightSample::Facing => false,
+                let c = match lights.sample(materials, &sel, is.position, u) {
+                    AreaLightSample::Light(s) => Self::contribution(is, sample, &s),
+                    AreaLightSample::Facing => None,
                 };
-                counts.area_skipped += !queued as u64;
-                if batch.len == BATCH {
-                    self.trace_batch(&mut batch, &mut out, counts);
+                match c {
+                    Some((ray, radiance)) => emit(ray, radiance),
+                    None => skipped += 1,
                 }
             }
         }
+        skipped
+    }
+
+    /// The environment samples at `is` that need a shadow ray, in order, to `emit(ray, radiance)`:
+    /// `--env-samples` N × N stratified samples. Returns how many were skipped.
+    pub(super) fn env_samples(
+        &self,
+        is: &Intersection<'_>,
+        sample: &SurfaceSample,
+        mut emit: impl FnMut(Ray, Color),
+    ) -> u64 {
+        let Some(env) = self.env_light else { return 0 };
+        let n = self.settings.env_samples.max(1);
+        let mut rng = self.shading_rng(is, ENV_STREAM);
+        let inv = 1.0 / n as f32;
+        let mut skipped = 0;
+        for j in 0..n {
+            for i in 0..n {
+                let u = Self::stratum(i, j, inv, &mut rng);
+                let c = match env.sample(is.shading_normal, u) {
+                    Some(e) if e.pdf > 0.0 && !e.radiance.is_black() => {
+                        let s = LightSample { wi: e.wi, distance: f32::INFINITY, irradiance: e.radiance / e.pdf };
+                        Self::contribution(is, sample, &s)
+                    }
+                    _ => None,
+                };
+                match c {
+                    Some((ray, radiance)) => emit(ray, radiance),
+                    None => skipped += 1,
+                }
+            }
+        }
+        skipped
+    }
+
+    /// The reflected radiance at `is` from every area light ([`Self::area_samples`], their shadow
+    /// rays traced [`BATCH`] at a time): `(1/N²) Σ E·f_r·cosθ·V`.
+    pub(super) fn area_light(&self, is: &Intersection<'_>, sample: &SurfaceSample, counts: &mut RayCounts) -> Color {
+        let n = self.settings.light_samples.max(1);
+        let (mut batch, mut out) = (Batch::new(), Traced::default());
+        counts.area_skipped += self.area_samples(is, sample, |ray, radiance| {
+            batch.push(ray, radiance);
+            if batch.len == BATCH {
+                self.trace_batch(&mut batch, &mut out, counts);
+            }
+        });
         self.trace_batch(&mut batch, &mut out, counts);
         counts.area_shadow += out.rays;
         counts.area_occluded += out.occluded;
         out.radiance / (n * n) as f32
     }
 
-    /// The reflected radiance at `is` from the environment: `--env-samples` N × N stratified
-    /// samples, times the material's ambient occlusion (glTF `occlusionTexture`, which scales the
-    /// environment's contribution only).
+    /// The reflected radiance at `is` from the environment ([`Self::env_samples`]), times the
+    /// material's ambient occlusion (glTF `occlusionTexture`, which scales the environment's
+    /// contribution only).
     pub(super) fn environment_light(
         &self,
         is: &Intersection<'_>,
         sample: &SurfaceSample,
         counts: &mut RayCounts,
     ) -> Color {
-        let Some(env) = self.env_light else { return Color::BLACK };
         let n = self.settings.env_samples.max(1);
-        let mut rng = self.shading_rng(is, ENV_STREAM);
         let (mut batch, mut out) = (Batch::new(), Traced::default());
-        let inv = 1.0 / n as f32;
-        for j in 0..n {
-            for i in 0..n {
-                let u = Self::stratum(i, j, inv, &mut rng);
-                let queued = match env.sample(is.shading_normal, u) {
-                    Some(e) if e.pdf > 0.0 && !e.radiance.is_black() => {
-                        let s = LightSample { wi: e.wi, distance: f32::INFINITY, irradiance: e.radiance / e.pdf };
-                        self.queue(is, sample, &s, &mut batch)
-                    }
-                    _ => false,
-                };
-                counts.env_skipped += !queued as u64;
-                if batch.len == BATCH {
-                    self.trace_batch(&mut batch, &mut out, counts);
-                }
+        counts.env_skipped += self.env_samples(is, sample, |ray, radiance| {
+            batch.push(ray, radiance);
+            if batch.len == BATCH {
+                self.trace_batch(&mut batch, &mut out, counts);
             }
-        }
+        });
         self.trace_batch(&mut batch, &mut out, counts);
         counts.env_shadow += out.rays;
         counts.env_occluded += out.occluded;

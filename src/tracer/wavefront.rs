@@ -5,11 +5,12 @@
 //! One *wave* is the rays of one bounce depth of every sample of the batch:
 //! 1. their closest hits, together ([`PreparedScene::closest_hits`]: the packet path for camera
 //!    rays, the interleaved walk for reflection and refraction rays);
-//! 2. shading of every hit: emission, the point lights' shadow rays *queued*, the area-light and
-//!    environment samples (each point's own batch, `direct.rs`), the reflected and refracted rays
-//!    of the next wave;
-//! 3. the queued shadow rays, light by light, through the any-hit batch path
-//!    ([`PreparedScene::occluded_many`], up to [`PACKET`] neighbouring rays towards one light);
+//! 2. shading of every hit: emission, the shadow rays of the point lights and of the area-light
+//!    and environment samples (`direct.rs`) *queued*, the reflected and refracted rays of the next
+//!    wave;
+//! 3. the queued shadow rays through the any-hit batch path ([`PreparedScene::occluded_many`],
+//!    [`PACKET`] at a time): point light by point light (neighbouring rays towards one point),
+//!    then the area-light samples, then the environment's;
 //! 4. each hit's direct light completed.
 //!
 //! When no wave is left, the *path tree* of every sample — one node per ray, children after their
@@ -29,23 +30,29 @@ use crate::color::Color;
 use crate::material::ext::{specular_fresnel, transmittance};
 use crate::material::{fresnel_schlick, AlphaMode};
 use crate::ray::{Hit, Ray};
+#[cfg(doc)]
+use crate::scene::PreparedScene;
 
 /// One ray of a sample's path tree and what its shading left for the fold.
 #[derive(Clone, Copy, Debug)]
 struct Node {
     /// The camera sample (index into the batch) whose tree this is.
     root: u32,
+    /// Which light terms the surface takes ([`DIRECT`], [`AREA`], [`ENV`]).
+    terms: u8,
     /// The node's own radiance: a miss's or a blended surface's final value; else the emission,
-    /// to which [`finish`](Wavefront::finish) adds the light terms and the fold the children.
+    /// to which [`Wavefront::finish`] adds the light terms and the fold the children.
     radiance: Color,
-    /// `Some(w)`: the point lights' sum `direct` joins `radiance` times `w`.
-    direct_weight: Option<f32>,
+    /// The weight of the light terms (the BRDF part of the material).
+    w_direct: f32,
+    /// The material's ambient occlusion (it scales the environment's term).
+    occlusion: f32,
     /// The unoccluded point lights' `E·f_r·cosθ`, summed light by light by the shadow stage.
     direct: Color,
-    /// The area lights' term (times the direct weight), when the surface takes one.
-    area: Option<Color>,
-    /// The environment's term (times the direct weight), when the surface takes one.
-    env: Option<Color>,
+    /// The unoccluded area-light samples' `E·f_r·cosθ/pdf`, summed in sample order.
+    area: Color,
+    /// The unoccluded environment samples' likewise.
+    env: Color,
     /// The refracted child and its weight.
     refract: Option<(u32, f32)>,
     /// The reflected child, its weight and the Fresnel tint (KHR_materials_specular).
@@ -54,15 +61,22 @@ struct Node {
     transmittance: Option<Color>,
 }
 
+/// [`Node::terms`]: the point lights, the area lights, the environment.
+const DIRECT: u8 = 1;
+const AREA: u8 = 2;
+const ENV: u8 = 4;
+
 impl Node {
     fn new(root: u32) -> Self {
         Node {
             root,
+            terms: 0,
             radiance: Color::BLACK,
-            direct_weight: None,
+            w_direct: 0.0,
+            occlusion: 1.0,
             direct: Color::BLACK,
-            area: None,
-            env: None,
+            area: Color::BLACK,
+            env: Color::BLACK,
             refract: None,
             reflect: None,
             transmittance: None,
@@ -87,6 +101,14 @@ struct ShadowRequest {
     cos: f32,
 }
 
+/// A queued area-light or environment shadow ray: the node it lights and its unoccluded radiance.
+#[derive(Clone, Copy, Debug)]
+struct SampleRequest {
+    node: u32,
+    ray: Ray,
+    radiance: Color,
+}
+
 /// The reused arrays of [`WhittedTracer::shade_wavefront`] (one per worker task: no allocation
 /// per ray once they have grown).
 #[derive(Default)]
@@ -101,24 +123,27 @@ pub(super) struct Wavefront {
     shaded: Vec<u32>,
     /// Queued shadow rays, one list per point light.
     shadow: Vec<Vec<ShadowRequest>>,
+    /// Queued shadow rays of the area-light samples and of the environment samples.
+    area: Vec<SampleRequest>,
+    env: Vec<SampleRequest>,
     shadow_rays: Vec<Ray>,
     occluded: Vec<bool>,
 }
 
 impl Wavefront {
-    /// Adds each shaded node's light terms to its radiance in the reference's order: emission,
-    /// point lights, area lights, environment.
-    fn finish(&mut self) {
+    /// Adds each shaded node's light terms to its radiance in the reference's order and form:
+    /// emission, then point lights `Σ·w`, area lights `(Σ/N²)·w`, environment `(Σ·(ao/N²))·w`.
+    fn finish(&mut self, area_n2: f32, env_n2: f32) {
         for &k in &self.shaded {
             let n = &mut self.nodes[k as usize];
-            if let Some(w) = n.direct_weight {
-                n.radiance += n.direct * w;
+            if n.terms & DIRECT != 0 {
+                n.radiance += n.direct * n.w_direct;
             }
-            if let Some(a) = n.area {
-                n.radiance += a;
+            if n.terms & AREA != 0 {
+                n.radiance += n.area / area_n2 * n.w_direct;
             }
-            if let Some(e) = n.env {
-                n.radiance += e;
+            if n.terms & ENV != 0 {
+                n.radiance += n.env * (n.occlusion / env_n2) * n.w_direct;
             }
         }
         self.shaded.clear();
@@ -207,7 +232,9 @@ impl WhittedTracer<'_> {
             self.shade_node(ray, hit.as_ref(), p, c, wf);
         }
         self.trace_shadows(slot, counts, wf);
-        wf.finish();
+        self.trace_light_samples(slot, counts, wf);
+        let (a, e) = (self.settings.light_samples.max(1), self.settings.env_samples.max(1));
+        wf.finish((a * a) as f32, (e * e) as f32);
     }
 
     /// Stage 2 for one ray: [`Self::shade_path`] and [`Self::shade_surface`]'s work up to the
@@ -239,8 +266,9 @@ impl WhittedTracer<'_> {
         n.radiance = s.emission;
         n.transmittance = medium.map(|md| transmittance(md.sigma, (is.position - md.entry).length()));
         let w_direct = m.direct_weight(&s);
+        n.w_direct = w_direct;
         if w_direct > 0.0 && self.scene.features.lights {
-            n.direct_weight = Some(w_direct);
+            n.terms |= DIRECT;
             for (light, queue) in self.scene.scene.lights.iter().zip(&mut wf.shadow) {
                 let Some(ls) = light.illuminate(is.position) else { continue };
                 let cos = is.shading_normal.dot(ls.wi);
@@ -258,10 +286,17 @@ impl WhittedTracer<'_> {
             }
         }
         if w_direct > 0.0 && self.area_lights.is_some() {
-            n.area = Some(self.area_light(&is, &s, counts) * w_direct);
+            n.terms |= AREA;
+            let queue = &mut wf.area;
+            counts.area_skipped +=
+                self.area_samples(&is, &s, |ray, radiance| queue.push(SampleRequest { node, ray, radiance }));
         }
         if w_direct > 0.0 && self.env_light.is_some() {
-            n.env = Some(self.environment_light(&is, &s, counts) * w_direct);
+            n.terms |= ENV;
+            n.occlusion = s.occlusion;
+            let queue = &mut wf.env;
+            counts.env_skipped +=
+                self.env_samples(&is, &s, |ray, radiance| queue.push(SampleRequest { node, ray, radiance }));
         }
         let features = &self.scene.features;
         let opaque = 1.0 - s.transmission;
@@ -363,6 +398,43 @@ impl WhittedTracer<'_> {
                         continue;
                     }
                     n.direct += q.irradiance_brdf * (q.cos * visibility);
+                }
+            }
+            queue.clear();
+        }
+    }
+
+    /// Stage 3 for the area-light and environment samples: their shadow rays, [`PACKET`] at a
+    /// time, each node summing its samples in order — the reference's per-point batches
+    /// (`direct.rs`), over the whole wave.
+    fn trace_light_samples(&self, slot: &impl Fn(usize) -> usize, counts: &mut [RayCounts], wf: &mut Wavefront) {
+        let blend = self.scene.features.blend;
+        for env in [false, true] {
+            let queue = if env { &mut wf.env } else { &mut wf.area };
+            for batch in queue.chunks(PACKET) {
+                wf.shadow_rays.clear();
+                wf.shadow_rays.extend(batch.iter().map(|q| q.ray));
+                wf.occluded.clear();
+                wf.occluded.resize(batch.len(), false);
+                if !blend {
+                    self.scene.occluded_many(&wf.shadow_rays, &mut wf.occluded);
+                }
+                for (q, &blocked) in batch.iter().zip(&wf.occluded) {
+                    let n = &mut wf.nodes[q.node as usize];
+                    let c = &mut counts[slot(n.root as usize)];
+                    *(if env { &mut c.env_shadow } else { &mut c.area_shadow }) += 1;
+                    let v = match (blend, blocked) {
+                        (true, _) => self.visibility(&q.ray, c),
+                        (false, true) => 0.0,
+                        (false, false) => 1.0,
+                    };
+                    if v == 0.0 {
+                        *(if env { &mut c.env_occluded } else { &mut c.area_occluded }) += 1;
+                        continue;
+                    }
+                    // The reference adds an unblended sample's radiance as it is.
+                    let radiance = if blend { q.radiance * v } else { q.radiance };
+                    *(if env { &mut n.env } else { &mut n.area }) += radiance;
                 }
             }
             queue.clear();
