@@ -364,7 +364,8 @@ pub struct BenchArgs {
     /// Use at most N rays of each set, evenly spread (for the O(n) list on large scenes).
     #[arg(long, value_name = "N")]
     pub ray_limit: Option<usize>,
-    /// Ray sets to time.
+    /// Ray sets to time: primary, shadow, incoherent, shadow-tiles (the shadow rays in tile order,
+    /// 64 per `occluded_many` call).
     #[arg(long, value_delimiter = ',', default_value = "primary,shadow,incoherent", value_name = "LIST")]
     pub rays: Vec<String>,
     /// One JSON object per ray set and line instead of the table.

@@ -7,7 +7,8 @@
 //! normal, towards a point light, `t_max` = the distance to it); incoherent rays from splitmix64
 //! (origins uniform in the scene's bounding box, directions uniform on the sphere, seed 1). Only the
 //! accelerator queries are timed (`closest_hits` for primary and incoherent rays, `occluded` for
-//! shadow rays), over whole passes repeated until `--min-time`, after one untimed warm-up pass.
+//! shadow rays; `--rays shadow-tiles`: the shadow rays of the camera hits in 8×8-tile order,
+//! 64 per `occluded_many` call), over whole passes repeated until `--min-time`, after one untimed warm-up pass.
 
 use super::args::BenchArgs;
 use super::output_check::{self, Format};
@@ -24,12 +25,31 @@ use std::time::{Duration, Instant};
 /// Rays per work unit handed to a thread (embree_ref uses the same chunk size).
 const CHUNK: usize = 4096;
 
+/// How a ray set is traced.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Query {
+    /// `closest_hits`, [`PACKET`] consecutive rays per call.
+    Closest,
+    /// `occluded`, one ray per call.
+    Occluded,
+    /// `occluded_many`, [`PACKET`] consecutive rays per call.
+    OccludedMany,
+}
+
 /// One pass over `rays`; returns the number of hits (closest) or occluded rays (any-hit).
-fn pass(accel: &Accelerator, rays: &[Ray], any_hit: bool) -> usize {
+fn pass(accel: &Accelerator, rays: &[Ray], query: Query) -> usize {
     rays.par_chunks(CHUNK)
         .map(|c| {
-            if any_hit {
+            if query == Query::Occluded {
                 c.iter().filter(|r| accel.occluded(r)).count()
+            } else if query == Query::OccludedMany {
+                let mut occluded = [false; PACKET];
+                c.chunks(PACKET)
+                    .map(|p| {
+                        accel.occluded_many(p, &mut occluded[..p.len()]);
+                        occluded[..p.len()].iter().filter(|&&o| o).count()
+                    })
+                    .sum()
             } else {
                 // Packets of consecutive rays (the accelerator's packet path, where it has one).
                 let mut hits = [None; PACKET];
@@ -61,12 +81,12 @@ pub struct RayFigure {
     pub mrays_per_s: f64,
 }
 
-fn time_set(accel: &Accelerator, name: &'static str, rays: &[Ray], any_hit: bool, min_time: f64) -> RayFigure {
-    let hits = pass(accel, rays, any_hit);
+fn time_set(accel: &Accelerator, name: &'static str, rays: &[Ray], query: Query, min_time: f64) -> RayFigure {
+    let hits = pass(accel, rays, query);
     let start = Instant::now();
     let mut passes = 0;
     while passes == 0 || start.elapsed().as_secs_f64() < min_time {
-        std::hint::black_box(pass(accel, rays, any_hit));
+        std::hint::black_box(pass(accel, rays, query));
         passes += 1;
     }
     let seconds = start.elapsed().as_secs_f64();
@@ -85,8 +105,8 @@ fn subset(rays: Vec<Ray>, limit: Option<usize>) -> Vec<Ray> {
     }
 }
 
-/// A named ray set: `(name, rays, any-hit)`.
-type RaySet = (&'static str, Vec<Ray>, bool);
+/// A named ray set: `(name, rays, how it is traced)`.
+type RaySet = (&'static str, Vec<Ray>, Query);
 
 /// Loads and prepares the scene with `config` and makes the `--rays` sets, in the order given
 /// (the shadow rays go towards the first `--light`, else the scene's default light).
@@ -114,15 +134,27 @@ fn prepare_ray_sets(
     // Camera rays are traced in 8×8-pixel tiles, as a renderer traces them (the wide BVH's packet
     // path takes 64 consecutive rays); the set is embree_ref's, and the shadow rays keep its order.
     let primary = tile_order(&primary, w, h, 8);
+    // The shadow rays of the camera hits in tile order, `PACKET` per `occluded_many` call (the
+    // hits of one or two neighbouring 8×8 tiles: different origins, one light), as the
+    // wavefront tracer hands them over.
+    let shadow_tiles = || {
+        shadow_rays_by(&prepared.accel, &primary, light, |h, p| match prepared.triangle_vertices(h.prim) {
+            Some([a, b, c]) => (b - a).cross(c - a),
+            None => p - prepared.sphere(h.prim).map_or(p, |s| s.center),
+        })
+    };
     let incoherent = incoherent_rays_in(&prepared.bounds(), args.incoherent, args.seed);
     let sets = args
         .rays
         .iter()
         .map(|k| match k.as_str() {
-            "primary" => Ok(("primary", subset(primary.clone(), args.ray_limit), false)),
-            "shadow" => Ok(("shadow", subset(shadow.clone(), args.ray_limit), true)),
-            "incoherent" => Ok(("incoherent", subset(incoherent.clone(), args.ray_limit), false)),
-            other => Err(anyhow::anyhow!("--rays: unknown ray set '{other}' (expected primary, shadow or incoherent)")),
+            "primary" => Ok(("primary", subset(primary.clone(), args.ray_limit), Query::Closest)),
+            "shadow" => Ok(("shadow", subset(shadow.clone(), args.ray_limit), Query::Occluded)),
+            "shadow-tiles" => Ok(("shadow-tiles", subset(shadow_tiles(), args.ray_limit), Query::OccludedMany)),
+            "incoherent" => Ok(("incoherent", subset(incoherent.clone(), args.ray_limit), Query::Closest)),
+            other => Err(anyhow::anyhow!(
+                "--rays: unknown ray set '{other}' (expected primary, shadow, shadow-tiles or incoherent)"
+            )),
         })
         .collect::<Result<_>>()?;
     Ok((name, prepared, sets))
@@ -214,7 +246,7 @@ fn bench_scene(args: &BenchArgs, scene: Scene, config: &AccelConfig, threads: us
     let (w, h) = args.size;
     let accel = &prepared.accel;
     let figures: Vec<RayFigure> =
-        sets.iter().map(|(set, rays, any)| time_set(accel, set, rays, *any, args.min_time)).collect();
+        sets.iter().map(|(set, rays, q)| time_set(accel, set, rays, *q, args.min_time)).collect();
     // After the rays: the huge pages the tree had while they were traced.
     let memory = accel.tree_memory();
     let info = accel.info();
@@ -389,7 +421,7 @@ fn sweep_quality(args: &BenchArgs, scene: Scene, threads: usize) -> Result<()> {
             }
             let accel = accel.expect("built at least once");
             let figures: Vec<RayFigure> =
-                sets.iter().map(|(name, rays, any)| time_set(&accel, name, rays, *any, args.min_time)).collect();
+                sets.iter().map(|(name, rays, q)| time_set(&accel, name, rays, *q, args.min_time)).collect();
             r.trace_ms.push(figures.iter().map(|f| f.seconds / f.passes as f64 * 1e3).sum());
             r.mrays.push(figures.iter().map(|f| f.mrays_per_s).collect());
             checksums.push(figures.iter().map(|f| f.hits).collect());

@@ -23,6 +23,26 @@ const PACKET_LEVELS: u8 = 3;
 /// packet than alone (Sponza +5.6 %), 16 less (Sponza −8.1 %, −9.5 % at 64).
 const SHADOW_PACKET_MIN: usize = 8;
 
+/// Most subtrees a packet of shadow rays of different origins may hand its rays over at
+/// ([`WideBvh::occluded_group`]); a packet that reaches more is loose (its union spans far more
+/// of the tree than each ray would visit alone) and its rays go one by one. 4: most of 8's gain
+/// on Sponza's interior at half its cost on the scanned meshes (BENCHMARKS.md, "Tuned constants").
+const SHADOW_HANDOVER_MAX: usize = 4;
+
+/// Most subtrees a packet can reach in [`PACKET_LEVELS`] levels of 8-wide nodes.
+const HANDOVER_ALL: usize = 8usize.pow(PACKET_LEVELS as u32);
+
+/// `0, 1, …, PACKET − 1`: every ray of a batch as the members of one packet.
+const ALL_MEMBERS: [u8; PACKET] = {
+    let mut m = [0u8; PACKET];
+    let mut i = 0;
+    while i < PACKET {
+        m[i] = i as u8;
+        i += 1;
+    }
+    m
+};
+
 /// Rays a thread walks interleaved when a batch is not a packet ([`traverse::Walk`]): the
 /// measured best on incoherent rays (BENCHMARKS.md, "Tuned constants").
 const INTERLEAVED: usize = 4;
@@ -189,7 +209,7 @@ impl<I: TriangleIntersector> WideBvh<I> {
             for (k, r) in rays.iter().enumerate().skip(1) {
                 nr[k] = NodeRay::new(r, self.magnitude);
             }
-            PacketRay::new(&nr[..n])
+            PacketRay::new(&nr[..n], &ALL_MEMBERS[..n])
         } else {
             None
         };
@@ -266,13 +286,10 @@ impl<I: TriangleIntersector> WideBvh<I> {
         }
     }
 
-    /// Any-hit answers of up to [`PACKET`] valid rays that share their origin (the shadow rays of
-    /// one shading point): the top [`PACKET_LEVELS`] levels walked once for all of them with the
-    /// interval test of [`PacketRay`], then every ray still unanswered alone ([`traverse::traverse_any`])
-    /// from each reached subtree; a ray stops at its first hit. Rays that are not a packet go one by
-    /// one through [`Self::occluded_with`] (with its shadow cache). Each answer is the ray's own:
-    /// every subtree that holds a hit of a ray is visited for it while it has none (the interval
-    /// test is conservative for each ray), and any hit found is a hit of that ray.
+    /// Any-hit answers of up to [`PACKET`] valid rays of any origins: the rays are grouped by the
+    /// octant of their direction ([`simd::NodeRay::octant`]); a group of at least
+    /// [`SHADOW_PACKET_MIN`] rays is a packet ([`Self::occluded_group`]), the others go one by one
+    /// through [`Self::occluded_with`] (with its shadow cache). Each answer is the ray's own.
     #[inline(always)]
     fn occluded_packet_with<const W: usize, T: simd::BoxTest<W>>(
         &self,
@@ -283,66 +300,155 @@ impl<I: TriangleIntersector> WideBvh<I> {
         let n = rays.len();
         debug_assert!((1..=PACKET).contains(&n) && occluded.len() == n);
         let mut nr = [NodeRay::new(&rays[0], self.magnitude); PACKET];
+        let octant0 = nr[0].octant();
         let (o, t_min) = (rays[0].origin, rays[0].t_min);
-        let packet = if n > 1 && rays.iter().all(|r| r.origin == o && r.t_min == t_min) {
-            for (k, r) in rays.iter().enumerate().skip(1) {
-                nr[k] = NodeRay::new(r, self.magnitude);
-            }
-            PacketRay::new(&nr[..n])
-        } else {
-            None
-        };
-        let Some(packet) = packet else {
-            for (h, r) in occluded.iter_mut().zip(rays) {
-                *h = self.occluded_with::<W, T>(nodes, r);
-            }
+        let (mut one_octant, mut shared_origin) = (true, true);
+        for (k, r) in rays.iter().enumerate().skip(1) {
+            nr[k] = NodeRay::new(r, self.magnitude);
+            one_octant &= nr[k].octant() == octant0;
+            shared_origin &= r.origin == o && r.t_min == t_min;
+        }
+        if one_octant {
+            self.occluded_group::<W, T>(nodes, rays, &nr, &ALL_MEMBERS[..n], shared_origin, occluded);
             return;
-        };
-        occluded.fill(false);
+        }
+        // Counting sort of the rays by octant (stable, so each group keeps the batch's order).
+        let mut count = [0u8; 9];
+        for r in &nr[..n] {
+            count[r.octant() + 1] += 1;
+        }
+        for o in 0..8 {
+            count[o + 1] += count[o];
+        }
+        let mut members = [0u8; PACKET];
+        let mut fill = count;
+        for (k, r) in nr[..n].iter().enumerate() {
+            let o = r.octant();
+            members[fill[o] as usize] = k as u8;
+            fill[o] += 1;
+        }
+        for o in 0..8 {
+            let group = &members[count[o] as usize..count[o + 1] as usize];
+            if group.len() >= SHADOW_PACKET_MIN {
+                self.occluded_group::<W, T>(nodes, rays, &nr, group, shared_origin, occluded);
+            } else {
+                for &k in group {
+                    occluded[k as usize] = self.occluded_with::<W, T>(nodes, &rays[k as usize]);
+                }
+            }
+        }
+    }
+
+    /// Any-hit answers of the rays `rays[k]`, `k` in `members` (one octant; `nr` their set-ups),
+    /// written to `occluded[k]`: the top [`PACKET_LEVELS`] levels walked once for all of them with
+    /// the interval test of [`PacketRay`] (conservative over their origins and directions), then
+    /// every ray alone ([`traverse::traverse_any`]) from each reached subtree in turn, after the
+    /// shadow cache (rays of different origins); a ray stops at its first hit. Rays of different
+    /// origins whose packet reaches more than [`SHADOW_HANDOVER_MAX`] subtrees go one by one
+    /// ([`Self::occluded_with`]). Each answer is the ray's own: every subtree that holds a hit of
+    /// a ray is visited for it while it has none, and any hit found is a hit of that ray.
+    #[inline(always)]
+    fn occluded_group<const W: usize, T: simd::BoxTest<W>>(
+        &self,
+        nodes: &[WideNode<W>],
+        rays: &[Ray],
+        nr: &[NodeRay; PACKET],
+        members: &[u8],
+        shared_origin: bool,
+        occluded: &mut [bool],
+    ) {
+        for &k in members {
+            occluded[k as usize] = false;
+        }
         if nodes.is_empty() {
             return;
         }
-        let t_max_all = rays.iter().fold(f32::NEG_INFINITY, |m, r| m.max(r.t_max));
-        let mut rd: [Option<I::RayData>; PACKET] = [None; PACKET];
-        let mut open = n;
+        let Some(packet) = PacketRay::new(nr, members) else { unreachable!("a group shares its octant") };
+        let t_max_all = members.iter().fold(f32::NEG_INFINITY, |m, &k| m.max(rays[k as usize].t_max));
+        // The subtrees the packet reaches, in depth-first order; more than `limit` (rays of
+        // different origins whose union reaches far more subtrees than each ray alone would
+        // visit): every ray alone from the root instead.
+        let limit = if shared_origin { HANDOVER_ALL } else { SHADOW_HANDOVER_MAX };
+        let mut handover = [const { std::mem::MaybeUninit::<ChildRef>::uninit() }; HANDOVER_ALL];
+        let (mut reached, mut overflow) = (0, false);
         // (subtree, level); depth-first, each level pops one entry and pushes at most W.
         let mut stack = [(ChildRef(0), 0u8); PACKET_LEVELS as usize * 8 + 1];
         let mut sp = 1;
         let mut t_lo = [0f32; W];
-        while sp > 0 && open > 0 {
+        while sp > 0 {
             sp -= 1;
             let (c, level) = stack[sp];
             if c.is_leaf() || level == PACKET_LEVELS {
-                for k in 0..n {
-                    if occluded[k] {
-                        continue;
-                    }
-                    let ray = &rays[k];
-                    let rdk = rd[k].get_or_insert_with(|| I::prepare_ray(ray));
-                    let hit = traverse::traverse_any::<W, T>(
-                        nodes,
-                        c,
-                        &nr[k],
-                        ray.t_max,
-                        #[inline(always)]
-                        |first, count, _| self.leaves.any(first, count.div_ceil(BLOCK_LANES as u32), ray, rdk),
-                        #[inline(always)]
-                        |ch| self.prefetch(nodes, ch),
-                    );
-                    if hit {
-                        occluded[k] = true;
-                        open -= 1;
-                    }
+                if reached == limit {
+                    overflow = true;
+                    break;
                 }
+                handover[reached].write(c);
+                reached += 1;
                 continue;
             }
             let node = &nodes[c.0 as usize];
-            let mut m = packet.test(node, t_max_all, &mut t_lo);
+            let mut m = T::packet_test(&packet, node, t_max_all, &mut t_lo);
             while m != 0 {
                 let i = m.trailing_zeros() as usize;
                 m &= m - 1;
                 stack[sp] = (ChildRef(node.child[i]), level + 1);
                 sp += 1;
+            }
+        }
+        if overflow {
+            for &k in members {
+                occluded[k as usize] = self.occluded_with::<W, T>(nodes, &rays[k as usize]);
+            }
+            return;
+        }
+        for &k in members {
+            let k = k as usize;
+            let ray = &rays[k];
+            let rd = I::prepare_ray(ray);
+            // Rays of different origins try the shadow cache first, as one ray alone does
+            // ([`Self::occluded_with`]): neighbouring points are mostly blocked by the same
+            // triangles. (Rays of one origin towards an area light never did.)
+            let (tree, last) = LAST_OCCLUDER.get();
+            if !shared_origin && tree == self.id && self.shadow_cache {
+                let hit = traverse::traverse_any::<W, T>(
+                    nodes,
+                    ChildRef(last),
+                    &nr[k],
+                    ray.t_max,
+                    #[inline(always)]
+                    |first, count, _| self.leaves.any(first, count.div_ceil(BLOCK_LANES as u32), ray, &rd),
+                    #[inline(always)]
+                    |ch| self.prefetch(nodes, ch),
+                );
+                if hit {
+                    occluded[k] = true;
+                    continue;
+                }
+            }
+            for c in &handover[..reached] {
+                // SAFETY: entries below `reached` were written above.
+                let c = unsafe { c.assume_init() };
+                let hit = traverse::traverse_any::<W, T>(
+                    nodes,
+                    c,
+                    &nr[k],
+                    ray.t_max,
+                    #[inline(always)]
+                    |first, count, parent| {
+                        let hit = self.leaves.any(first, count.div_ceil(BLOCK_LANES as u32), ray, &rd);
+                        if hit && self.shadow_cache {
+                            LAST_OCCLUDER.set((self.id, parent));
+                        }
+                        hit
+                    },
+                    #[inline(always)]
+                    |ch| self.prefetch(nodes, ch),
+                );
+                if hit {
+                    occluded[k] = true;
+                    break;
+                }
             }
         }
     }
@@ -563,6 +669,91 @@ mod tests {
                 all += want.iter().all(|&w| w) as usize;
             }
             assert!(some > all && some > 10, "the batches must mix occluded and free rays ({some}, {all})");
+        }
+    }
+
+    /// Batches of shadow rays of different origins (the wavefront tracer's: neighbouring surface
+    /// points towards one point light) answer as each ray alone and as the list: origins in a
+    /// patch, directions converging on the light, `t_max` just short of it or ending inside
+    /// boxes; and the degenerate batches — the light above the patch (mixed direction signs),
+    /// origins level with the light on an axis (±0.0 components), `t_min` differing, origins far
+    /// apart, sizes 1 to [`PACKET`] — on three scenes, two intersectors and every instruction set.
+    #[test]
+    fn occluded_many_of_different_origins_equals_each_ray_alone() {
+        use crate::fixtures::{height_field, triangle_soup};
+        use crate::rng::Rng;
+        let mut rng = Rng::new(2112);
+        let soup =
+            Geometry { triangles: triangle_soup(&mut rng, 3000, 0.01, 0.2).into(), spheres: Vec::new(), filter: None };
+        let field = Geometry { triangles: height_field(&mut rng, 800).into(), spheres: Vec::new(), filter: None };
+        for (name, geometry) in [("shadow scene", shadow_scene().0), ("soup", soup), ("height field", field)] {
+            let b = geometry.bounds();
+            let ext = b.max - b.min;
+            let mut batches: Vec<Vec<Ray>> = Vec::new();
+            for n in 0..400 {
+                let kind = n % 6;
+                // The patch: a box of origins, small (a tile's hits) or the whole scene.
+                let size = if kind == 4 { 1.0 } else { rng.range(0.002, 0.2) };
+                let centre = rng.point_in(b.min, b.max);
+                let lo = centre - ext * size * 0.5;
+                let light = if kind == 1 {
+                    // Above the patch's centre: the rays' directions take both signs.
+                    centre + Vec3A::new(0.0, ext.y.max(1.0) * rng.range(0.3, 2.0), 0.0)
+                } else {
+                    rng.point_in(b.min - ext * 0.5, b.max + ext * 0.5)
+                };
+                let len = if n % 7 == 0 { 1 + rng.below(8) } else { 1 + rng.below(PACKET) };
+                let t_min = if rng.coin() { 0.0 } else { 1e-4 };
+                let batch = (0..len)
+                    .map(|_| {
+                        let mut o = rng.point_in(lo, lo + ext * size);
+                        if kind == 2 {
+                            // Level with the light along an axis: a zero direction component.
+                            let a = rng.below(3);
+                            o[a] = light[a];
+                        }
+                        let mut d = light - o;
+                        if kind == 2 && rng.coin() {
+                            d[rng.below(3)] = -0.0;
+                        }
+                        if d == Vec3A::ZERO {
+                            d = Vec3A::Y;
+                        }
+                        let dist = d.length();
+                        let t_max = match kind {
+                            // Ending anywhere, inside boxes too.
+                            3 => dist * rng.f32(),
+                            _ => dist * (1.0 - 1e-4),
+                        };
+                        let t_min = if kind == 5 { rng.range(0.0, 0.3) * dist } else { t_min };
+                        Ray::with_range(o, d.normalize(), t_min, t_max)
+                    })
+                    .collect();
+                batches.push(batch);
+            }
+            let list = ListAccelerator::<Watertight>::build(&geometry);
+            let list_mt = ListAccelerator::<MollerTrumbore>::build(&geometry);
+            let (mut some, mut all) = (0, 0);
+            for isa in WideIsa::ALL {
+                let wide = WideBvh::<Watertight>::build(&geometry, BvhQuality::Fast, LeafCluster::Off, isa).unwrap();
+                let wide_mt =
+                    WideBvh::<MollerTrumbore>::build(&geometry, BvhQuality::Fast, LeafCluster::Off, isa).unwrap();
+                for batch in &batches {
+                    let want: Vec<bool> = batch.iter().map(|r| list.occluded(r)).collect();
+                    let alone: Vec<bool> = batch.iter().map(|r| wide.occluded(r)).collect();
+                    assert_eq!(alone, want, "{name} {isa:?}: alone");
+                    let mut got = vec![true; batch.len()];
+                    wide.occluded_many(batch, &mut got);
+                    assert_eq!(got, want, "{name} {isa:?}: {batch:?}");
+                    let want: Vec<bool> = batch.iter().map(|r| list_mt.occluded(r)).collect();
+                    let mut got = vec![true; batch.len()];
+                    wide_mt.occluded_many(batch, &mut got);
+                    assert_eq!(got, want, "{name} {isa:?} (Möller–Trumbore)");
+                    some += want.iter().any(|&w| w) as usize;
+                    all += want.iter().all(|&w| w) as usize;
+                }
+            }
+            assert!(some > all + 100 && some > 200, "{name}: batches must mix occluded and free rays ({some}, {all})");
         }
     }
 

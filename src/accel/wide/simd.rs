@@ -55,39 +55,67 @@ impl NodeRay {
     }
 }
 
-/// The interval form of [`NodeRay`] for a packet of rays that share their origin, `t_min` and
-/// the signs of their direction components (so the same δ-shifted origins and the same near and
-/// far planes): per axis the range `[inv_lo, inv_hi]` of the rays' `1/d`, all of one sign.
+/// The interval form of [`NodeRay`] for a packet of rays that share the signs of their direction
+/// components (so the same near and far planes), of any origins and `t_min`: per axis the range
+/// `[inv_lo, inv_hi]` of the rays' `1/d` (all of one sign), and one shifted origin per plane
+/// chosen as the rays' extreme on the conservative side; `t_min` the rays' least.
 ///
-/// Its test is conservative for every ray of the packet, bit for bit: each ray's plane distance
-/// is `fl(fl(b − o′) · inv)` with the same `fl(b − o′)` for all rays, and rounding is monotone,
-/// so `min(fl(d · inv_lo), fl(d · inv_hi)) ≤ fl(d · inv) ≤ max(…)`; a lane the packet test
-/// culls (`max` of the lower entry bounds beyond `min` of the upper exit bounds) is culled by
-/// every ray's own test (Reshetov, Soupikov, Hurley 2005, "Multi-level ray tracing algorithm",
-/// interval form of the slab test).
+/// Its test is conservative for every ray of the packet, bit for bit. A ray's entry distance on
+/// an axis is `fl(fl(b − o′) · inv)`, and rounding is monotone, so `fl(b − o′)` falls as `o′`
+/// grows and `fl(x · inv)` is monotone in `x` (rising for `inv > 0`) and in `inv`. With `o′` the
+/// rays' largest near-plane origin where `inv > 0` (their least where `inv < 0`), `fl(b − o′)`
+/// is on every ray's lower side of its own difference in its `fl(x · inv)`, and
+/// `min(fl(d · inv_lo), fl(d · inv_hi))` is below that; the far planes mirror this (the smallest
+/// far-plane origin where `inv > 0`, then the `max`). So a lane the packet test culls (`max` of
+/// the lower entry bounds beyond `min` of the upper exit bounds) is culled by every ray's own
+/// test (Reshetov, Soupikov, Hurley 2005, "Multi-level ray tracing algorithm", interval form of
+/// the slab test; Boulos et al. 2007, interval arithmetic over origins and directions). For rays
+/// of one origin this is the shared origin's test.
 #[derive(Clone, Copy, Debug)]
 pub struct PacketRay {
-    /// The first ray's constants: the planes, shifted origins and `t_min` every ray shares.
+    /// The planes every ray shares, the conservative shifted origins and the least `t_min`.
     shared: NodeRay,
     inv_lo: [f32; 3],
     inv_hi: [f32; 3],
 }
 
-impl PacketRay {
-    /// The packet of `rays` (at least one), or `None` when they do not share origin, `t_min` and
-    /// direction signs. Inlined by force into the traversal functions (compiled with AVX there;
-    /// out of line it cost a call per packet and ran without AVX).
+impl NodeRay {
+    /// The octant of the ray's direction (bit `a` set: `1/d` negative along axis `a`), which
+    /// fixes its near and far planes.
     #[inline(always)]
-    pub fn new(rays: &[NodeRay]) -> Option<Self> {
-        let r0 = rays[0];
+    pub fn octant(&self) -> usize {
+        self.near[0] | (self.near[1] - 2) << 1 | (self.near[2] - 4) << 2
+    }
+}
+
+impl PacketRay {
+    /// The packet of `rays[k]` for `k` in `members` (at least one), or `None` when they do not
+    /// share their direction signs ([`NodeRay::octant`]). Inlined by force into the traversal
+    /// functions (compiled with AVX there; out of line it cost a call per packet and ran without
+    /// AVX).
+    #[inline(always)]
+    pub fn new(rays: &[NodeRay], members: &[u8]) -> Option<Self> {
+        let r0 = rays[members[0] as usize];
         let mut p = PacketRay { shared: r0, inv_lo: r0.inv, inv_hi: r0.inv };
-        for r in &rays[1..] {
-            if r.near != r0.near || r.o_near != r0.o_near || r.o_far != r0.o_far || r.t_min != r0.t_min {
+        for &k in &members[1..] {
+            let r = &rays[k as usize];
+            if r.near != r0.near {
                 return None;
             }
+            let s = &mut p.shared;
+            s.t_min = s.t_min.min(r.t_min);
             for a in 0..3 {
                 p.inv_lo[a] = p.inv_lo[a].min(r.inv[a]);
                 p.inv_hi[a] = p.inv_hi[a].max(r.inv[a]);
+                if r0.near[a] & 1 == 0 {
+                    // 1/d > 0: near = min plane, the largest origin; far = max plane, the least.
+                    s.o_near[a] = s.o_near[a].max(r.o_near[a]);
+                    s.o_far[a] = s.o_far[a].min(r.o_far[a]);
+                } else {
+                    // 1/d < 0: near = max plane, the least origin; far = min plane, the largest.
+                    s.o_near[a] = s.o_near[a].min(r.o_near[a]);
+                    s.o_far[a] = s.o_far[a].max(r.o_far[a]);
+                }
             }
         }
         Some(p)
@@ -120,6 +148,12 @@ impl PacketRay {
 pub trait BoxTest<const W: usize> {
     /// The test.
     fn test(node: &WideNode<W>, r: &NodeRay, t_best: f32, t_near: &mut [f32; W]) -> u32;
+
+    /// [`PacketRay::test`] (the same mask and bounds; a SIMD form where there is one).
+    #[inline(always)]
+    fn packet_test(p: &PacketRay, node: &WideNode<W>, t_best_max: f32, t_lo: &mut [f32; W]) -> u32 {
+        p.test(node, t_best_max, t_lo)
+    }
 }
 
 /// The portable loop (any width, any target).
@@ -216,6 +250,35 @@ impl BoxTest<8> for Avx {
             _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(tn, tf)) as u32
         }
     }
+
+    /// [`PacketRay::test`] in 8 lanes: the same operations in the same order per lane (no NaN
+    /// can arise, as in [`Avx::test`], so `minps`/`maxps` equal `f32::min`/`max`).
+    #[inline(always)]
+    fn packet_test(p: &PacketRay, node: &WideNode<8>, t_best_max: f32, t_lo: &mut [f32; 8]) -> u32 {
+        use std::arch::x86_64::*;
+        let (b, r) = (&node.bounds, &p.shared);
+        // SAFETY: as in `test`.
+        unsafe {
+            let mut tn = _mm256_set1_ps(r.t_min);
+            let mut tf = _mm256_set1_ps(t_best_max);
+            for a in 0..3 {
+                let (lo, hi) = (_mm256_set1_ps(p.inv_lo[a]), _mm256_set1_ps(p.inv_hi[a]));
+                let dn = _mm256_sub_ps(_mm256_loadu_ps(b[r.near[a]].as_ptr()), _mm256_set1_ps(r.o_near[a]));
+                let df = _mm256_sub_ps(_mm256_loadu_ps(b[r.far[a]].as_ptr()), _mm256_set1_ps(r.o_far[a]));
+                tn = _mm256_max_ps(tn, _mm256_min_ps(_mm256_mul_ps(dn, lo), _mm256_mul_ps(dn, hi)));
+                tf = _mm256_min_ps(tf, _mm256_max_ps(_mm256_mul_ps(df, lo), _mm256_mul_ps(df, hi)));
+            }
+            _mm256_storeu_ps(t_lo.as_mut_ptr(), tn);
+            _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(tn, tf)) as u32
+        }
+    }
+}
+
+/// Runs the AVX packet test from a context with AVX enabled (for the unit test).
+#[cfg(all(test, target_arch = "x86_64"))]
+#[target_feature(enable = "avx")]
+fn packet_test_avx(p: &PacketRay, node: &WideNode<8>, t_best: f32, t_lo: &mut [f32; 8]) -> u32 {
+    <Avx as BoxTest<8>>::packet_test(p, node, t_best, t_lo)
 }
 
 /// Runs the AVX box test from a context with AVX enabled (for the unit test).
@@ -277,6 +340,29 @@ mod tests {
                         containing += 1;
                         assert!(m8 & (1 << lane) != 0, "{ray}: lane {lane} culled, point at t={t}");
                     }
+                }
+            }
+            // A packet of this ray and two of other origins and directions of the same signs:
+            // the AVX packet test equals the scalar one and keeps every member's lanes.
+            let members: Vec<NodeRay> = (0..3)
+                .map(|k| {
+                    let o = ray.origin + Vec3A::new(f(), f(), f()) * 0.1 * k as f32;
+                    let dk = d * Vec3A::new(1.0 + f().abs(), 1.0 + f().abs(), 1.0 + f().abs());
+                    NodeRay::new(&Ray::with_range(o, dk, ray.t_min, ray.t_max), 1.0)
+                })
+                .collect();
+            if let Some(p) = PacketRay::new(&members, &[0, 1, 2]) {
+                let mut lo = [0f32; 8];
+                let pm = p.test(&node8, t_best, &mut lo);
+                for m in &members {
+                    assert_eq!(<Scalar as BoxTest<8>>::test(&node8, m, t_best, &mut [0f32; 8]) & !pm, 0, "{ray}");
+                }
+                #[cfg(target_arch = "x86_64")]
+                if std::is_x86_feature_detected!("avx") {
+                    let mut got = [0f32; 8];
+                    // SAFETY: AVX was detected just above.
+                    assert_eq!(unsafe { packet_test_avx(&p, &node8, t_best, &mut got) }, pm, "{ray}");
+                    assert_eq!(got, lo);
                 }
             }
             let mut node4 = WideNode::<4> { bounds: [[0.0; 4]; 6], child: [0; 4] };
