@@ -23,6 +23,7 @@
 //! after another), and, in a scene with blended materials, each shadow ray (its visibility is a
 //! product over the layers in its way).
 
+use super::sampler::StratifiedSampler;
 use super::stats::RayCounts;
 use super::whitted::{Medium, Path, WhittedTracer};
 use crate::accel::PACKET;
@@ -30,6 +31,7 @@ use crate::color::Color;
 use crate::material::ext::{specular_fresnel, transmittance};
 use crate::material::{fresnel_schlick, AlphaMode};
 use crate::ray::{Hit, Ray};
+use crate::rng::Rng;
 #[cfg(doc)]
 use crate::scene::PreparedScene;
 
@@ -168,6 +170,127 @@ impl Wavefront {
                 radiance *= t;
             }
             self.nodes[k].radiance = radiance;
+        }
+    }
+}
+
+/// One camera sample for [`WhittedTracer::trace_samples`]: the pixel, the offset in it (in
+/// `[0, 1)²`) and which counters its rays go to.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct CameraSample {
+    pub x: u32,
+    pub y: u32,
+    pub sx: f32,
+    pub sy: f32,
+    pub slot: u8,
+}
+
+/// Reused buffers of [`WhittedTracer::trace_samples`] (one per worker task: no allocation per ray).
+#[derive(Default)]
+pub(super) struct PacketScratch {
+    rays: Vec<Ray>,
+    hits: Vec<Option<Hit>>,
+    wavefront: Wavefront,
+    radiance: Vec<Color>,
+}
+
+impl WhittedTracer<'_> {
+    /// [`Self::trace_band`] for the columns `x0..x1` only, tiles starting at `x0`.
+    pub(super) fn trace_band_columns(
+        &self,
+        bx0: u32,
+        bx1: u32,
+        y0: u32,
+        y1: u32,
+        counts: &mut RayCounts,
+    ) -> Vec<Color> {
+        let s = &self.settings;
+        let sampler = StratifiedSampler { n: s.samples.max(1), jitter: s.jitter };
+        let per_pixel = (sampler.n * sampler.n) as usize;
+        let (tile_w, _) = self.tile();
+        let mut rays: Vec<Ray> = Vec::with_capacity(PACKET.max(per_pixel));
+        let mut hits: Vec<Option<Hit>> = Vec::with_capacity(PACKET.max(per_pixel));
+        let (mut wavefront, mut radiance) = (Wavefront::default(), Vec::with_capacity(PACKET.max(per_pixel)));
+        let w = (bx1 - bx0) as usize;
+        let mut band = vec![Color::BLACK; w * (y1 - y0) as usize];
+        for x0 in (bx0..bx1).step_by(tile_w as usize) {
+            let x1 = (x0 + tile_w).min(bx1);
+            rays.clear();
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    let mut rng = Rng::for_pixel(s.seed, x, y);
+                    sampler.for_each_sample(&mut rng, |sx, sy| {
+                        rays.push(self.camera.generate_ray(x, y, sx, sy, s.width, s.height).culling_back_faces());
+                    });
+                }
+            }
+            hits.clear();
+            hits.resize(rays.len(), None);
+            self.scene.closest_hits(&rays, &mut hits);
+            counts.camera += rays.len() as u64;
+            if self.wavefront {
+                self.shade_wavefront(&rays, &hits, |_| 0, std::slice::from_mut(counts), &mut wavefront, &mut radiance);
+            } else {
+                radiance.clear();
+                radiance.extend(
+                    rays.iter().zip(&hits).map(|(r, h)| self.shade(r, h.as_ref(), 0, 1.0, self.camera_cone, counts)),
+                );
+            }
+            let pixels = (y0..y1).flat_map(|y| (x0..x1).map(move |x| (x, y)));
+            for ((x, y), l_px) in pixels.zip(radiance.chunks(per_pixel)) {
+                let mut sum = Color::BLACK;
+                for &l in l_px {
+                    sum += l;
+                }
+                band[(y - y0) as usize * w + (x - bx0) as usize] = sum / per_pixel as f32;
+            }
+        }
+        band
+    }
+
+    /// The radiance of the camera rays through `samples` (pixel and offset in it), their closest
+    /// hits found together ([`PreparedScene::closest_hits`], the packet path, [`PACKET`] rays at a
+    /// time): `out[i]` for `samples[i]`, bitwise as [`Self::trace_sample`] gives it. The rays of
+    /// sample `i` are counted in `counts[samples[i].slot]`.
+    pub(super) fn trace_samples(
+        &self,
+        samples: &[CameraSample],
+        scratch: &mut PacketScratch,
+        out: &mut Vec<Color>,
+        counts: &mut [RayCounts],
+    ) {
+        let s = &self.settings;
+        out.clear();
+        for chunk in samples.chunks(PACKET) {
+            scratch.rays.clear();
+            scratch.rays.extend(
+                chunk
+                    .iter()
+                    .map(|c| self.camera.generate_ray(c.x, c.y, c.sx, c.sy, s.width, s.height).culling_back_faces()),
+            );
+            scratch.hits.clear();
+            scratch.hits.resize(chunk.len(), None);
+            self.scene.closest_hits(&scratch.rays, &mut scratch.hits);
+            for c in chunk {
+                counts[c.slot as usize].camera += 1;
+            }
+            if self.wavefront {
+                let slot = |i: usize| chunk[i].slot as usize;
+                self.shade_wavefront(
+                    &scratch.rays,
+                    &scratch.hits,
+                    slot,
+                    counts,
+                    &mut scratch.wavefront,
+                    &mut scratch.radiance,
+                );
+                out.extend_from_slice(&scratch.radiance);
+            } else {
+                for ((c, r), hit) in chunk.iter().zip(&scratch.rays).zip(&scratch.hits) {
+                    let counts = &mut counts[c.slot as usize];
+                    out.push(self.shade(r, hit.as_ref(), 0, 1.0, self.camera_cone, counts));
+                }
+            }
         }
     }
 }

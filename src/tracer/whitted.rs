@@ -8,7 +8,6 @@ use super::sampler::StratifiedSampler;
 use super::settings::RenderSettings;
 use super::stats::RayCounts;
 use super::tiling::Rect;
-use super::wavefront::Wavefront;
 use crate::accel::PACKET;
 use crate::camera::Camera;
 use crate::color::Color;
@@ -44,34 +43,14 @@ pub(super) struct Path {
     pub medium: Option<Medium>,
 }
 
-/// One camera sample for [`WhittedTracer::trace_samples`]: the pixel, the offset in it (in
-/// `[0, 1)²`) and which counters its rays go to.
-#[derive(Clone, Copy, Debug)]
-pub(super) struct CameraSample {
-    pub x: u32,
-    pub y: u32,
-    pub sx: f32,
-    pub sy: f32,
-    pub slot: u8,
-}
-
-/// Reused buffers of [`WhittedTracer::trace_samples`] (one per worker task: no allocation per ray).
-#[derive(Default)]
-pub(super) struct PacketScratch {
-    rays: Vec<Ray>,
-    hits: Vec<Option<Hit>>,
-    wavefront: Wavefront,
-    radiance: Vec<Color>,
-}
-
 /// The Whitted tracer over a prepared scene: `compute_image → trace_pixel → trace`.
 pub struct WhittedTracer<'s> {
     pub(super) scene: &'s PreparedScene,
-    camera: Camera,
+    pub(super) camera: Camera,
     pub(super) settings: RenderSettings,
     /// The cone of every camera ray ([`RayCone::NONE`] for bilinear filtering or a scene
     /// without textures).
-    camera_cone: RayCone,
+    pub(super) camera_cone: RayCone,
     /// The area lights to sample (`None`: no emissive triangle, or `--no-area-lights`).
     pub(super) area_lights: Option<&'s AreaLights>,
     /// The environment to sample as a light (`None`: none, or black).
@@ -81,7 +60,7 @@ pub struct WhittedTracer<'s> {
     background: Color,
     /// Shade batches in waves ([`super::wavefront`]); `PRT_NO_WAVEFRONT=1` (for benchmarking)
     /// shades each sample by the recursion instead. Both give the same image, bitwise.
-    wavefront: bool,
+    pub(super) wavefront: bool,
 }
 
 impl<'s> WhittedTracer<'s> {
@@ -169,7 +148,7 @@ impl<'s> WhittedTracer<'s> {
     /// at most [`PACKET`] rays, as square as the count allows (1 sample per pixel: 8×8; 4: 4×4;
     /// 9: 3×2; 16: 2×2; ≥ 64: 1×1). Why square: the packet's interval test is tighter for a square
     /// of neighbouring directions than for a strip (BENCHMARKS.md, "Tuned constants").
-    fn tile(&self) -> (u32, u32) {
+    pub(super) fn tile(&self) -> (u32, u32) {
         let n = self.settings.samples.max(1);
         let pixels = (PACKET as u32 / (n * n)).max(1);
         let tile_h = pixels.isqrt();
@@ -184,98 +163,6 @@ impl<'s> WhittedTracer<'s> {
     /// its samples in the same order.
     pub fn trace_band(&self, y0: u32, y1: u32, counts: &mut RayCounts) -> Vec<Color> {
         self.trace_band_columns(0, self.settings.width, y0, y1, counts)
-    }
-
-    /// [`Self::trace_band`] for the columns `x0..x1` only, tiles starting at `x0`.
-    fn trace_band_columns(&self, bx0: u32, bx1: u32, y0: u32, y1: u32, counts: &mut RayCounts) -> Vec<Color> {
-        let s = &self.settings;
-        let sampler = StratifiedSampler { n: s.samples.max(1), jitter: s.jitter };
-        let per_pixel = (sampler.n * sampler.n) as usize;
-        let (tile_w, _) = self.tile();
-        let mut rays: Vec<Ray> = Vec::with_capacity(PACKET.max(per_pixel));
-        let mut hits: Vec<Option<Hit>> = Vec::with_capacity(PACKET.max(per_pixel));
-        let (mut wavefront, mut radiance) = (Wavefront::default(), Vec::with_capacity(PACKET.max(per_pixel)));
-        let w = (bx1 - bx0) as usize;
-        let mut band = vec![Color::BLACK; w * (y1 - y0) as usize];
-        for x0 in (bx0..bx1).step_by(tile_w as usize) {
-            let x1 = (x0 + tile_w).min(bx1);
-            rays.clear();
-            for y in y0..y1 {
-                for x in x0..x1 {
-                    let mut rng = Rng::for_pixel(s.seed, x, y);
-                    sampler.for_each_sample(&mut rng, |sx, sy| {
-                        rays.push(self.camera.generate_ray(x, y, sx, sy, s.width, s.height).culling_back_faces());
-                    });
-                }
-            }
-            hits.clear();
-            hits.resize(rays.len(), None);
-            self.scene.closest_hits(&rays, &mut hits);
-            counts.camera += rays.len() as u64;
-            if self.wavefront {
-                self.shade_wavefront(&rays, &hits, |_| 0, std::slice::from_mut(counts), &mut wavefront, &mut radiance);
-            } else {
-                radiance.clear();
-                radiance.extend(
-                    rays.iter().zip(&hits).map(|(r, h)| self.shade(r, h.as_ref(), 0, 1.0, self.camera_cone, counts)),
-                );
-            }
-            let pixels = (y0..y1).flat_map(|y| (x0..x1).map(move |x| (x, y)));
-            for ((x, y), l_px) in pixels.zip(radiance.chunks(per_pixel)) {
-                let mut sum = Color::BLACK;
-                for &l in l_px {
-                    sum += l;
-                }
-                band[(y - y0) as usize * w + (x - bx0) as usize] = sum / per_pixel as f32;
-            }
-        }
-        band
-    }
-
-    /// The radiance of the camera rays through `samples` (pixel and offset in it), their closest
-    /// hits found together ([`PreparedScene::closest_hits`], the packet path, [`PACKET`] rays at a
-    /// time): `out[i]` for `samples[i]`, bitwise as [`Self::trace_sample`] gives it. The rays of
-    /// sample `i` are counted in `counts[samples[i].slot]`.
-    pub(super) fn trace_samples(
-        &self,
-        samples: &[CameraSample],
-        scratch: &mut PacketScratch,
-        out: &mut Vec<Color>,
-        counts: &mut [RayCounts],
-    ) {
-        let s = &self.settings;
-        out.clear();
-        for chunk in samples.chunks(PACKET) {
-            scratch.rays.clear();
-            scratch.rays.extend(
-                chunk
-                    .iter()
-                    .map(|c| self.camera.generate_ray(c.x, c.y, c.sx, c.sy, s.width, s.height).culling_back_faces()),
-            );
-            scratch.hits.clear();
-            scratch.hits.resize(chunk.len(), None);
-            self.scene.closest_hits(&scratch.rays, &mut scratch.hits);
-            for c in chunk {
-                counts[c.slot as usize].camera += 1;
-            }
-            if self.wavefront {
-                let slot = |i: usize| chunk[i].slot as usize;
-                self.shade_wavefront(
-                    &scratch.rays,
-                    &scratch.hits,
-                    slot,
-                    counts,
-                    &mut scratch.wavefront,
-                    &mut scratch.radiance,
-                );
-                out.extend_from_slice(&scratch.radiance);
-            } else {
-                for ((c, r), hit) in chunk.iter().zip(&scratch.rays).zip(&scratch.hits) {
-                    let counts = &mut counts[c.slot as usize];
-                    out.push(self.shade(r, hit.as_ref(), 0, 1.0, self.camera_cone, counts));
-                }
-            }
-        }
     }
 
     /// The box-filtered average of the pixel's N×N stratified samples.
