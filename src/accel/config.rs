@@ -28,9 +28,10 @@ pub enum AccelKind {
 /// of `auto`").
 pub const AUTO_LIST_MAX_PRIMITIVES: usize = 2;
 
-/// The obvhs preset of the wide BVH unless one is asked for: with the SAH-optimal collapse `fast`
-/// traces as fast as `medium` and builds faster (BENCHMARKS.md, "Tuned constants").
-pub const WIDE_DEFAULT_QUALITY: BvhQuality = BvhQuality::Fast;
+/// The build of the wide BVH unless one is asked for: `auto`, the binned SAH (pre-split where
+/// triangle sizes spread) below a million primitives, obvhs's `fast` PLOC from there on
+/// (BENCHMARKS.md, "Tuned constants").
+pub const WIDE_DEFAULT_QUALITY: BvhQuality = BvhQuality::Auto;
 
 /// The leaf-cluster size of [`LeafCluster::Auto`] for scenes of at least
 /// [`AUTO_LEAF_CLUSTER_MIN_PRIMS`] primitives: a faster build that traces as fast on meshes of a
@@ -57,7 +58,7 @@ impl AccelKind {
         }
     }
 
-    /// The obvhs preset this structure is built with unless one is asked for: the wide BVH's
+    /// The build this structure uses unless one is asked for: the wide BVH's
     /// [`WIDE_DEFAULT_QUALITY`] (for `auto` too, which picks it for any scene a BVH serves),
     /// otherwise [`BvhOptions::default`]'s.
     pub fn default_quality(self) -> BvhQuality {
@@ -130,9 +131,11 @@ impl std::str::FromStr for BvhLayout {
     }
 }
 
-/// obvhs's build presets (`BvhBuildParams::*_build`).
+/// The BVH build: obvhs's presets (`BvhBuildParams::*_build`: PLOC and reinsertion), our binned
+/// SAH build (`accel/build/sah.rs`) with or without spatial pre-splits, or a choice between them
+/// from the scene ([`BvhQuality::resolve`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "kebab-case")]
 pub enum BvhQuality {
     /// PLOC with search distance 1, no reinsertion.
     Fastest,
@@ -143,11 +146,51 @@ pub enum BvhQuality {
     Medium,
     /// PLOC search 24, 20 % reinsertion, 128-bit Morton codes, spatial pre-splits of large triangles.
     Slow,
+    /// Top-down binned SAH (Wald 2007), one reference per primitive.
+    Sah,
+    /// The binned SAH over spatially pre-split references: the boxes of large triangles clipped
+    /// into pieces (obvhs's `split_aabbs_preset`; Karras, Aila 2013 sec. 4.1).
+    SahSplit,
+    /// Decided per scene ([`BvhQuality::resolve`]).
+    Auto,
+}
+
+/// Scenes of at least this many hittable primitives: `auto` builds obvhs's `fast` PLOC tree (over
+/// leaf clusters by default), which builds faster there and traces as fast on the scanned meshes
+/// such scenes mostly are (BENCHMARKS.md, "Tuned constants").
+pub const AUTO_SAH_MAX_PRIMS: usize = 1_000_000;
+
+/// `auto` pre-splits when at least this share of the triangles' summed box area is in boxes
+/// larger than [`LARGE_BOX_FACTOR`] times the mean ([`SceneSpread::large_box_share`]): a scene
+/// of a few large triangles among many small ones (architecture), the case spatial splits are
+/// for; a uniformly tessellated mesh has next to none (BENCHMARKS.md, "Tuned constants").
+pub const AUTO_SPLIT_MIN_LARGE_SHARE: f32 = 0.25;
+
+/// A triangle box is "large" for [`SceneSpread::large_box_share`] above this many times the mean
+/// box area — the size from which obvhs's pre-splits (`split_aabbs_preset`) consider splitting.
+pub const LARGE_BOX_FACTOR: f32 = 3.0;
+
+/// The cheap scene statistics `auto` decides from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SceneSpread {
+    /// Hittable primitives.
+    pub primitives: usize,
+    /// The share (0..=1) of the triangles' summed box surface area held by boxes larger than
+    /// [`LARGE_BOX_FACTOR`] times the mean: how much of the scene the triangle size spread puts
+    /// in large triangles. Independent of the tessellation density of a uniform mesh (0 there).
+    pub large_box_share: f32,
 }
 
 impl BvhQuality {
-    /// Every preset, fastest build first.
-    pub const ALL: [BvhQuality; 4] = [BvhQuality::Fastest, BvhQuality::Fast, BvhQuality::Medium, BvhQuality::Slow];
+    /// Every concrete build, fastest first (not `auto`).
+    pub const ALL: [BvhQuality; 6] = [
+        BvhQuality::Fastest,
+        BvhQuality::Fast,
+        BvhQuality::Medium,
+        BvhQuality::Slow,
+        BvhQuality::Sah,
+        BvhQuality::SahSplit,
+    ];
 
     /// The `--bvh-quality` name.
     pub fn name(self) -> &'static str {
@@ -156,17 +199,36 @@ impl BvhQuality {
             BvhQuality::Fast => "fast",
             BvhQuality::Medium => "medium",
             BvhQuality::Slow => "slow",
+            BvhQuality::Sah => "sah",
+            BvhQuality::SahSplit => "sah-split",
+            BvhQuality::Auto => "auto",
         }
+    }
+
+    /// The concrete build for a scene: `auto` takes obvhs's `fast` from [`AUTO_SAH_MAX_PRIMS`]
+    /// primitives on, else the binned SAH, pre-split when the large boxes' share is at least
+    /// [`AUTO_SPLIT_MIN_LARGE_SHARE`]; any other is itself.
+    pub fn resolve(self, scene: SceneSpread) -> BvhQuality {
+        match self {
+            BvhQuality::Auto if scene.primitives >= AUTO_SAH_MAX_PRIMS => BvhQuality::Fast,
+            BvhQuality::Auto if scene.large_box_share >= AUTO_SPLIT_MIN_LARGE_SHARE => BvhQuality::SahSplit,
+            BvhQuality::Auto => BvhQuality::Sah,
+            q => q,
+        }
+    }
+
+    /// Whether this is our binned SAH build.
+    pub fn is_binned_sah(self) -> bool {
+        matches!(self, BvhQuality::Sah | BvhQuality::SahSplit)
     }
 }
 
 impl std::str::FromStr for BvhQuality {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        BvhQuality::ALL
-            .into_iter()
-            .find(|k| k.name() == s)
-            .ok_or_else(|| format!("unknown BVH quality '{s}' (expected fastest, fast, medium or slow)"))
+        BvhQuality::ALL.into_iter().chain([BvhQuality::Auto]).find(|k| k.name() == s).ok_or_else(|| {
+            format!("unknown BVH quality '{s}' (expected fastest, fast, medium, slow, sah, sah-split or auto)")
+        })
     }
 }
 
@@ -262,6 +324,24 @@ mod tests {
         assert_eq!(LeafCluster::Auto.size_for(AUTO_LEAF_CLUSTER_MIN_PRIMS), AUTO_LEAF_CLUSTER as usize);
         assert_eq!(LeafCluster::Off.size_for(usize::MAX), 1);
         assert_eq!(LeafCluster::Size(5).size_for(3), 5);
+    }
+
+    /// `auto`'s choices on the statistics of the scenes it was tuned on (worked out from the
+    /// files independently of the renderer: Sponza 66,454 triangles, large-box share 0.795; the
+    /// bunny 69,451, 0.015; the knot 1,000,000, 0.000) and at the thresholds.
+    #[test]
+    fn auto_quality_by_scene_statistics() {
+        let q = |primitives, large_box_share| BvhQuality::Auto.resolve(SceneSpread { primitives, large_box_share });
+        assert_eq!(q(66_454, 0.795), BvhQuality::SahSplit);
+        assert_eq!(q(69_451, 0.015), BvhQuality::Sah);
+        assert_eq!(q(1_000_000, 0.0), BvhQuality::Fast);
+        assert_eq!(q(1_000_000, 0.9), BvhQuality::Fast, "from AUTO_SAH_MAX_PRIMS on, whatever the spread");
+        assert_eq!(q(999_999, AUTO_SPLIT_MIN_LARGE_SHARE), BvhQuality::SahSplit);
+        assert_eq!(q(999_999, 0.249), BvhQuality::Sah);
+        assert_eq!(BvhQuality::Sah.resolve(SceneSpread { primitives: 5, large_box_share: 1.0 }), BvhQuality::Sah);
+        assert_eq!("auto".parse::<BvhQuality>(), Ok(BvhQuality::Auto));
+        assert_eq!("sah-split".parse::<BvhQuality>(), Ok(BvhQuality::SahSplit));
+        assert!(!BvhQuality::ALL.contains(&BvhQuality::Auto));
     }
 
     #[test]

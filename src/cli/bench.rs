@@ -390,12 +390,13 @@ fn median_min_max(v: &[f64]) -> (f64, f64, f64) {
 fn sweep_quality(args: &BenchArgs, scene: Scene, threads: usize) -> Result<()> {
     let base = AccelConfig { kind: args.accel, intersector: args.intersector, bvh: args.bvh.options_for(args.accel)? };
     let (scene_name, prepared, sets) = prepare_ray_sets(args, scene, &base)?;
-    // Every preset over single primitives; for the wide BVH also its default preset over leaf
-    // clusters (`--bvh-leaf-cluster`'s N, else 16), the other build-time lever.
+    // Every preset over single primitives; for the wide BVH also obvhs's `fast` over leaf
+    // clusters (`--bvh-leaf-cluster`'s N, else 16), the other build-time lever (what `auto`
+    // builds for scenes of a million primitives).
     let mut variants: Vec<(BvhQuality, u32)> = BvhQuality::ALL.into_iter().map(|q| (q, 1)).collect();
     if matches!(args.accel, AccelKind::BvhWide | AccelKind::Auto) {
         let cluster = args.bvh.leaf_cluster.filter(|&c| c > 1).unwrap_or(prtracer::accel::AUTO_LEAF_CLUSTER);
-        variants.push((prtracer::accel::WIDE_DEFAULT_QUALITY, cluster));
+        variants.push((BvhQuality::Fast, cluster));
     }
     let mut runs: Vec<PresetRuns> = variants
         .into_iter()

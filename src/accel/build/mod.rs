@@ -6,6 +6,7 @@ mod cluster;
 mod dedup;
 mod keys;
 mod morton;
+mod sah;
 mod tree;
 
 pub use tree::{build_bvh2, collapse_leaves, preset_params, Bvh2Build};

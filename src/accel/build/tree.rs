@@ -17,7 +17,8 @@ use super::dedup::{
     MAX_GROUP_FOR_REINSERTION, MAX_GROUP_WITHOUT_STAND_INS,
 };
 use super::keys::{box_key, duplicate_groups};
-use crate::accel::config::{BvhQuality, LeafCluster};
+use super::sah::binned_sah;
+use crate::accel::config::{BvhQuality, LeafCluster, SceneSpread, LARGE_BOX_FACTOR};
 use crate::accel::report::BuildStages;
 use crate::geometry::Geometry;
 use crate::intersect::BLOCK_LANES;
@@ -41,6 +42,8 @@ pub struct Bvh2Build {
     pub leaf_cluster: usize,
     /// The stages so far.
     pub stages: BuildStages,
+    /// The build used: the one asked for, or what `auto` resolved to for this scene.
+    pub quality: BvhQuality,
     /// The factor (0 or 1) the reinsertion's batch ratio was scaled by ([`ploc_reinserted`]);
     /// the leaf collapse's second reinsertion takes the same.
     reinsertion_scale: f32,
@@ -51,8 +54,10 @@ pub fn preset_params(quality: BvhQuality) -> BvhBuildParams {
     match quality {
         BvhQuality::Fastest => BvhBuildParams::fastest_build(),
         BvhQuality::Fast => BvhBuildParams::fast_build(),
-        BvhQuality::Medium => BvhBuildParams::medium_build(),
         BvhQuality::Slow => BvhBuildParams::slow_build(),
+        // The binned SAH trees share medium's leaf collapse and reinsertion (BVH2 layout).
+        BvhQuality::Sah | BvhQuality::Medium | BvhQuality::Auto => BvhBuildParams::medium_build(),
+        BvhQuality::SahSplit => BvhBuildParams { pre_split: true, ..BvhBuildParams::medium_build() },
     }
 }
 
@@ -69,7 +74,7 @@ pub fn preset_params(quality: BvhQuality) -> BvhBuildParams {
 /// ≤ [`BLOCK_LANES`] primitives ([`LeafClusters::expand_leaves`]; obvhs's cached parent links are
 /// stale after that, which the wide collapse does not read, so [`collapse_leaves`] refuses such a
 /// tree).
-pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: LeafCluster) -> Bvh2Build {
+pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: LeafCluster, max_leaf: usize) -> Bvh2Build {
     let mut stages = BuildStages::default();
     let clock = Instant::now();
     let DistinctTriangles { tri_ids, mut aabbs, box_groups, mut morton } = distinct_hittable_triangles(geometry);
@@ -81,8 +86,12 @@ pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: LeafCl
     let (n_tri, n_spheres) = (tri_ids.len(), sphere_ids.len());
     let first_sphere = geometry.triangles.len() as u32;
     let mut indices: Vec<u32> = (0..n_tri as u32).collect();
-    let params = preset_params(quality);
     let start = Instant::now();
+    let quality = match quality {
+        BvhQuality::Auto => quality.resolve(scene_spread(&aabbs, n_spheres)),
+        q => q,
+    };
+    let params = preset_params(quality);
     if params.pre_split && n_tri > 0 {
         // obvhs's spatial pre-splits (`build_*_from_tris` does the same): large triangles get
         // several clipped boxes, all mapping back to the one triangle.
@@ -119,10 +128,20 @@ pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: LeafCl
         core_build: start.elapsed(),
         leaf_cluster,
         stages,
+        quality,
         reinsertion_scale,
     };
     if aabbs.is_empty() {
         return done(tri_ids, Bvh2::default(), 1, stages, 1.0);
+    }
+    if quality.is_binned_sah() {
+        // No stand-ins for identical boxes: equal centres are halved by count (`sah.rs`).
+        drop((box_groups, morton));
+        let clock = Instant::now();
+        let mut bvh2 = binned_sah(aabbs, indices, max_leaf, BLOCK_LANES as u32);
+        bvh2.uses_spatial_splits = params.pre_split;
+        stages.ploc = clock.elapsed();
+        return done(tri_ids, bvh2, 1, stages, 1.0);
     }
     let leaf_cluster = leaf_cluster.size_for(aabbs.len());
     if leaf_cluster > 1 && !params.pre_split && aabbs.len() > leaf_cluster {
@@ -166,15 +185,31 @@ pub fn build_bvh2(geometry: &Geometry, quality: BvhQuality, leaf_cluster: LeafCl
     done(tri_ids, bvh2, 1, stages, scale)
 }
 
+/// What `auto` decides from ([`SceneSpread`]): the primitive count (the triangles' boxes
+/// `aabbs` and `n_spheres` spheres) and the share of the triangle boxes' summed area in boxes
+/// larger than [`LARGE_BOX_FACTOR`] times the mean (half areas throughout; two passes).
+fn scene_spread(aabbs: &[Aabb], n_spheres: usize) -> SceneSpread {
+    use rayon::prelude::*;
+    let sum: f64 = aabbs.par_iter().map(|b| b.half_area() as f64).sum();
+    let large = if aabbs.is_empty() || !(sum > 0.0 && sum.is_finite()) {
+        0.0
+    } else {
+        let cut = LARGE_BOX_FACTOR as f64 * sum / aabbs.len() as f64;
+        let large: f64 = aabbs.par_iter().map(|b| b.half_area() as f64).filter(|&a| a > cut).sum();
+        (large / sum) as f32
+    };
+    SceneSpread { primitives: aabbs.len() + n_spheres, large_box_share: large }
+}
+
 /// obvhs's SAH leaf collapse of a tree from [`build_bvh2`] without leaf clusters (up to the
 /// preset's leaf size), a second reinsertion and depth-first reordering: the BVH2 layout's tree.
 /// (The CWBVH conversion and the wide BVH start from the uncollapsed tree.)
-pub fn collapse_leaves(tree: &mut Bvh2Build, quality: BvhQuality) {
+pub fn collapse_leaves(tree: &mut Bvh2Build) {
     assert_eq!(tree.leaf_cluster, 1, "the leaf collapse needs obvhs's parent links, which leaf clusters leave stale");
     if tree.bvh2.nodes.is_empty() {
         return;
     }
-    let params = preset_params(quality);
+    let params = preset_params(tree.quality);
     let clock = Instant::now();
     let bvh2 = &mut tree.bvh2;
     leaf_collapser::collapse(bvh2, params.max_prims_per_leaf.clamp(1, 255), params.collapse_traversal_cost);

@@ -89,9 +89,9 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
     /// spheres are left out and keep their indices, as in the list) with `options`' preset and
     /// layout (leaf clusters do not apply). Uses rayon's current pool.
     pub fn build(geometry: &Geometry, options: BvhOptions) -> Result<Self, AccelBuildError> {
-        let mut tree = build_bvh2(geometry, options.quality, LeafCluster::Off);
+        let mut tree = build_bvh2(geometry, options.quality, LeafCluster::Off, 1);
         if options.layout == BvhLayout::Bvh2 {
-            collapse_leaves(&mut tree, options.quality);
+            collapse_leaves(&mut tree);
         }
         Self::from_tree(geometry, tree, options)
     }
@@ -99,7 +99,7 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
     /// Lays out `tree` — obvhs's tree over `geometry` from [`build_bvh2`], leaf-collapsed for the
     /// BVH2 layout ([`collapse_leaves`]), uncollapsed for CWBVH — for `options.layout`.
     pub fn from_tree(geometry: &Geometry, tree: Bvh2Build, options: BvhOptions) -> Result<Self, AccelBuildError> {
-        let Bvh2Build { bvh2, tri_ids, sphere_ids, magnitude, mut core_build, mut stages, .. } = tree;
+        let Bvh2Build { bvh2, tri_ids, sphere_ids, magnitude, mut core_build, mut stages, quality, .. } = tree;
         let clock = std::time::Instant::now();
         let (nodes, primitive_indices, depth) = if bvh2.nodes.is_empty() {
             (Nodes::Bvh2(Bvh2::default(), Vec::new(), Link::default()), Vec::new(), 0)
@@ -113,7 +113,7 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
                 }
                 BvhLayout::Cwbvh => {
                     let start = std::time::Instant::now();
-                    let params = preset_params(options.quality);
+                    let params = preset_params(quality);
                     let cw = bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), true, false);
                     stages.collapse = start.elapsed();
                     core_build += stages.collapse;
@@ -151,7 +151,7 @@ impl<I: TriangleIntersector> BvhAccelerator<I> {
             core_build,
             stages,
         };
-        Ok(BvhAccelerator { nodes, prims, magnitude, options, stats })
+        Ok(BvhAccelerator { nodes, prims, magnitude, options: BvhOptions { quality, ..options }, stats })
     }
 
     /// What was built.

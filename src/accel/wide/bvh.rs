@@ -57,7 +57,9 @@ impl<I: TriangleIntersector> WideBvh<I> {
         leaf_cluster: LeafCluster,
         isa: WideIsa,
     ) -> Result<Self, AccelBuildError> {
-        Self::from_tree(geometry, build_bvh2(geometry, quality, leaf_cluster), quality, isa)
+        let tree = build_bvh2(geometry, quality, leaf_cluster, BLOCK_LANES);
+        let quality = tree.quality;
+        Self::from_tree(geometry, tree, quality, isa)
     }
 
     /// Collapses `tree` — obvhs's uncollapsed tree over `geometry` ([`build_bvh2`], built with
@@ -91,14 +93,14 @@ impl<I: TriangleIntersector> WideBvh<I> {
         drop((tri_ids, sphere_ids));
         let (tree, depth, nodes, leaf_count, sah, leaf_prims, blocks) = match isa.width() {
             4 => {
-                let c = collapse::<4>(&bvh2.nodes, &bvh2.primitive_indices);
+                let c = collapse::<4>(&bvh2.nodes, &bvh2.primitive_indices, bvh2.uses_spatial_splits);
                 drop(bvh2);
                 let c = c?;
                 let (len, leaves, sah) = (c.nodes.len(), c.leaf_count(), c.sah());
                 (Tree::W4(HugePageArray::from_slice(&c.nodes)), c.depth, len, leaves, sah, c.leaf_prims, c.blocks)
             }
             _ => {
-                let c = collapse::<8>(&bvh2.nodes, &bvh2.primitive_indices);
+                let c = collapse::<8>(&bvh2.nodes, &bvh2.primitive_indices, bvh2.uses_spatial_splits);
                 drop(bvh2);
                 let c = c?;
                 let (len, leaves, sah) = (c.nodes.len(), c.leaf_count(), c.sah());

@@ -212,9 +212,13 @@ pub const MAX_LEAF_PRIMS: u32 = 2 * BLOCK_LANES as u32;
 /// descendants that minimises the SAH (`plan_subtree`): leaves of up to [`MAX_LEAF_PRIMS`]
 /// primitives in blocks of [`BLOCK_LANES`], costed per block (a block costs about the same for 1
 /// to 4 triangles). A root that is best as a leaf becomes a root with one leaf child.
+///
+/// `split`: the tree was built over spatially split references, so one primitive can appear in
+/// several BVH2 leaves; a wide leaf then keeps each primitive once (first occurrence).
 pub fn collapse<const W: usize>(
     nodes: &[Bvh2Node],
     primitive_indices: &[u32],
+    split: bool,
 ) -> Result<Collapsed<W>, AccelBuildError> {
     assert!((2..=8).contains(&W));
     let mut c = Collapsed { nodes: Vec::new(), depth: 0, leaf_prims: Vec::new(), blocks: Vec::new() };
@@ -243,6 +247,18 @@ pub fn collapse<const W: usize>(
                 todo.push(n.first_index as usize + 1);
                 todo.push(n.first_index as usize);
             }
+        }
+        if split {
+            // Few primitives (≤ MAX_LEAF_PRIMS references): a quadratic scan, order kept.
+            let mut kept = start;
+            for i in start..c.leaf_prims.len() {
+                let p = c.leaf_prims[i];
+                if !c.leaf_prims[start..kept].contains(&p) {
+                    c.leaf_prims[kept] = p;
+                    kept += 1;
+                }
+            }
+            c.leaf_prims.truncate(kept);
         }
         let n = (c.leaf_prims.len() - start) as u32;
         if n > MAX_LEAF || first_block >= MAX_SLOTS {
@@ -346,7 +362,7 @@ mod tests {
         for case in 0..40 {
             let n = 9 + case % 23;
             let g = Geometry { triangles: triangle_soup(&mut rng, n, 0.01, 0.3).into(), spheres: vec![], filter: None };
-            let b = build_bvh2(&g, BvhQuality::Medium, LeafCluster::Off);
+            let b = build_bvh2(&g, BvhQuality::Medium, LeafCluster::Off, 1);
             let nodes = &b.bvh2.nodes;
             let count = |k: usize| -> u32 {
                 let mut todo = vec![k];
@@ -397,7 +413,7 @@ mod tests {
             }
             fn check<const W: usize>(b: &Bvh2Build, count: &dyn Fn(usize) -> u32) {
                 let nodes = &b.bvh2.nodes;
-                let c = collapse::<W>(nodes, &b.bvh2.primitive_indices).unwrap();
+                let c = collapse::<W>(nodes, &b.bvh2.primitive_indices, false).unwrap();
                 let want = brute::<W>(nodes, 0, count) / nodes[0].aabb.half_area();
                 let got = c.sah();
                 assert!((got - want).abs() <= 1e-4 * want, "W={W}: built {got}, best {want}");
@@ -429,10 +445,69 @@ mod tests {
             })
             .collect();
         let prims: Vec<u32> = (0..leaves).collect();
-        for c in [collapse::<8>(&nodes, &prims).map(|c| c.blocks), collapse::<4>(&nodes, &prims).map(|c| c.blocks)] {
+        for c in [
+            collapse::<8>(&nodes, &prims, false).map(|c| c.blocks),
+            collapse::<4>(&nodes, &prims, false).map(|c| c.blocks),
+        ] {
             let blocks = c.unwrap();
             assert_eq!(blocks.iter().map(|b| b.1).sum::<u32>(), leaves);
         }
+    }
+
+    /// Over pre-split references (a few large triangles among many small ones, so that obvhs's
+    /// pre-split cuts the large ones into several boxes): every triangle is in some leaf, a
+    /// split one may be in several, but no leaf holds a primitive twice.
+    #[test]
+    fn split_references_appear_once_per_leaf() {
+        let mut rng = Rng::new(5);
+        let mut tris = triangle_soup(&mut rng, 3000, 0.002, 0.01);
+        // Long thin triangles across the scene, axis-aligned and not.
+        for k in 0..20 {
+            let y = -1.0 + 0.1 * k as f32;
+            tris.push([
+                glam::Vec3A::new(-1.0, y, -1.0),
+                glam::Vec3A::new(1.0, y, 1.0),
+                glam::Vec3A::new(1.0, y + 0.01, 1.0),
+            ]);
+            tris.push([
+                glam::Vec3A::new(-1.0, y, 0.3),
+                glam::Vec3A::new(1.0, y, 0.3),
+                glam::Vec3A::new(1.0, y + 0.02, 0.3),
+            ]);
+        }
+        let n = tris.len();
+        let g = Geometry { triangles: tris.into(), spheres: vec![], filter: None };
+        let b = build_bvh2(&g, BvhQuality::SahSplit, LeafCluster::Off, BLOCK_LANES);
+        assert!(b.bvh2.uses_spatial_splits);
+        assert!(b.bvh2.primitive_indices.len() > n + 40, "the large triangles were split");
+        fn check<const W: usize>(b: &Bvh2Build, n: usize) {
+            let c = collapse::<W>(&b.bvh2.nodes, &b.bvh2.primitive_indices, true).unwrap();
+            let mut seen = vec![0u32; n];
+            let mut todo = vec![0usize];
+            while let Some(i) = todo.pop() {
+                for lane in c.nodes[i].used_lanes() {
+                    let r = ChildRef(c.nodes[i].child[lane]);
+                    if !r.is_leaf() {
+                        todo.push(r.0 as usize);
+                        continue;
+                    }
+                    let (first, count) = r.slots();
+                    let blocks = &c.blocks[first as usize..(first + count.div_ceil(BLOCK_LANES as u32)) as usize];
+                    let mut leaf: Vec<u32> =
+                        blocks.iter().flat_map(|&(s, l)| c.leaf_prims[s as usize..(s + l) as usize].to_vec()).collect();
+                    assert_eq!(leaf.len() as u32, count);
+                    leaf.sort_unstable();
+                    assert!(leaf.windows(2).all(|w| w[0] != w[1]), "a primitive twice in one leaf: {leaf:?}");
+                    for p in leaf {
+                        seen[p as usize] += 1;
+                    }
+                }
+            }
+            assert!(seen.iter().all(|&s| s >= 1), "every triangle in some leaf");
+            assert!(seen.iter().any(|&s| s > 1), "some split triangle in several leaves");
+        }
+        check::<4>(&b, n);
+        check::<8>(&b, n);
     }
 
     /// Every primitive of the BVH2 appears exactly once in the wide tree's leaves, every leaf
@@ -445,9 +520,9 @@ mod tests {
             spheres: vec![],
             filter: None,
         };
-        let b = build_bvh2(&g, BvhQuality::Medium, LeafCluster::Off);
+        let b = build_bvh2(&g, BvhQuality::Medium, LeafCluster::Off, 1);
         fn check<const W: usize>(b: &Bvh2Build) {
-            let c = collapse::<W>(&b.bvh2.nodes, &b.bvh2.primitive_indices).unwrap();
+            let c = collapse::<W>(&b.bvh2.nodes, &b.bvh2.primitive_indices, false).unwrap();
             assert!(c.depth >= 2);
             let mut seen = vec![0u32; b.bvh2.primitive_indices.len()];
             let (mut todo, mut deepest) = (vec![(0usize, 1usize)], 0);
