@@ -28,10 +28,11 @@ pub enum AccelKind {
 /// of `auto`").
 pub const AUTO_LIST_MAX_PRIMITIVES: usize = 2;
 
-/// The build of the wide BVH unless one is asked for: `auto`, the binned SAH (pre-split where
-/// triangle sizes spread) below a million primitives, obvhs's `fast` PLOC from there on
+/// The build of the wide BVH unless one is asked for: with the SAH-optimal collapse `fast` traces
+/// as fast as `medium` and builds faster; `auto` (the binned SAH on uniform meshes below 10⁶
+/// primitives) traced 3–6 % faster on the bunny but built slower, so it is not the default
 /// (BENCHMARKS.md, "Tuned constants").
-pub const WIDE_DEFAULT_QUALITY: BvhQuality = BvhQuality::Auto;
+pub const WIDE_DEFAULT_QUALITY: BvhQuality = BvhQuality::Fast;
 
 /// The leaf-cluster size of [`LeafCluster::Auto`] for scenes of at least
 /// [`AUTO_LEAF_CLUSTER_MIN_PRIMS`] primitives: a faster build that traces as fast on meshes of a
@@ -160,11 +161,13 @@ pub enum BvhQuality {
 /// such scenes mostly are (BENCHMARKS.md, "Tuned constants").
 pub const AUTO_SAH_MAX_PRIMS: usize = 1_000_000;
 
-/// `auto` pre-splits when at least this share of the triangles' summed box area is in boxes
-/// larger than [`LARGE_BOX_FACTOR`] times the mean ([`SceneSpread::large_box_share`]): a scene
-/// of a few large triangles among many small ones (architecture), the case spatial splits are
-/// for; a uniformly tessellated mesh has next to none (BENCHMARKS.md, "Tuned constants").
-pub const AUTO_SPLIT_MIN_LARGE_SHARE: f32 = 0.25;
+/// `auto` keeps obvhs's `fast` PLOC tree when at least this share of the triangles' summed box
+/// area is in boxes larger than [`LARGE_BOX_FACTOR`] times the mean
+/// ([`SceneSpread::large_box_share`]): a few large triangles among many small ones
+/// (architecture), where PLOC with reinsertion gave the better tree than the binned SAH, with or
+/// without pre-splits; below it (uniformly tessellated meshes, next to 0) the binned SAH's tree
+/// was the better one (BENCHMARKS.md, "Tuned constants").
+pub const AUTO_PLOC_MIN_LARGE_SHARE: f32 = 0.25;
 
 /// A triangle box is "large" for [`SceneSpread::large_box_share`] above this many times the mean
 /// box area — the size from which obvhs's pre-splits (`split_aabbs_preset`) consider splitting.
@@ -206,12 +209,13 @@ impl BvhQuality {
     }
 
     /// The concrete build for a scene: `auto` takes obvhs's `fast` from [`AUTO_SAH_MAX_PRIMS`]
-    /// primitives on, else the binned SAH, pre-split when the large boxes' share is at least
-    /// [`AUTO_SPLIT_MIN_LARGE_SHARE`]; any other is itself.
+    /// primitives on and when the large boxes' share is at least [`AUTO_PLOC_MIN_LARGE_SHARE`],
+    /// else the binned SAH (`sah-split` is never chosen: it traced no faster where measured);
+    /// any other is itself.
     pub fn resolve(self, scene: SceneSpread) -> BvhQuality {
         match self {
             BvhQuality::Auto if scene.primitives >= AUTO_SAH_MAX_PRIMS => BvhQuality::Fast,
-            BvhQuality::Auto if scene.large_box_share >= AUTO_SPLIT_MIN_LARGE_SHARE => BvhQuality::SahSplit,
+            BvhQuality::Auto if scene.large_box_share >= AUTO_PLOC_MIN_LARGE_SHARE => BvhQuality::Fast,
             BvhQuality::Auto => BvhQuality::Sah,
             q => q,
         }
@@ -332,11 +336,11 @@ mod tests {
     #[test]
     fn auto_quality_by_scene_statistics() {
         let q = |primitives, large_box_share| BvhQuality::Auto.resolve(SceneSpread { primitives, large_box_share });
-        assert_eq!(q(66_454, 0.795), BvhQuality::SahSplit);
+        assert_eq!(q(66_454, 0.795), BvhQuality::Fast);
         assert_eq!(q(69_451, 0.015), BvhQuality::Sah);
         assert_eq!(q(1_000_000, 0.0), BvhQuality::Fast);
         assert_eq!(q(1_000_000, 0.9), BvhQuality::Fast, "from AUTO_SAH_MAX_PRIMS on, whatever the spread");
-        assert_eq!(q(999_999, AUTO_SPLIT_MIN_LARGE_SHARE), BvhQuality::SahSplit);
+        assert_eq!(q(999_999, AUTO_PLOC_MIN_LARGE_SHARE), BvhQuality::Fast);
         assert_eq!(q(999_999, 0.249), BvhQuality::Sah);
         assert_eq!(BvhQuality::Sah.resolve(SceneSpread { primitives: 5, large_box_share: 1.0 }), BvhQuality::Sah);
         assert_eq!("auto".parse::<BvhQuality>(), Ok(BvhQuality::Auto));

@@ -38,7 +38,7 @@ pub mod wide;
 pub use bvh2::{BvhAccelerator, ObvhsTraversal};
 pub use config::{
     AccelConfig, AccelKind, BvhLayout, BvhOptions, BvhQuality, LeafCluster, AUTO_LEAF_CLUSTER,
-    AUTO_LEAF_CLUSTER_MIN_PRIMS, AUTO_LIST_MAX_PRIMITIVES, AUTO_SAH_MAX_PRIMS, AUTO_SPLIT_MIN_LARGE_SHARE,
+    AUTO_LEAF_CLUSTER_MIN_PRIMS, AUTO_LIST_MAX_PRIMITIVES, AUTO_PLOC_MIN_LARGE_SHARE, AUTO_SAH_MAX_PRIMS,
     LARGE_BOX_FACTOR, MAX_LEAF_CLUSTER, WIDE_DEFAULT_QUALITY,
 };
 pub use dispatch::Accelerator;

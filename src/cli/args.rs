@@ -272,7 +272,7 @@ pub struct BvhArgs {
     pub layout: Option<BvhLayout>,
     /// BVH build: obvhs's PLOC presets fastest, fast, medium or slow; sah (top-down binned SAH)
     /// or sah-split (the same over spatially pre-split large triangles); or auto, chosen per
-    /// scene (default: auto for bvh-wide and auto, medium for bvh and bvh-obvhs; BENCHMARKS.md).
+    /// scene (default: fast for bvh-wide and auto, medium for bvh and bvh-obvhs; BENCHMARKS.md).
     #[arg(long = "bvh-quality", value_parser = |s: &str| s.parse::<BvhQuality>(), value_name = "PRESET")]
     pub quality: Option<BvhQuality>,
     /// bvh-wide: build over Morton-order clusters of at most N primitives (2–64; 1 = none), each

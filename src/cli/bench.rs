@@ -280,6 +280,8 @@ fn bench_scene(args: &BenchArgs, scene: Scene, config: &AccelConfig, threads: us
                 "build_repeats": build_repeats,
                 "build_stages_ms": stages.as_ref().map(stages_ms),
                 "tree_memory": memory,
+                "tree_sah": info.stats.and_then(|s| s.sah),
+                "tree_slots": info.stats.map(|s| s.slots),
                 "mrays_per_s": f.mrays_per_s,
                 "rays_per_pass": f.rays_per_pass,
                 "hits": f.hits,

@@ -454,14 +454,20 @@ mod tests {
         }
     }
 
-    /// Over pre-split references (a few large triangles among many small ones, so that obvhs's
-    /// pre-split cuts the large ones into several boxes): every triangle is in some leaf, a
-    /// split one may be in several, but no leaf holds a primitive twice.
+    /// Over pre-split references (long triangles alone on one side of the scene, small ones far
+    /// away): every triangle is in some leaf, a split one in several, and no leaf holds a
+    /// primitive twice. (obvhs's pieces of one triangle rarely share a leaf; the hand-made tree
+    /// below makes them.)
     #[test]
     fn split_references_appear_once_per_leaf() {
         let mut rng = Rng::new(5);
         let mut tris = triangle_soup(&mut rng, 3000, 0.002, 0.01);
-        // Long thin triangles across the scene, axis-aligned and not.
+        for t in &mut tris {
+            for p in t.iter_mut() {
+                *p += glam::Vec3A::new(10.0, 0.0, 0.0);
+            }
+        }
+        // Long thin triangles, axis-aligned and not.
         for k in 0..20 {
             let y = -1.0 + 0.1 * k as f32;
             tris.push([
@@ -480,9 +486,10 @@ mod tests {
         let b = build_bvh2(&g, BvhQuality::SahSplit, LeafCluster::Off, BLOCK_LANES);
         assert!(b.bvh2.uses_spatial_splits);
         assert!(b.bvh2.primitive_indices.len() > n + 40, "the large triangles were split");
-        fn check<const W: usize>(b: &Bvh2Build, n: usize) {
-            let c = collapse::<W>(&b.bvh2.nodes, &b.bvh2.primitive_indices, true).unwrap();
-            let mut seen = vec![0u32; n];
+        // Per primitive, the leaves holding it; and whether a leaf held one twice.
+        fn leaves<const W: usize>(b: &Bvh2Build, n: usize, split: bool) -> (Vec<u32>, bool) {
+            let c = collapse::<W>(&b.bvh2.nodes, &b.bvh2.primitive_indices, split).unwrap();
+            let (mut seen, mut twice) = (vec![0u32; n], false);
             let mut todo = vec![0usize];
             while let Some(i) = todo.pop() {
                 for lane in c.nodes[i].used_lanes() {
@@ -497,17 +504,39 @@ mod tests {
                         blocks.iter().flat_map(|&(s, l)| c.leaf_prims[s as usize..(s + l) as usize].to_vec()).collect();
                     assert_eq!(leaf.len() as u32, count);
                     leaf.sort_unstable();
-                    assert!(leaf.windows(2).all(|w| w[0] != w[1]), "a primitive twice in one leaf: {leaf:?}");
+                    twice |= leaf.windows(2).any(|w| w[0] == w[1]);
+                    leaf.dedup();
                     for p in leaf {
                         seen[p as usize] += 1;
                     }
                 }
             }
+            (seen, twice)
+        }
+        fn check<const W: usize>(b: &Bvh2Build, n: usize) {
+            let (seen, twice) = leaves::<W>(b, n, true);
+            assert!(!twice, "W={W}: a primitive twice in one leaf");
             assert!(seen.iter().all(|&s| s >= 1), "every triangle in some leaf");
             assert!(seen.iter().any(|&s| s > 1), "some split triangle in several leaves");
         }
         check::<4>(&b, n);
         check::<8>(&b, n);
+    }
+
+    /// A hand-made BVH2 whose two leaves share primitive 0 (as pieces of one split triangle
+    /// can): four references, so one wide leaf (MIN_LEAF_PRIMS); with `split` it holds 0, 1, 2
+    /// (first occurrences, in order), without it the four references as they are.
+    #[test]
+    fn a_split_primitive_is_kept_once_in_a_leaf() {
+        use obvhs::aabb::Aabb;
+        let b = Aabb::new(glam::Vec3A::ZERO, glam::Vec3A::ONE);
+        let nodes = [Bvh2Node::new(b, 0, 1), Bvh2Node::new(b, 2, 0), Bvh2Node::new(b, 2, 2)];
+        let prims = [0, 1, 0, 2];
+        let c = collapse::<8>(&nodes, &prims, true).unwrap();
+        assert_eq!(c.leaf_prims, vec![0, 1, 2]);
+        assert_eq!(ChildRef(c.nodes[0].child[0]).slots().1, 3);
+        let c = collapse::<4>(&nodes, &prims, false).unwrap();
+        assert_eq!(c.leaf_prims, vec![0, 1, 0, 2]);
     }
 
     /// Every primitive of the BVH2 appears exactly once in the wide tree's leaves, every leaf
