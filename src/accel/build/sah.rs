@@ -415,7 +415,7 @@ mod tests {
         let n = 3000;
         let boxes: Vec<Aabb> = (0..n)
             .map(|k| {
-                let s = 1.01f32.powi(k as i32);
+                let s = 1.01f32.powi(k);
                 Aabb::new(Vec3A::splat(s), Vec3A::splat(2.0 * s))
             })
             .collect();
