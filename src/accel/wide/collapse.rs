@@ -212,9 +212,13 @@ pub const MAX_LEAF_PRIMS: u32 = 2 * BLOCK_LANES as u32;
 /// descendants that minimises the SAH (`plan_subtree`): leaves of up to [`MAX_LEAF_PRIMS`]
 /// primitives in blocks of [`BLOCK_LANES`], costed per block (a block costs about the same for 1
 /// to 4 triangles). A root that is best as a leaf becomes a root with one leaf child.
+///
+/// `split`: the tree was built over spatially split references, so one primitive can appear in
+/// several BVH2 leaves; a wide leaf then keeps each primitive once (first occurrence).
 pub fn collapse<const W: usize>(
     nodes: &[Bvh2Node],
     primitive_indices: &[u32],
+    split: bool,
 ) -> Result<Collapsed<W>, AccelBuildError> {
     assert!((2..=8).contains(&W));
     let mut c = Collapsed { nodes: Vec::new(), depth: 0, leaf_prims: Vec::new(), blocks: Vec::new() };
@@ -243,6 +247,18 @@ pub fn collapse<const W: usize>(
                 todo.push(n.first_index as usize + 1);
                 todo.push(n.first_index as usize);
             }
+        }
+        if split {
+            // Few primitives (≤ MAX_LEAF_PRIMS references): a quadratic scan, order kept.
+            let mut kept = start;
+            for i in start..c.leaf_prims.len() {
+                let p = c.leaf_prims[i];
+                if !c.leaf_prims[start..kept].contains(&p) {
+                    c.leaf_prims[kept] = p;
+                    kept += 1;
+                }
+            }
+            c.leaf_prims.truncate(kept);
         }
         let n = (c.leaf_prims.len() - start) as u32;
         if n > MAX_LEAF || first_block >= MAX_SLOTS {
@@ -346,7 +362,7 @@ mod tests {
         for case in 0..40 {
             let n = 9 + case % 23;
             let g = Geometry { triangles: triangle_soup(&mut rng, n, 0.01, 0.3).into(), spheres: vec![], filter: None };
-            let b = build_bvh2(&g, BvhQuality::Medium, LeafCluster::Off);
+            let b = build_bvh2(&g, BvhQuality::Medium, LeafCluster::Off, 1);
             let nodes = &b.bvh2.nodes;
             let count = |k: usize| -> u32 {
                 let mut todo = vec![k];
@@ -397,7 +413,7 @@ mod tests {
             }
             fn check<const W: usize>(b: &Bvh2Build, count: &dyn Fn(usize) -> u32) {
                 let nodes = &b.bvh2.nodes;
-                let c = collapse::<W>(nodes, &b.bvh2.primitive_indices).unwrap();
+                let c = collapse::<W>(nodes, &b.bvh2.primitive_indices, false).unwrap();
                 let want = brute::<W>(nodes, 0, count) / nodes[0].aabb.half_area();
                 let got = c.sah();
                 assert!((got - want).abs() <= 1e-4 * want, "W={W}: built {got}, best {want}");
@@ -429,10 +445,98 @@ mod tests {
             })
             .collect();
         let prims: Vec<u32> = (0..leaves).collect();
-        for c in [collapse::<8>(&nodes, &prims).map(|c| c.blocks), collapse::<4>(&nodes, &prims).map(|c| c.blocks)] {
+        for c in [
+            collapse::<8>(&nodes, &prims, false).map(|c| c.blocks),
+            collapse::<4>(&nodes, &prims, false).map(|c| c.blocks),
+        ] {
             let blocks = c.unwrap();
             assert_eq!(blocks.iter().map(|b| b.1).sum::<u32>(), leaves);
         }
+    }
+
+    /// Over pre-split references (long triangles alone on one side of the scene, small ones far
+    /// away): every triangle is in some leaf, a split one in several, and no leaf holds a
+    /// primitive twice. (obvhs's pieces of one triangle rarely share a leaf; the hand-made tree
+    /// below makes them.)
+    #[test]
+    fn split_references_appear_once_per_leaf() {
+        let mut rng = Rng::new(5);
+        let mut tris = triangle_soup(&mut rng, 3000, 0.002, 0.01);
+        for t in &mut tris {
+            for p in t.iter_mut() {
+                *p += glam::Vec3A::new(10.0, 0.0, 0.0);
+            }
+        }
+        // Long thin triangles, axis-aligned and not.
+        for k in 0..20 {
+            let y = -1.0 + 0.1 * k as f32;
+            tris.push([
+                glam::Vec3A::new(-1.0, y, -1.0),
+                glam::Vec3A::new(1.0, y, 1.0),
+                glam::Vec3A::new(1.0, y + 0.01, 1.0),
+            ]);
+            tris.push([
+                glam::Vec3A::new(-1.0, y, 0.3),
+                glam::Vec3A::new(1.0, y, 0.3),
+                glam::Vec3A::new(1.0, y + 0.02, 0.3),
+            ]);
+        }
+        let n = tris.len();
+        let g = Geometry { triangles: tris.into(), spheres: vec![], filter: None };
+        let b = build_bvh2(&g, BvhQuality::SahSplit, LeafCluster::Off, BLOCK_LANES);
+        assert!(b.bvh2.uses_spatial_splits);
+        assert!(b.bvh2.primitive_indices.len() > n + 40, "the large triangles were split");
+        // Per primitive, the leaves holding it; and whether a leaf held one twice.
+        fn leaves<const W: usize>(b: &Bvh2Build, n: usize, split: bool) -> (Vec<u32>, bool) {
+            let c = collapse::<W>(&b.bvh2.nodes, &b.bvh2.primitive_indices, split).unwrap();
+            let (mut seen, mut twice) = (vec![0u32; n], false);
+            let mut todo = vec![0usize];
+            while let Some(i) = todo.pop() {
+                for lane in c.nodes[i].used_lanes() {
+                    let r = ChildRef(c.nodes[i].child[lane]);
+                    if !r.is_leaf() {
+                        todo.push(r.0 as usize);
+                        continue;
+                    }
+                    let (first, count) = r.slots();
+                    let blocks = &c.blocks[first as usize..(first + count.div_ceil(BLOCK_LANES as u32)) as usize];
+                    let mut leaf: Vec<u32> =
+                        blocks.iter().flat_map(|&(s, l)| c.leaf_prims[s as usize..(s + l) as usize].to_vec()).collect();
+                    assert_eq!(leaf.len() as u32, count);
+                    leaf.sort_unstable();
+                    twice |= leaf.windows(2).any(|w| w[0] == w[1]);
+                    leaf.dedup();
+                    for p in leaf {
+                        seen[p as usize] += 1;
+                    }
+                }
+            }
+            (seen, twice)
+        }
+        fn check<const W: usize>(b: &Bvh2Build, n: usize) {
+            let (seen, twice) = leaves::<W>(b, n, true);
+            assert!(!twice, "W={W}: a primitive twice in one leaf");
+            assert!(seen.iter().all(|&s| s >= 1), "every triangle in some leaf");
+            assert!(seen.iter().any(|&s| s > 1), "some split triangle in several leaves");
+        }
+        check::<4>(&b, n);
+        check::<8>(&b, n);
+    }
+
+    /// A hand-made BVH2 whose two leaves share primitive 0 (as pieces of one split triangle
+    /// can): four references, so one wide leaf (MIN_LEAF_PRIMS); with `split` it holds 0, 1, 2
+    /// (first occurrences, in order), without it the four references as they are.
+    #[test]
+    fn a_split_primitive_is_kept_once_in_a_leaf() {
+        use obvhs::aabb::Aabb;
+        let b = Aabb::new(glam::Vec3A::ZERO, glam::Vec3A::ONE);
+        let nodes = [Bvh2Node::new(b, 0, 1), Bvh2Node::new(b, 2, 0), Bvh2Node::new(b, 2, 2)];
+        let prims = [0, 1, 0, 2];
+        let c = collapse::<8>(&nodes, &prims, true).unwrap();
+        assert_eq!(c.leaf_prims, vec![0, 1, 2]);
+        assert_eq!(ChildRef(c.nodes[0].child[0]).slots().1, 3);
+        let c = collapse::<4>(&nodes, &prims, false).unwrap();
+        assert_eq!(c.leaf_prims, vec![0, 1, 0, 2]);
     }
 
     /// Every primitive of the BVH2 appears exactly once in the wide tree's leaves, every leaf
@@ -445,9 +549,9 @@ mod tests {
             spheres: vec![],
             filter: None,
         };
-        let b = build_bvh2(&g, BvhQuality::Medium, LeafCluster::Off);
+        let b = build_bvh2(&g, BvhQuality::Medium, LeafCluster::Off, 1);
         fn check<const W: usize>(b: &Bvh2Build) {
-            let c = collapse::<W>(&b.bvh2.nodes, &b.bvh2.primitive_indices).unwrap();
+            let c = collapse::<W>(&b.bvh2.nodes, &b.bvh2.primitive_indices, false).unwrap();
             assert!(c.depth >= 2);
             let mut seen = vec![0u32; b.bvh2.primitive_indices.len()];
             let (mut todo, mut deepest) = (vec![(0usize, 1usize)], 0);
