@@ -299,8 +299,10 @@ fn bench_reports_the_wide_tree_and_sweeps_every_preset() {
         .collect();
     let fast = prtracer::accel::WIDE_DEFAULT_QUALITY.name();
     let expected: Vec<(String, u64)> =
-        [("fastest", 1), ("fast", 1), ("medium", 1), ("slow", 1), (fast, 16)].map(|(q, c)| (q.to_string(), c)).into();
-    assert_eq!(q, expected, "every preset, then the default preset over leaf clusters of 16");
+        [("fastest", 1), ("fast", 1), ("medium", 1), ("slow", 1), ("sah", 1), ("sah-split", 1), (fast, 16)]
+            .map(|(q, c)| (q.to_string(), c))
+            .into();
+    assert_eq!(q, expected, "every build (obvhs's presets, the binned SAH with and without pre-splits), then the default preset over leaf clusters of 16");
     let img = image::open(d.join("s.png")).expect("the plot was written");
     assert!(img.width() > 100 && img.height() > 100);
     // --rounds without --sweep-quality is refused.
