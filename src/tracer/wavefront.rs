@@ -25,11 +25,11 @@
 
 use super::sampler::StratifiedSampler;
 use super::stats::RayCounts;
-use super::whitted::{Medium, Path, WhittedTracer};
+use super::whitted::{reflected, Path, WhittedTracer};
 use crate::accel::PACKET;
 use crate::color::Color;
-use crate::material::ext::{specular_fresnel, transmittance};
-use crate::material::{fresnel_schlick, AlphaMode};
+use crate::material::ext::transmittance;
+use crate::material::AlphaMode;
 use crate::ray::{Hit, Ray};
 use crate::rng::Rng;
 #[cfg(doc)]
@@ -160,11 +160,7 @@ impl Wavefront {
                 radiance += self.nodes[c as usize].radiance * w;
             }
             if let Some((c, w, tint)) = n.reflect {
-                let l = self.nodes[c as usize].radiance;
-                radiance += match tint {
-                    None => l * w,
-                    Some(fc) => l * (Color::splat(w - fc.max_component()) + fc),
-                };
+                radiance += reflected(self.nodes[c as usize].radiance, w, tint);
             }
             if let Some(t) = n.transmittance {
                 radiance *= t;
@@ -365,7 +361,7 @@ impl WhittedTracer<'_> {
     /// refracted rays to the next wave.
     fn shade_node(&self, ray: &Ray, hit: Option<&Hit>, p: Pending, counts: &mut RayCounts, wf: &mut Wavefront) {
         let Pending { node, path } = p;
-        let Path { depth, throughput, cone, medium } = path;
+        let Path { cone, medium, .. } = path;
         let Some(h) = hit else {
             let escaped = self.escaped(ray.dir);
             wf.nodes[node as usize].radiance = match medium {
@@ -393,19 +389,9 @@ impl WhittedTracer<'_> {
         if w_direct > 0.0 && self.scene.features.lights {
             n.terms |= DIRECT;
             for (light, queue) in self.scene.scene.lights.iter().zip(&mut wf.shadow) {
-                let Some(ls) = light.illuminate(is.position) else { continue };
-                let cos = is.shading_normal.dot(ls.wi);
-                if cos <= 0.0 || is.geometric_normal.dot(ls.wi) <= 0.0 {
-                    counts.shadow_skipped += 1;
-                    continue;
+                if let Some((ray, irradiance_brdf, cos)) = self.point_light_sample(&is, &s, light, counts) {
+                    queue.push(ShadowRequest { node, ray, irradiance_brdf, cos });
                 }
-                let f = is.eval_brdf(&s, ls.wi);
-                if f.is_black() {
-                    counts.shadow_skipped += 1;
-                    continue;
-                }
-                let ray = is.shadow_ray_towards(&ls);
-                queue.push(ShadowRequest { node, ray, irradiance_brdf: ls.irradiance * f, cos });
             }
         }
         if w_direct > 0.0 && self.area_lights.is_some() {
@@ -421,74 +407,28 @@ impl WhittedTracer<'_> {
             counts.env_skipped +=
                 self.env_samples(&is, &s, |ray, radiance| queue.push(SampleRequest { node, ray, radiance }));
         }
-        let features = &self.scene.features;
-        let opaque = 1.0 - s.transmission;
-        let w_mirror = opaque * s.reflectivity;
-        let transmits = features.refraction && s.transmission > 0.0;
-        if depth >= self.settings.max_depth {
-            counts.cut_depth += (w_mirror > 0.0 || transmits) as u64;
-            wf.nodes[node as usize] = n;
-            wf.shaded.push(node);
-            return;
+        let b = self.bounces(&is, &s, Path { cone: next_cone, ..path }, counts);
+        if let Some(r) = b.refract {
+            n.refract = Some((wf.push_child(n.root, r.ray, r.path), r.weight));
         }
-        let mut w_reflect = w_mirror;
-        let mut w_refract = 0.0;
-        let mut tint = None;
-        if transmits {
-            let cos_i = is.view.dot(is.shading_normal);
-            let f = match s.ext.filter(|e| e.has_specular) {
-                None => fresnel_schlick(cos_i, is.eta()),
-                Some(e) => {
-                    let fc = specular_fresnel(cos_i, is.eta(), e.specular, e.specular_color);
-                    let f = fc.max_component();
-                    if f > 0.0 {
-                        tint = Some(fc * s.transmission);
-                    }
-                    f
-                }
-            };
-            w_reflect += s.transmission * f;
-            w_refract = s.transmission * (1.0 - f);
-        }
-        let min = self.settings.min_throughput;
-        if w_refract > 0.0 {
-            if throughput * w_refract < min {
-                counts.cut_throughput += 1;
-            } else {
-                match is.refracted_dir() {
-                    Some(dir) => {
-                        counts.refraction += 1;
-                        let r = Ray::new(is.spawn_origin(dir), dir);
-                        let inside = match m.absorption() {
-                            Some(sigma) if is.front_face => Some(Medium { sigma, entry: is.position }),
-                            _ => None,
-                        };
-                        let child = Path {
-                            depth: depth + 1,
-                            throughput: throughput * w_refract,
-                            cone: next_cone,
-                            medium: inside,
-                        };
-                        n.refract = Some((wf.push_child(n.root, r, child), w_refract));
-                    }
-                    None => w_reflect += w_refract,
-                }
-            }
-        }
-        if w_reflect > 0.0 {
-            if throughput * w_reflect < min {
-                counts.cut_throughput += 1;
-            } else {
-                counts.reflection += 1;
-                let r = is.reflected_ray().culling_back_faces();
-                let inside = medium.map(|md| Medium { entry: is.position, ..md });
-                let child =
-                    Path { depth: depth + 1, throughput: throughput * w_reflect, cone: next_cone, medium: inside };
-                n.reflect = Some((wf.push_child(n.root, r, child), w_reflect, tint));
-            }
+        if let Some(r) = b.reflect {
+            n.reflect = Some((wf.push_child(n.root, r.ray, r.path), r.weight, b.tint));
         }
         wf.nodes[node as usize] = n;
         wf.shaded.push(node);
+    }
+
+    /// `occluded[i]` for the i-th of `rays` (copied into `buffer`) through the any-hit batch
+    /// path; all false in a scene with blended materials, whose shadow rays the caller traces
+    /// through [`Self::visibility`].
+    fn any_hits(&self, rays: impl Iterator<Item = Ray>, buffer: &mut Vec<Ray>, occluded: &mut Vec<bool>) {
+        buffer.clear();
+        buffer.extend(rays);
+        occluded.clear();
+        occluded.resize(buffer.len(), false);
+        if !self.scene.features.blend {
+            self.scene.occluded_many(buffer, occluded);
+        }
     }
 
     /// Stage 3: the queued point-light shadow rays, light by light (so that each node sums its
@@ -498,13 +438,7 @@ impl WhittedTracer<'_> {
         let blend = self.scene.features.blend;
         for queue in &mut wf.shadow {
             for batch in queue.chunks(PACKET) {
-                wf.shadow_rays.clear();
-                wf.shadow_rays.extend(batch.iter().map(|q| q.ray));
-                wf.occluded.clear();
-                wf.occluded.resize(batch.len(), false);
-                if !blend {
-                    self.scene.occluded_many(&wf.shadow_rays, &mut wf.occluded);
-                }
+                self.any_hits(batch.iter().map(|q| q.ray), &mut wf.shadow_rays, &mut wf.occluded);
                 for (q, &blocked) in batch.iter().zip(&wf.occluded) {
                     let n = &mut wf.nodes[q.node as usize];
                     let c = &mut counts[slot(n.root as usize)];
@@ -535,13 +469,7 @@ impl WhittedTracer<'_> {
         for env in [false, true] {
             let queue = if env { &mut wf.env } else { &mut wf.area };
             for batch in queue.chunks(PACKET) {
-                wf.shadow_rays.clear();
-                wf.shadow_rays.extend(batch.iter().map(|q| q.ray));
-                wf.occluded.clear();
-                wf.occluded.resize(batch.len(), false);
-                if !blend {
-                    self.scene.occluded_many(&wf.shadow_rays, &mut wf.occluded);
-                }
+                self.any_hits(batch.iter().map(|q| q.ray), &mut wf.shadow_rays, &mut wf.occluded);
                 for (q, &blocked) in batch.iter().zip(&wf.occluded) {
                     let n = &mut wf.nodes[q.node as usize];
                     let c = &mut counts[slot(n.root as usize)];

@@ -12,7 +12,7 @@ use crate::accel::PACKET;
 use crate::camera::Camera;
 use crate::color::Color;
 use crate::intersection::Intersection;
-use crate::light::{AreaLights, Environment};
+use crate::light::{AreaLights, Environment, Light};
 use crate::material::ext::{specular_fresnel, transmittance};
 use crate::material::{fresnel_schlick, AlphaMode, SurfaceSample};
 use crate::ray::{Hit, Ray, RayCone};
@@ -41,6 +41,33 @@ pub(super) struct Path {
     pub throughput: f32,
     pub cone: RayCone,
     pub medium: Option<Medium>,
+}
+
+/// A mirror or refraction ray leaving a surface, its path state and its weight.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Bounce {
+    pub ray: Ray,
+    pub path: Path,
+    pub weight: f32,
+}
+
+/// What [`WhittedTracer::bounces`] gives: the refracted and the reflected ray, and the tint of the
+/// Fresnel reflection (KHR_materials_specular) for [`reflected`].
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Bounces {
+    pub refract: Option<Bounce>,
+    pub reflect: Option<Bounce>,
+    pub tint: Option<Color>,
+}
+
+/// The weighted radiance `l` of the reflected ray of weight `w`: the untinted rest (mirror part,
+/// total internal reflection) plus the tinted Fresnel part, where a `tint` applies.
+#[inline]
+pub(super) fn reflected(l: Color, w: f32, tint: Option<Color>) -> Color {
+    match tint {
+        None => l * w,
+        Some(fc) => l * (Color::splat(w - fc.max_component()) + fc),
+    }
 }
 
 /// The Whitted tracer over a prepared scene: `compute_image → trace_pixel → trace`.
@@ -287,7 +314,6 @@ impl<'s> WhittedTracer<'s> {
     /// The radiance leaving the surface at `is` (evaluated as `s`) towards the viewer: emission,
     /// direct light and the mirror and refraction paths, whose rays start with `path.cone`.
     fn shade_surface(&self, is: &Intersection<'_>, s: &SurfaceSample, path: Path, counts: &mut RayCounts) -> Color {
-        let Path { depth, throughput, cone: next_cone, medium } = path;
         let m = is.material;
         let mut radiance = s.emission;
         let w_direct = m.direct_weight(s);
@@ -300,18 +326,40 @@ impl<'s> WhittedTracer<'s> {
         if w_direct > 0.0 && self.env_light.is_some() {
             radiance += self.environment_light(is, s, counts) * w_direct;
         }
+        let b = self.bounces(is, s, path, counts);
+        if let Some(r) = b.refract {
+            radiance += self.trace_path(&r.ray, r.path, counts) * r.weight;
+        }
+        if let Some(r) = b.reflect {
+            radiance += reflected(self.trace_path(&r.ray, r.path, counts), r.weight, b.tint);
+        }
+        radiance
+    }
+
+    /// The mirror and refraction rays leaving the surface at `is` (evaluated as `s`) for a path in
+    /// state `path` (its cone already the one leaving the hit), with their weights: none at the
+    /// maximum depth, and none whose path weight falls below `min_throughput` (counted as cut).
+    /// Schlick's Fresnel (or KHR_materials_specular's tinted one) splits the dielectric part.
+    pub(super) fn bounces(
+        &self,
+        is: &Intersection<'_>,
+        s: &SurfaceSample,
+        path: Path,
+        counts: &mut RayCounts,
+    ) -> Bounces {
+        let Path { depth, throughput, cone: next_cone, medium } = path;
+        let m = is.material;
+        let mut out = Bounces { refract: None, reflect: None, tint: None };
         let features = &self.scene.features;
         let opaque = 1.0 - s.transmission;
         let w_mirror = opaque * s.reflectivity;
         let transmits = features.refraction && s.transmission > 0.0;
         if depth >= self.settings.max_depth {
             counts.cut_depth += (w_mirror > 0.0 || transmits) as u64;
-            return radiance;
+            return out;
         }
         let mut w_reflect = w_mirror;
         let mut w_refract = 0.0;
-        // The Fresnel reflection's colour where KHR_materials_specular tints it.
-        let mut tint = None;
         if transmits {
             let cos_i = is.view.dot(is.shading_normal);
             let f = match s.ext.filter(|e| e.has_specular) {
@@ -320,7 +368,7 @@ impl<'s> WhittedTracer<'s> {
                     let fc = specular_fresnel(cos_i, is.eta(), e.specular, e.specular_color);
                     let f = fc.max_component();
                     if f > 0.0 {
-                        tint = Some(fc * s.transmission);
+                        out.tint = Some(fc * s.transmission);
                     }
                     f
                 }
@@ -336,18 +384,18 @@ impl<'s> WhittedTracer<'s> {
                 match is.refracted_dir() {
                     Some(dir) => {
                         counts.refraction += 1;
-                        let r = Ray::new(is.spawn_origin(dir), dir);
+                        let ray = Ray::new(is.spawn_origin(dir), dir);
                         let inside = match m.absorption() {
                             Some(sigma) if is.front_face => Some(Medium { sigma, entry: is.position }),
                             _ => None,
                         };
-                        let next = Path {
+                        let path = Path {
                             depth: depth + 1,
                             throughput: throughput * w_refract,
                             cone: next_cone,
                             medium: inside,
                         };
-                        radiance += self.trace_path(&r, next, counts) * w_refract;
+                        out.refract = Some(Bounce { ray, path, weight: w_refract });
                     }
                     // Schlick's F and Snell's law agree on the critical angle; should rounding ever
                     // differ, total internal reflection sends the weight to the reflected ray.
@@ -361,20 +409,41 @@ impl<'s> WhittedTracer<'s> {
             } else {
                 counts.reflection += 1;
                 // A mirror ray sees what the camera would: single-sided back faces are culled.
-                let r = is.reflected_ray().culling_back_faces();
+                let ray = is.reflected_ray().culling_back_faces();
                 // A reflected segment inside a medium starts here.
                 let inside = medium.map(|md| Medium { entry: is.position, ..md });
-                let next =
+                let path =
                     Path { depth: depth + 1, throughput: throughput * w_reflect, cone: next_cone, medium: inside };
-                let l = self.trace_path(&r, next, counts);
-                radiance += match tint {
-                    None => l * w_reflect,
-                    // The untinted rest (mirror part, total internal reflection) plus the tinted Fresnel part.
-                    Some(fc) => l * (Color::splat(w_reflect - fc.max_component()) + fc),
-                };
+                out.reflect = Some(Bounce { ray, path, weight: w_reflect });
             }
         }
-        radiance
+        out
+    }
+
+    /// The shadow ray of `light` at `is` (evaluated as `sample`) with `E·f_r` and `cosθ`, or `None`
+    /// (counted as skipped where a light reaches the point) where the light is below the shading or
+    /// the geometric surface (a light below the geometric surface gives nothing however a normal
+    /// map bends the shading normal) or the BRDF is black.
+    #[inline]
+    pub(super) fn point_light_sample(
+        &self,
+        is: &Intersection<'_>,
+        sample: &SurfaceSample,
+        light: &Light,
+        counts: &mut RayCounts,
+    ) -> Option<(Ray, Color, f32)> {
+        let s = light.illuminate(is.position)?;
+        let cos = is.shading_normal.dot(s.wi);
+        if cos <= 0.0 || is.geometric_normal.dot(s.wi) <= 0.0 {
+            counts.shadow_skipped += 1;
+            return None;
+        }
+        let f = is.eval_brdf(sample, s.wi);
+        if f.is_black() {
+            counts.shadow_skipped += 1;
+            return None;
+        }
+        Some((is.shadow_ray_towards(&s), s.irradiance * f, cos))
     }
 
     /// `Σ_lights E · f_r · cosθ · visibility` for the evaluated surface `sample`. No shadow ray
@@ -384,24 +453,16 @@ impl<'s> WhittedTracer<'s> {
     fn direct_light(&self, is: &Intersection<'_>, sample: &SurfaceSample, counts: &mut RayCounts) -> Color {
         let mut sum = Color::BLACK;
         for light in &self.scene.scene.lights {
-            let Some(s) = light.illuminate(is.position) else { continue };
-            let cos = is.shading_normal.dot(s.wi);
-            if cos <= 0.0 || is.geometric_normal.dot(s.wi) <= 0.0 {
-                counts.shadow_skipped += 1;
+            let Some((ray, irradiance_brdf, cos)) = self.point_light_sample(is, sample, light, counts) else {
                 continue;
-            }
-            let f = is.eval_brdf(sample, s.wi);
-            if f.is_black() {
-                counts.shadow_skipped += 1;
-                continue;
-            }
+            };
             counts.shadow += 1;
-            let visibility = self.visibility(&is.shadow_ray_towards(&s), counts);
+            let visibility = self.visibility(&ray, counts);
             if visibility == 0.0 {
                 counts.shadow_occluded += 1;
                 continue;
             }
-            sum += s.irradiance * f * (cos * visibility);
+            sum += irradiance_brdf * (cos * visibility);
         }
         sum
     }
